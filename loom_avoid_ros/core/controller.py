@@ -1,0 +1,325 @@
+"""The controller a robot actually runs, built on the raw law of eq. ``ca_control``.
+
+The paper leaves open *when* u_ca is applied and says nothing about the discontinuity of
+alpha_0. This layer adds, as a pure step function over arrays (one element per robot, so the
+nodes, the scalar simulator and the batch simulator share it):
+
+* engagement: when avoidance is switched on and off, from the loom alone
+  (:class:`Engagement`);
+* the side rule: how alpha_0 is kept from chattering (:class:`SideRule`);
+* saturation of u = u_tr + u_ca to the robot's turn-rate limit;
+* fail-safes: stale perception while engaged, stale odometry, e-stop -> zero velocity.
+
+When avoidance is not engaged the command is exactly the tracking command (u_tr, V_r).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .angles import wrap_angle
+from .errors import ParameterError
+from .law import _magnitude
+from .params import AvoidanceParams
+
+__all__ = ['Engagement', 'SideRule', 'SpeedPolicy', 'Mode', 'ControllerConfig',
+           'ControllerState', 'ControlInputs', 'ControlOutput', 'initial_state',
+           'controller_step']
+
+
+class Engagement(str, enum.Enum):
+    """Rule that switches u_ca on and off, from the measured loom l [1/s]."""
+
+    ALWAYS = 'always'            # paper as printed: on whenever the obstacle is perceived
+    APPROACHING = 'approaching'  # on while l < 0
+    CONFLICT = 'conflict'        # on while l <= -beta/gamma (the conflict region's threshold)
+    HYSTERESIS = 'hysteresis'    # on at l <= -1/engage_ttc, off at l > -1/release_ttc
+
+
+class SideRule(str, enum.Enum):
+    """How alpha_0 (the turn side) is chosen."""
+
+    RAW = 'raw'    # as printed: sign of wrap(psi - lambda), every step
+    HOLD = 'hold'  # chosen at engagement, kept through psi = lambda, faded near |psi-lambda|=pi
+
+
+class SpeedPolicy(str, enum.Enum):
+    """What the speed command does while avoidance is engaged."""
+
+    TRACKING = 'tracking'  # the tracking law's V_r (the paper)
+    MAX = 'max'            # V_r,max: flee at full speed
+
+
+class Mode(enum.IntEnum):
+    """What produced the command (published on the state topic)."""
+
+    TRACKING = 0
+    AVOIDING = 1
+    STOP_STALE_PERCEPTION = 2
+    STOP_STALE_ODOMETRY = 3
+    STOP_ESTOP = 4
+    TRACKING_AVOIDANCE_DISABLED = 5
+    STOP_INVALID_INPUT = 6
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Tuning of the controller layer (not part of the paper's law).
+
+    Attributes:
+        engagement: Engagement rule.
+        engage_ttc: Hysteresis: engage when the time-to-collision drops to this [s].
+        release_ttc: Hysteresis: release when it rises above this [s]; inf releases only once
+            the obstacle stops approaching (l = 0).
+        side_rule: Side rule for alpha_0.
+        side_fade: HOLD: width [rad] of the band below |psi - lambda| = pi over which alpha_0
+            fades linearly to 0, so the robot holds "straight away" without chattering.
+            0 disables the fade.
+        speed_policy: Speed command while engaged.
+        turn_rate_limit: |u| saturation [rad/s] (the robot's turn-rate limit).
+        perception_timeout: While engaged, perception older than this stops the robot [s].
+        odometry_timeout: Odometry older than this stops the robot [s].
+    """
+
+    engagement: Engagement = Engagement.HYSTERESIS
+    engage_ttc: float = 3.0
+    release_ttc: float = 6.0
+    side_rule: SideRule = SideRule.HOLD
+    side_fade: float = 0.3
+    speed_policy: SpeedPolicy = SpeedPolicy.TRACKING
+    turn_rate_limit: float = 4.0
+    perception_timeout: float = 0.3
+    odometry_timeout: float = 0.3
+
+    def __post_init__(self) -> None:
+        try:
+            object.__setattr__(self, 'engagement', Engagement(self.engagement))
+            object.__setattr__(self, 'side_rule', SideRule(self.side_rule))
+            object.__setattr__(self, 'speed_policy', SpeedPolicy(self.speed_policy))
+        except ValueError as exc:
+            raise ParameterError('controller', str(exc)) from None
+        positive = ('engage_ttc', 'release_ttc', 'turn_rate_limit', 'perception_timeout',
+                    'odometry_timeout')
+        for name in positive:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+                raise ParameterError(name, f'must be a positive number, got {value!r}')
+            object.__setattr__(self, name, float(value))
+        fade = self.side_fade
+        if isinstance(fade, bool) or not isinstance(fade, (int, float)) or not (
+                0.0 <= fade <= math.pi / 2):
+            raise ParameterError('side_fade', f'must be in [0, pi/2] rad, got {fade!r}')
+        object.__setattr__(self, 'side_fade', float(fade))
+        if not self.release_ttc > self.engage_ttc:
+            raise ParameterError('release_ttc', f'must exceed engage_ttc '
+                                                f'({self.release_ttc:g} <= {self.engage_ttc:g} s)')
+
+    def replace(self, **changes: object) -> ControllerConfig:
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class ControllerState:
+    """Per-robot memory of the controller (arrays of one shape, or 0-d for one robot).
+
+    Attributes:
+        engaged: Avoidance engaged.
+        side: Held alpha_0 (+1 or -1); meaningful while engaged.
+        has_measurement: A measurement has been received at least once.
+        stamp: Time of the latest measurement [s].
+        loom: Latest loom [1/s].
+        los: Latest LOS angle [rad].
+        los_rate: Latest LOS rate [rad/s].
+    """
+
+    engaged: np.ndarray
+    side: np.ndarray
+    has_measurement: np.ndarray
+    stamp: np.ndarray
+    loom: np.ndarray
+    los: np.ndarray
+    los_rate: np.ndarray
+
+
+def initial_state(shape: tuple[int, ...] = ()) -> ControllerState:
+    """Controller memory before any measurement: not engaged, nothing seen."""
+    return ControllerState(
+        engaged=np.zeros(shape, dtype=bool), side=np.ones(shape),
+        has_measurement=np.zeros(shape, dtype=bool), stamp=np.full(shape, -np.inf),
+        loom=np.zeros(shape), los=np.zeros(shape), los_rate=np.zeros(shape))
+
+
+@dataclass(frozen=True)
+class ControlInputs:
+    """Everything one control step may use (arrays broadcastable to the state's shape).
+
+    Attributes:
+        t: Current time [s] (node clock; sim time in simulation).
+        new_measurement: Whether (loom, los, los_rate, stamp) below are a new measurement.
+        stamp: Stamp of the new measurement [s] (time of the poses it came from).
+        loom: Loom l [1/s].
+        los: LOS angle [rad].
+        los_rate: LOS rate [rad/s].
+        heading: Robot heading [rad].
+        speed: Robot speed [m/s].
+        accel: Robot acceleration [m/s^2].
+        odometry_age: t minus the stamp of the latest odometry [s].
+        u_tr: Tracking turn rate [rad/s].
+        v_tr: Tracking speed [m/s] (already limited by a_r,max from ``v_prev``).
+        v_prev: Previous speed command [m/s] (SpeedPolicy.MAX slews from it).
+        dt: Control period [s].
+        estop: Emergency stop asserted.
+        enabled: Avoidance enabled (False: tracking only).
+    """
+
+    t: ArrayLike
+    new_measurement: ArrayLike
+    stamp: ArrayLike
+    loom: ArrayLike
+    los: ArrayLike
+    los_rate: ArrayLike
+    heading: ArrayLike
+    speed: ArrayLike
+    accel: ArrayLike
+    odometry_age: ArrayLike
+    u_tr: ArrayLike
+    v_tr: ArrayLike
+    v_prev: ArrayLike = 0.0
+    dt: float = 0.02
+    estop: ArrayLike = False
+    enabled: ArrayLike = True
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """Result of one control step (arrays of the state's shape).
+
+    Attributes:
+        v: Speed command [m/s].
+        omega: Turn-rate command u [rad/s], saturated.
+        u_ca: Avoidance turn rate applied before saturation [rad/s] (0 when not engaged).
+        u_tr: Tracking turn rate [rad/s].
+        engaged: Avoidance engaged after this step.
+        saturated: |u_tr + u_ca| exceeded the turn-rate limit.
+        mode: :class:`Mode` value per element.
+    """
+
+    v: np.ndarray
+    omega: np.ndarray
+    u_ca: np.ndarray
+    u_tr: np.ndarray
+    engaged: np.ndarray
+    saturated: np.ndarray
+    mode: np.ndarray
+
+
+def _engagement(config: ControllerConfig, params: AvoidanceParams, engaged: np.ndarray,
+                loom: np.ndarray) -> np.ndarray:
+    rule = config.engagement
+    if rule is Engagement.ALWAYS:
+        return np.ones_like(engaged)
+    if rule is Engagement.APPROACHING:
+        return loom < 0.0
+    if rule is Engagement.CONFLICT:
+        return loom <= -params.beta / params.gamma
+    on = loom <= -1.0 / config.engage_ttc
+    off = loom > -1.0 / config.release_ttc
+    return np.where(engaged, ~off, on)
+
+
+def controller_step(config: ControllerConfig, params: AvoidanceParams, state: ControllerState,
+                    inputs: ControlInputs) -> tuple[ControllerState, ControlOutput]:
+    """Advance the controller one step: ingest a measurement, decide, command.
+
+    Args:
+        config: Controller tuning.
+        params: Law parameters of eq. ``ca_control``.
+        state: Memory from the previous step (see :func:`initial_state`).
+        inputs: This step's inputs.
+
+    Returns:
+        The new memory and the command.
+    """
+    new = np.asarray(inputs.new_measurement, dtype=bool)
+    has = state.has_measurement | new
+    stamp = np.where(new, inputs.stamp, state.stamp)
+    loom = np.where(new, inputs.loom, state.loom)
+    los = np.where(new, inputs.los, state.los)
+    los_rate = np.where(new, inputs.los_rate, state.los_rate)
+    t = np.asarray(inputs.t, dtype=float)
+    fresh = has & (t - stamp <= config.perception_timeout)
+    heading = np.asarray(inputs.heading, dtype=float)
+    rel = np.asarray(wrap_angle(heading - los), dtype=float)         # x5 - x2
+    raw = np.where(rel >= 0.0, 1.0, -1.0)                            # alpha_0 as printed
+    enabled = np.asarray(inputs.enabled, dtype=bool)
+
+    # Engagement is decided on measurements only; without fresh perception it is kept, so the
+    # stale-perception stop below can act while engaged.
+    decided = _engagement(config, params, state.engaged, loom)
+    engaged = np.where(fresh, decided, state.engaged) & has & enabled
+    starting = engaged & ~state.engaged
+    if config.side_rule is SideRule.HOLD:
+        # The side is kept through psi = lambda (|rel| small), where the raw sign chatters;
+        # it follows the raw sign through |rel| = pi, where alpha_0 has faded to 0 anyway.
+        side = np.where(starting | (engaged & (raw != state.side) & (np.abs(rel) >= np.pi / 2)),
+                        raw, state.side)
+        alpha_0 = side
+        if config.side_fade > 0.0:
+            alpha_0 = side * np.clip((np.pi - np.abs(rel)) / config.side_fade, 0.0, 1.0)
+    else:
+        side = raw
+        alpha_0 = raw
+    magnitude = _magnitude(params, rel, loom, los_rate, inputs.speed, inputs.accel)
+    u_ca = np.where(engaged, alpha_0 * magnitude + los_rate, 0.0)
+
+    u_tr = np.asarray(inputs.u_tr, dtype=float)
+    v_tr = np.asarray(inputs.v_tr, dtype=float)
+    u_sum = u_tr + u_ca
+    limit = config.turn_rate_limit
+    omega = np.where(engaged, np.clip(u_sum, -limit, limit), u_tr)
+    saturated = engaged & (np.abs(u_sum) > limit)
+    v = v_tr
+    if config.speed_policy is SpeedPolicy.MAX:
+        # Flee at V_r,max, reached within the acceleration bound the theorem assumes.
+        v_prev = np.asarray(inputs.v_prev, dtype=float)
+        step = params.a_r_max * inputs.dt
+        v_flee = np.clip(v_prev + np.clip(params.v_r_max - v_prev, -step, step),
+                         params.v_r_min, params.v_r_max)
+        v = np.where(engaged, v_flee, v_tr)
+
+    mode = np.where(engaged, int(Mode.AVOIDING), int(Mode.TRACKING))
+    mode = np.where(~enabled, int(Mode.TRACKING_AVOIDANCE_DISABLED), mode)
+    stale_perception = engaged & ~fresh
+    stale_odometry = np.asarray(inputs.odometry_age, dtype=float) > config.odometry_timeout
+    estop = np.asarray(inputs.estop, dtype=bool)
+    mode = np.where(stale_perception, int(Mode.STOP_STALE_PERCEPTION), mode)
+    mode = np.where(stale_odometry, int(Mode.STOP_STALE_ODOMETRY), mode)
+    mode = np.where(estop, int(Mode.STOP_ESTOP), mode)
+    stop = stale_perception | stale_odometry | estop
+    # A non-finite command never leaves this function: it becomes a stop.
+    bad = ~(np.isfinite(v) & np.isfinite(omega))
+    mode = np.where(bad & ~estop, int(Mode.STOP_INVALID_INPUT), mode)
+    stop = stop | bad
+    v = np.where(stop, 0.0, v)
+    omega = np.where(stop, 0.0, omega)
+    u_ca = np.where(np.isfinite(u_ca), u_ca, 0.0)
+
+    new_state = ControllerState(engaged=engaged, side=side, has_measurement=has, stamp=stamp,
+                                loom=loom, los=los, los_rate=los_rate)
+    shape = np.broadcast(v, omega).shape
+    output = ControlOutput(
+        v=np.broadcast_to(v, shape).astype(float),
+        omega=np.broadcast_to(omega, shape).astype(float),
+        u_ca=np.broadcast_to(u_ca, shape).astype(float),
+        u_tr=np.broadcast_to(u_tr, shape).astype(float),
+        engaged=np.broadcast_to(engaged, shape).copy(),
+        saturated=np.broadcast_to(saturated, shape).copy(),
+        mode=np.broadcast_to(mode, shape).astype(np.int8))
+    return new_state, output

@@ -1,0 +1,90 @@
+"""Parametric encounter families: one robot on a straight mission, one obstacle.
+
+The robot follows a straight line along +x from the origin at ``mission_speed``; the obstacle
+is placed so that, moving as its family says, it reaches the robot's nominal position at the
+conflict time ``t_conflict`` (offset sideways by ``miss`` [m]). Each encounter is an ordinary
+scenario mapping, so it can be simulated, written out as YAML and replayed by the demo.
+
+Approach angle theta [rad]: the direction, relative to the robot's path, *from which* the
+obstacle comes: pi is head-on, pi/2 from the left, 0 from behind.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+__all__ = ['FAMILIES', 'encounter_mapping']
+
+FAMILIES = ('head-on', 'crossing', 'overtaking', 'zig-zag', 'pursuit', 'random')
+
+
+def encounter_mapping(family: str, *, speed: float, angle: float = math.pi, miss: float = 0.0,
+                      seed: int = 0, duration: float = 24.0, t_conflict: float = 8.0,
+                      mission_speed: float = 0.4, control_rate: float = 50.0,
+                      perception: dict[str, float] | None = None,
+                      params: dict[str, float] | None = None,
+                      controller: dict[str, Any] | None = None,
+                      turn_rate: float = 0.5) -> dict[str, Any]:
+    """A scenario mapping for one encounter of a family.
+
+    Args:
+        family: One of :data:`FAMILIES`.
+        speed: Obstacle speed [m/s].
+        angle: Approach angle theta [rad] (ignored by head-on: pi; overtaking: 0).
+        miss: Lateral offset of the obstacle's aim from the robot's nominal position [m].
+        seed: Seed of the run (and of the random family's draws).
+        duration: Simulated time [s].
+        t_conflict: Time the obstacle would reach the robot's nominal position [s].
+        mission_speed: Speed of the virtual target along the path [m/s].
+        control_rate: Control rate [Hz].
+        perception: Camera realism overrides.
+        params: Law parameter overrides.
+        controller: Controller overrides.
+        turn_rate: Turn-rate bound of zig-zag, pursuit and random obstacles [rad/s].
+
+    Returns:
+        A mapping accepted by :func:`~.scenario.scenario_from_mapping`.
+    """
+    if family not in FAMILIES:
+        raise ValueError(f'unknown family {family!r} (known: {", ".join(FAMILIES)})')
+    if family == 'head-on':
+        angle = math.pi
+    elif family == 'overtaking':
+        angle = 0.0
+    meet_x = mission_speed * t_conflict
+    # Obstacle start: back along its approach direction from the (offset) meeting point.
+    ux, uy = math.cos(angle), math.sin(angle)
+    aim_x, aim_y = meet_x - miss * uy, miss * ux
+    run = speed * t_conflict
+    start_x, start_y = aim_x + run * ux, aim_y + run * uy
+    heading = math.atan2(-uy, -ux)
+    obstacle: dict[str, Any]
+    if family in ('head-on', 'crossing', 'overtaking'):
+        obstacle = {'model': 'constant_velocity', 'speed': speed}
+    elif family == 'zig-zag':
+        obstacle = {'model': 'zigzag', 'speed': speed, 'base_heading': heading,
+                    'amplitude': 0.5, 'half_period': 3.0, 'turn_rate': turn_rate}
+    elif family == 'pursuit':
+        obstacle = {'model': 'pursuit', 'speed': speed, 'turn_rate': turn_rate}
+    else:
+        obstacle = {'model': 'random', 'speed_min': 0.5 * speed, 'speed_max': speed,
+                    'turn_rate': turn_rate, 'accel': 0.5, 'segment': 2.0, 'seed': seed}
+    obstacle['start'] = {'x': start_x, 'y': start_y, 'heading': heading,
+                         'speed': speed if family != 'random' else 0.5 * speed}
+    path_end = mission_speed * duration + 5.0
+    mapping: dict[str, Any] = {
+        'name': f'{family}_v{speed:.2f}_a{math.degrees(angle):.0f}_m{miss:+.2f}_s{seed}',
+        'description': f'{family} encounter: obstacle at {speed:.2f} m/s from '
+                       f'{math.degrees(angle):.0f} deg, aimed {miss:+.2f} m off the robot.',
+        'duration': duration, 'control_rate': control_rate, 'seed': seed,
+        'robot': {'start': {'x': 0.0, 'y': 0.0, 'yaw': 0.0, 'speed': mission_speed}},
+        'trajectory': {'type': 'line', 'start': [0.0, 0.0], 'end': [path_end, 0.0],
+                       'speed': mission_speed},
+        'obstacle': obstacle,
+    }
+    for key, value in (('perception', perception), ('params', params),
+                       ('controller', controller)):
+        if value:
+            mapping[key] = dict(value)
+    return mapping

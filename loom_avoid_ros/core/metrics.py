@@ -1,0 +1,94 @@
+"""Safety and mission metrics of a closed-loop run (the demo's ``summary.json``)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .params import AvoidanceParams
+
+__all__ = ['SUMMARY_KEYS', 'summarize', 'format_summary', 'json_safe']
+
+SUMMARY_KEYS = ('rho_min', 'tau_min', 'entered_anti_target', 'collided', 'max_abs_u_ca',
+                'engaged_time', 'engagements', 'saturated_fraction', 'max_tracking_error',
+                'sim_duration')
+"""Keys of :func:`summarize` in order (``wall_time`` is added by whoever measured it)."""
+
+_UNITS = {'rho_min': 'm', 'tau_min': 's', 'max_abs_u_ca': 'rad/s', 'engaged_time': 's',
+          'max_tracking_error': 'm', 'sim_duration': 's', 'wall_time': 's'}
+
+
+def summarize(params: AvoidanceParams, *, t: ArrayLike, rho: ArrayLike, rho_dot: ArrayLike,
+              u_ca: ArrayLike, engaged: ArrayLike, saturated: ArrayLike,
+              tracking_error: ArrayLike, dt: float) -> dict[str, Any]:
+    """Metrics of one run from its per-step ground truth and controller outputs.
+
+    Args:
+        params: Supplies r and tau_safe of the anti-target set.
+        t: Step times [s].
+        rho: True range per step [m].
+        rho_dot: True range rate per step [m/s].
+        u_ca: Applied avoidance turn rate per step [rad/s].
+        engaged: Avoidance engaged per step.
+        saturated: Turn rate saturated per step.
+        tracking_error: Distance robot to virtual target per step [m].
+        dt: Step [s].
+
+    Returns:
+        rho_min [m]; tau_min [s] (smallest time-to-collision while approaching, inf if never);
+        entered_anti_target (rho <= r or loom <= -1/tau_safe at some step); collided
+        (rho <= r); max_abs_u_ca [rad/s]; engaged_time [s]; engagements (count);
+        saturated_fraction (of engaged steps); max_tracking_error [m]; sim_duration [s].
+    """
+    rho = np.asarray(rho, dtype=float)
+    rho_dot = np.asarray(rho_dot, dtype=float)
+    engaged = np.asarray(engaged, dtype=bool)
+    saturated = np.asarray(saturated, dtype=bool)
+    approaching = rho_dot < 0.0
+    with np.errstate(divide='ignore', invalid='ignore'):
+        ttc = np.where(approaching, rho / -rho_dot, np.inf)
+        loom = np.where(rho > 0.0, np.minimum(rho_dot / rho, 0.0), -np.inf)
+    collided = bool(np.any(rho <= params.r))
+    entered = collided or bool(np.any(loom <= -1.0 / params.tau_safe))
+    starts = int(np.count_nonzero(engaged[1:] & ~engaged[:-1]) + (1 if engaged[:1].any() else 0))
+    n_engaged = int(np.count_nonzero(engaged))
+    t = np.asarray(t, dtype=float)
+    return {
+        'rho_min': float(np.min(rho)) if rho.size else math.inf,
+        'tau_min': float(np.min(ttc)) if ttc.size else math.inf,
+        'entered_anti_target': entered,
+        'collided': collided,
+        'max_abs_u_ca': float(np.max(np.abs(u_ca))) if np.size(u_ca) else 0.0,
+        'engaged_time': n_engaged * dt,
+        'engagements': starts,
+        'saturated_fraction': (float(np.count_nonzero(saturated & engaged)) / n_engaged
+                               if n_engaged else 0.0),
+        'max_tracking_error': float(np.max(tracking_error)) if np.size(tracking_error) else 0.0,
+        'sim_duration': float(t[-1] - t[0] + dt) if t.size else 0.0,
+    }
+
+
+def json_safe(summary: Mapping[str, Any]) -> dict[str, Any]:
+    """Copy with non-finite floats replaced by None (JSON has no inf)."""
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+            for k, v in summary.items()}
+
+
+def format_summary(summary: Mapping[str, Any], title: str = '') -> str:
+    """A short human-readable table of a summary."""
+    lines = [title] if title else []
+    width = max(len(k) for k in summary)
+    for key, value in summary.items():
+        unit = _UNITS.get(key, '')
+        if isinstance(value, bool) or value is None:
+            text = str(value).lower() if value is not None else 'n/a'
+        elif isinstance(value, float):
+            text = 'inf' if math.isinf(value) else f'{value:.4g}'
+        else:
+            text = str(value)
+        lines.append(f'  {key:<{width}}  {text} {unit}'.rstrip())
+    return '\n'.join(lines)

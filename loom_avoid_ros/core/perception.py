@@ -1,0 +1,211 @@
+"""Measurement model of a monocular camera: what the avoidance law is allowed to see.
+
+:class:`PerceptionModel` turns true robot/obstacle states into (LOS angle, LOS rate, loom)
+measurements with optional Gaussian noise, a transport delay, random dropouts, a detection range
+and a field of view. It is used by the perception-emulator node and by the simulators, so all
+three see the same camera. It works on arrays (one element per encounter) as well as scalars.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .angles import wrap_angle
+from .errors import ParameterError
+from .geometry import los_geometry
+
+__all__ = ['PerceptionConfig', 'Reason', 'Measurement', 'PerceptionModel', 'VelocityEstimator']
+
+
+class Reason(enum.IntEnum):
+    """Why a frame did (not) yield a measurement."""
+
+    DETECTED = 0
+    INVALID_INPUT = 1   # non-finite values, or robot and obstacle at the same point
+    OUT_OF_RANGE = 2
+    OUT_OF_FOV = 3
+    DROPOUT = 4
+
+
+@dataclass(frozen=True)
+class PerceptionConfig:
+    """Camera realism; the default is a perfect, instantaneous, all-seeing sensor.
+
+    Attributes:
+        los_noise_std: Std of Gaussian noise on the LOS angle [rad].
+        los_rate_noise_std: Std of Gaussian noise on the LOS rate [rad/s].
+        loom_noise_std: Std of Gaussian noise on the expansion rate rho_dot/rho [1/s],
+            added before the min(., 0) of eq. ``loom`` (a camera measures expansion, which is
+            noisy around zero, and reports no loom for a receding object).
+        delay: Transport delay [s]: a measurement is released this long after its stamp.
+        dropout: Probability that a frame yields nothing.
+        max_range: Detection range [m]; farther obstacles are not seen.
+        fov: Full horizontal field of view [rad], centred on the robot's heading plus
+            ``camera_yaw``; 2 pi sees all around.
+        camera_yaw: Camera mounting yaw relative to the robot's heading [rad].
+    """
+
+    los_noise_std: float = 0.0
+    los_rate_noise_std: float = 0.0
+    loom_noise_std: float = 0.0
+    delay: float = 0.0
+    dropout: float = 0.0
+    max_range: float = math.inf
+    fov: float = 2.0 * math.pi
+    camera_yaw: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ('los_noise_std', 'los_rate_noise_std', 'loom_noise_std', 'delay'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ParameterError(name, f'must be finite and >= 0, got {value!r}')
+        if not (0.0 <= self.dropout < 1.0):
+            raise ParameterError('dropout', f'must be a probability in [0, 1), '
+                                            f'got {self.dropout!r}')
+        if not (self.max_range > 0.0):
+            raise ParameterError('max_range', f'must be > 0 (inf allowed), got {self.max_range!r}')
+        if not (0.0 < self.fov <= 2.0 * math.pi):
+            raise ParameterError('fov', f'must be in (0, 2 pi] rad, got {self.fov!r}')
+        if not math.isfinite(self.camera_yaw):
+            raise ParameterError('camera_yaw', 'must be finite')
+
+    @property
+    def is_ideal(self) -> bool:
+        """No noise, delay, dropout, range or FOV limit."""
+        return self == PerceptionConfig()
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """A frame's measurement (floats, or arrays with a validity mask for batches).
+
+    Attributes:
+        stamp: Time of the poses it came from [s].
+        los: LOS angle lambda [rad], world frame.
+        los_rate: LOS rate [rad/s].
+        loom: Loom [1/s].
+        reason: :class:`Reason` per element; only DETECTED elements are measurements.
+    """
+
+    stamp: float
+    los: np.ndarray
+    los_rate: np.ndarray
+    loom: np.ndarray
+    reason: np.ndarray
+
+    @property
+    def valid(self) -> np.ndarray:
+        """Mask of elements that are measurements."""
+        return self.reason == int(Reason.DETECTED)
+
+
+class PerceptionModel:
+    """Stateful camera model: random streams and the delay line.
+
+    Args:
+        config: Camera realism.
+        seed: Seed of the noise and dropout streams (independent streams, so enabling
+            dropouts does not change the noise sequence).
+        shape: Shape of one frame (``()`` for one robot, ``(n,)`` for a batch).
+    """
+
+    def __init__(self, config: PerceptionConfig, seed: int | None = 0,
+                 shape: tuple[int, ...] = ()) -> None:
+        self.config = config
+        self.shape = shape
+        noise_seq, drop_seq = np.random.SeedSequence(seed).spawn(2)
+        self._noise = np.random.default_rng(noise_seq)
+        self._drop = np.random.default_rng(drop_seq)
+        self._queue: deque[Measurement] = deque()
+
+    def observe(self, t: float, robot_xy: ArrayLike, robot_vxy: ArrayLike, robot_yaw: ArrayLike,
+                obstacle_xy: ArrayLike, obstacle_vxy: ArrayLike) -> list[Measurement]:
+        """Process the frame at time ``t`` [s]; return the measurements released now, oldest first.
+
+        With no delay the list holds this frame only. Elements that are not DETECTED carry nan.
+        """
+        cfg = self.config
+        geo = los_geometry(robot_xy, robot_vxy, obstacle_xy, obstacle_vxy)
+        rho, los, los_rate, rho_dot = (np.asarray(v, dtype=float) for v in
+                                       (geo.rho, geo.los, geo.los_rate, geo.rho_dot))
+        yaw = np.asarray(robot_yaw, dtype=float)
+        reason = np.full(np.broadcast(rho, yaw).shape, int(Reason.DETECTED), dtype=np.int8)
+        finite = np.isfinite(rho) & np.isfinite(los_rate) & np.isfinite(rho_dot) & np.isfinite(
+            yaw) & (rho > 0.0)
+        # Draws happen every frame, whatever the outcome, so the streams stay aligned between
+        # runs that see the obstacle differently.
+        noise = self._noise.standard_normal((3,) + self.shape)
+        drop = self._drop.random(self.shape)
+        with np.errstate(invalid='ignore'):
+            bearing = np.abs(np.asarray(wrap_angle(los - yaw - cfg.camera_yaw)))
+            reason = np.where(drop < cfg.dropout, int(Reason.DROPOUT), reason)
+            reason = np.where(bearing > cfg.fov / 2.0, int(Reason.OUT_OF_FOV), reason)
+            reason = np.where(rho > cfg.max_range, int(Reason.OUT_OF_RANGE), reason)
+            reason = np.where(~finite, int(Reason.INVALID_INPUT), reason).astype(np.int8)
+            valid = reason == int(Reason.DETECTED)
+            m_los = np.asarray(wrap_angle(los + cfg.los_noise_std * noise[0]))
+            m_rate = los_rate + cfg.los_rate_noise_std * noise[1]
+            expansion = np.divide(rho_dot, rho, out=np.full_like(rho, np.nan), where=rho > 0)
+            m_loom = np.minimum(expansion + cfg.loom_noise_std * noise[2], 0.0)
+        frame = Measurement(
+            stamp=float(t), los=np.where(valid, m_los, np.nan),
+            los_rate=np.where(valid, m_rate, np.nan), loom=np.where(valid, m_loom, np.nan),
+            reason=reason)
+        self._queue.append(frame)
+        released = []
+        while self._queue and self._queue[0].stamp + cfg.delay <= t + 1e-9:
+            released.append(self._queue.popleft())
+        return released
+
+    @property
+    def pending(self) -> int:
+        """Frames waiting in the delay line."""
+        return len(self._queue)
+
+
+class VelocityEstimator:
+    """Velocity from successive positions: finite difference through a first-order low-pass.
+
+    v_hat <- v_hat + (1 - exp(-dt/tau)) (dp/dt - v_hat); the first difference initialises
+    v_hat. Poses whose stamp does not increase are rejected (returns None).
+
+    Args:
+        time_constant: Low-pass time constant tau [s]; 0 gives the raw finite difference.
+    """
+
+    def __init__(self, time_constant: float = 0.1) -> None:
+        if not (math.isfinite(time_constant) and time_constant >= 0.0):
+            raise ParameterError('time_constant', f'must be >= 0, got {time_constant!r}')
+        self.time_constant = time_constant
+        self._last: tuple[float, np.ndarray] | None = None
+        self._velocity: np.ndarray | None = None
+
+    def update(self, t: float, xy: ArrayLike) -> np.ndarray | None:
+        """Add a position [m] at time ``t`` [s]; the velocity [m/s] once two poses are known."""
+        p = np.asarray(xy, dtype=float)
+        if self._last is None:
+            self._last = (t, p)
+            return None
+        t0, p0 = self._last
+        dt = t - t0
+        if not dt > 0.0:
+            return None
+        raw = (p - p0) / dt
+        self._last = (t, p)
+        if self._velocity is None or self.time_constant == 0.0:
+            self._velocity = raw
+        else:
+            gain = 1.0 - math.exp(-dt / self.time_constant)
+            self._velocity = self._velocity + gain * (raw - self._velocity)
+        return self._velocity
+
+    def reset(self) -> None:
+        """Forget the history (e.g. after the tracker jumped)."""
+        self._last = None
+        self._velocity = None
