@@ -45,6 +45,30 @@ def _run_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+# demo ---------------------------------------------------------------------------------------
+
+def _configure_demo(p: argparse.ArgumentParser) -> None:
+    p.add_argument('--scenario', default='paper_scenario_1',
+                   help='scenario YAML file, or the name of a shipped scenario '
+                        '(default: %(default)s)')
+    p.add_argument('--out', type=Path, default=Path('demo_out'),
+                   help='output folder: summary.json, bag, logs (default: %(default)s)')
+    p.add_argument('--no-record', action='store_true', help='do not record a bag')
+
+
+def _run_demo(args: argparse.Namespace) -> int:
+    from .core.metrics import format_summary
+    from .demo import run_loop
+
+    summary = run_loop(args.scenario, args.out, record=not args.no_record)
+    shown = {k: v for k, v in summary.items() if k not in ('exit_status', 'scenario')}
+    print(format_summary(shown, f'{summary["scenario"]}: ROS 2 loop over DDS '
+                                f'(sim, perception_emulator, avoidance)'))
+    print(f'wrote {args.out / "summary.json"}'
+          + ('' if args.no_record else f' and the bag {args.out / "bag"}'))
+    return 0 if not summary.get('missed_deadlines') else 3
+
+
 # check-params -------------------------------------------------------------------------------
 
 def _configure_check(p: argparse.ArgumentParser) -> None:
@@ -81,6 +105,8 @@ Run = Callable[[argparse.Namespace], int]
 # name -> (help, configure the sub-parser, run); run functions import lazily so that
 # `--help` and the pure-core commands never load rclpy.
 _COMMANDS: dict[str, tuple[str, Configure, Run]] = {
+    'demo': ('run a scenario with the three ROS 2 nodes in lockstep over DDS, record it',
+             _configure_demo, _run_demo),
     'simulate': ('run a scenario in closed loop with the pure-numpy core (no ROS)',
                  _configure_simulate, _run_simulate),
     'check-params': ("check the theorem's sufficient conditions for a parameter file",

@@ -26,6 +26,8 @@ def wrap_angle(angle: ArrayLike) -> np.ndarray | float:
     a = np.asarray(angle, dtype=float)
     # (-pi, pi]: map via [-pi, pi) on the negated angle, so +pi stays +pi and -pi becomes +pi.
     wrapped = -(np.mod(-a + math.pi, _TWO_PI) - math.pi)
+    # Angles already in range are returned unchanged (the shift above costs rounding bits).
+    wrapped = np.where((a > -math.pi) & (a <= math.pi), a, wrapped)
     return float(wrapped) if wrapped.ndim == 0 else wrapped
 
 

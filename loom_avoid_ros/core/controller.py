@@ -77,6 +77,8 @@ class ControllerConfig:
         engage_ttc: Hysteresis: engage when the time-to-collision drops to this [s].
         release_ttc: Hysteresis: release when it rises above this [s]; inf releases only once
             the obstacle stops approaching (l = 0).
+        release_hold: The release condition must hold this long before avoidance is released
+            [s], so the robot's own change of speed and heading at release cannot toggle it.
         side_rule: Side rule for alpha_0.
         side_fade: HOLD: width [rad] of the band below |psi - lambda| = pi over which alpha_0
             fades linearly to 0, so the robot holds "straight away" without chattering.
@@ -88,11 +90,12 @@ class ControllerConfig:
     """
 
     engagement: Engagement = Engagement.HYSTERESIS
-    engage_ttc: float = 3.0
-    release_ttc: float = 6.0
+    engage_ttc: float = 8.0
+    release_ttc: float = 16.0
+    release_hold: float = 1.0
     side_rule: SideRule = SideRule.HOLD
     side_fade: float = 0.3
-    speed_policy: SpeedPolicy = SpeedPolicy.TRACKING
+    speed_policy: SpeedPolicy = SpeedPolicy.MAX
     turn_rate_limit: float = 4.0
     perception_timeout: float = 0.3
     odometry_timeout: float = 0.3
@@ -111,6 +114,11 @@ class ControllerConfig:
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
                 raise ParameterError(name, f'must be a positive number, got {value!r}')
             object.__setattr__(self, name, float(value))
+        hold = self.release_hold
+        if isinstance(hold, bool) or not isinstance(hold, (int, float)) or not (
+                0.0 <= hold < math.inf):
+            raise ParameterError('release_hold', f'must be finite and >= 0 s, got {hold!r}')
+        object.__setattr__(self, 'release_hold', float(hold))
         fade = self.side_fade
         if isinstance(fade, bool) or not isinstance(fade, (int, float)) or not (
                 0.0 <= fade <= math.pi / 2):
@@ -132,6 +140,7 @@ class ControllerState:
     Attributes:
         engaged: Avoidance engaged.
         side: Held alpha_0 (+1 or -1); meaningful while engaged.
+        release_since: Since when the release condition has held [s] (inf: it does not).
         has_measurement: A measurement has been received at least once.
         stamp: Time of the latest measurement [s].
         loom: Latest loom [1/s].
@@ -141,6 +150,7 @@ class ControllerState:
 
     engaged: np.ndarray
     side: np.ndarray
+    release_since: np.ndarray
     has_measurement: np.ndarray
     stamp: np.ndarray
     loom: np.ndarray
@@ -152,6 +162,7 @@ def initial_state(shape: tuple[int, ...] = ()) -> ControllerState:
     """Controller memory before any measurement: not engaged, nothing seen."""
     return ControllerState(
         engaged=np.zeros(shape, dtype=bool), side=np.ones(shape),
+        release_since=np.full(shape, np.inf),
         has_measurement=np.zeros(shape, dtype=bool), stamp=np.full(shape, -np.inf),
         loom=np.zeros(shape), los=np.zeros(shape), los_rate=np.zeros(shape))
 
@@ -220,18 +231,26 @@ class ControlOutput:
     mode: np.ndarray
 
 
-def _engagement(config: ControllerConfig, params: AvoidanceParams, engaged: np.ndarray,
-                loom: np.ndarray) -> np.ndarray:
+def _engagement(config: ControllerConfig, params: AvoidanceParams, state: ControllerState,
+                loom: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(engaged, release_since) decided from the loom, before freshness and enable."""
     rule = config.engagement
     if rule is Engagement.ALWAYS:
-        return np.ones_like(engaged)
+        return np.ones_like(state.engaged), state.release_since
     if rule is Engagement.APPROACHING:
-        return loom < 0.0
-    if rule is Engagement.CONFLICT:
-        return loom <= -params.beta / params.gamma
-    on = loom <= -1.0 / config.engage_ttc
-    off = loom > -1.0 / config.release_ttc
-    return np.where(engaged, ~off, on)
+        on = loom < 0.0
+        off = ~on
+    elif rule is Engagement.CONFLICT:
+        on = loom <= -params.beta / params.gamma
+        off = ~on
+    else:
+        on = loom <= -1.0 / config.engage_ttc
+        off = loom > -1.0 / config.release_ttc
+    # Release is debounced: the release condition must hold for release_hold seconds.
+    since = np.where(state.engaged & off, np.minimum(state.release_since, t), np.inf)
+    release = off & (t - since >= config.release_hold)
+    engaged = np.where(state.engaged, ~release, on)
+    return engaged, np.where(engaged, since, np.inf)
 
 
 def controller_step(config: ControllerConfig, params: AvoidanceParams, state: ControllerState,
@@ -262,8 +281,10 @@ def controller_step(config: ControllerConfig, params: AvoidanceParams, state: Co
 
     # Engagement is decided on measurements only; without fresh perception it is kept, so the
     # stale-perception stop below can act while engaged.
-    decided = _engagement(config, params, state.engaged, loom)
+    decided, since = _engagement(config, params, state, loom, t)
     engaged = np.where(fresh, decided, state.engaged) & has & enabled
+    release_since = np.where(fresh & engaged, since, np.where(engaged, state.release_since,
+                                                              np.inf))
     starting = engaged & ~state.engaged
     if config.side_rule is SideRule.HOLD:
         # The side is kept through psi = lambda (|rel| small), where the raw sign chatters;
@@ -311,7 +332,8 @@ def controller_step(config: ControllerConfig, params: AvoidanceParams, state: Co
     omega = np.where(stop, 0.0, omega)
     u_ca = np.where(np.isfinite(u_ca), u_ca, 0.0)
 
-    new_state = ControllerState(engaged=engaged, side=side, has_measurement=has, stamp=stamp,
+    new_state = ControllerState(engaged=engaged, side=side, release_since=release_since,
+                                has_measurement=has, stamp=stamp,
                                 loom=loom, los=los, los_rate=los_rate)
     shape = np.broadcast(v, omega).shape
     output = ControlOutput(

@@ -123,12 +123,14 @@ class PerceptionModel:
         self._noise = np.random.default_rng(noise_seq)
         self._drop = np.random.default_rng(drop_seq)
         self._queue: deque[Measurement] = deque()
+        self.last_reason: np.ndarray = np.full(shape, int(Reason.INVALID_INPUT), dtype=np.int8)
 
     def observe(self, t: float, robot_xy: ArrayLike, robot_vxy: ArrayLike, robot_yaw: ArrayLike,
                 obstacle_xy: ArrayLike, obstacle_vxy: ArrayLike) -> list[Measurement]:
         """Process the frame at time ``t`` [s]; return the measurements released now, oldest first.
 
         With no delay the list holds this frame only. Elements that are not DETECTED carry nan.
+        :attr:`last_reason` holds this frame's outcome, released or not.
         """
         cfg = self.config
         geo = los_geometry(robot_xy, robot_vxy, obstacle_xy, obstacle_vxy)
@@ -158,6 +160,7 @@ class PerceptionModel:
             los_rate=np.where(valid, m_rate, np.nan), loom=np.where(valid, m_loom, np.nan),
             reason=reason)
         self._queue.append(frame)
+        self.last_reason = reason
         released = []
         while self._queue and self._queue[0].stamp + cfg.delay <= t + 1e-9:
             released.append(self._queue.popleft())

@@ -137,7 +137,7 @@ class Scenario:
     params: AvoidanceParams
     controller: ControllerConfig
     tracking: TrackingGains
-    source: str = '<mapping>'
+    source: str = dataclasses.field(default='<mapping>', compare=False)
     raw: Mapping[str, Any] = dataclasses.field(default_factory=dict, repr=False, compare=False)
 
     @property

@@ -45,21 +45,25 @@ class OdometryDifferentiator:
 
     def __init__(self) -> None:
         self._last: tuple[float, float] | None = None
+        self.accel = 0.0
 
     def update(self, t: float, speed: float) -> float:
-        """Acceleration [m/s^2] at ``t`` [s]; 0 for the first sample or a non-increasing stamp."""
-        accel = 0.0
-        if self._last is not None and t > self._last[0]:
-            accel = (speed - self._last[1]) / (t - self._last[0])
-        self._last = (t, speed)
-        return accel
+        """Acceleration [m/s^2] at ``t`` [s]: 0 for the first sample; unchanged for a stamp that
+        does not increase (a repeated odometry message)."""
+        if self._last is None:
+            self._last = (t, speed)
+        elif t > self._last[0]:
+            self.accel = (speed - self._last[1]) / (t - self._last[0])
+            self._last = (t, speed)
+        return self.accel
 
 
 class ControlLoop:
     """What the avoidance node does each control period, without ROS.
 
-    Holds the controller memory, the previous speed command and the odometry differentiator;
-    the node and the simulators call :meth:`step` with the same inputs.
+    Holds the controller memory and the previous speed command; the node and the simulators
+    call :meth:`step` with the same inputs (the caller differentiates odometry speeds with an
+    :class:`OdometryDifferentiator` as odometry arrives).
     """
 
     def __init__(self, scenario_or_parts: Scenario | None = None, *, params: Any = None,
@@ -78,11 +82,10 @@ class ControlLoop:
         self.dt = float(dt)
         self.state: ControllerState = initial_state()
         self.v_prev = float(v_prev)
-        self.accel = OdometryDifferentiator()
 
     def step(self, t: float, *, measurement: tuple[float, float, float, float] | None,
-             x: float, y: float, heading: float, speed: float, odometry_stamp: float,
-             target: np.ndarray | None = None, estop: bool = False,
+             x: float, y: float, heading: float, speed: float, accel: float,
+             odometry_stamp: float, target: np.ndarray | None = None, estop: bool = False,
              enabled: bool = True) -> dict[str, float]:
         """One control period at time ``t`` [s].
 
@@ -93,6 +96,7 @@ class ControlLoop:
             y: Robot y [m].
             heading: Robot heading [rad].
             speed: Robot speed [m/s].
+            accel: Robot acceleration [m/s^2] (from successive odometry speeds).
             odometry_stamp: Stamp of that odometry [s].
             target: Virtual target [m]; default: the trajectory at ``t``.
             estop: Emergency stop asserted.
@@ -101,7 +105,6 @@ class ControlLoop:
         Returns:
             v, omega, u_ca, u_tr, v_tr, engaged, saturated, mode (floats/ints).
         """
-        accel = self.accel.update(odometry_stamp, speed)
         if target is None:
             target = self.trajectory.position(t)
         u_tr, v_tr = tracking_command(self.tracking, self.params, x=x, y=y, heading=heading,
@@ -116,7 +119,7 @@ class ControlLoop:
         self.v_prev = float(out.v)
         return {'v': float(out.v), 'omega': float(out.omega), 'u_ca': float(out.u_ca),
                 'u_tr': float(out.u_tr), 'v_tr': float(v_tr), 'engaged': bool(out.engaged),
-                'saturated': bool(out.saturated), 'mode': int(out.mode), 'accel': accel}
+                'saturated': bool(out.saturated), 'mode': int(out.mode)}
 
 
 def simulate(scenario: Scenario, *, avoidance: bool = True,
@@ -134,6 +137,7 @@ def simulate(scenario: Scenario, *, avoidance: bool = True,
     dt, n = scenario.dt, scenario.steps
     camera = PerceptionModel(scenario.perception, seed=scenario.seed)
     loop = ControlLoop(scenario, controller=controller, v_prev=float(scenario.robot_start.v))
+    odometry = OdometryDifferentiator()
     robot: UnicycleState = scenario.robot_start
     obstacle: ObstacleState = scenario.obstacle_start
     names = ('t', 'robot_x', 'robot_y', 'robot_yaw', 'robot_v', 'robot_w', 'obstacle_x',
@@ -152,9 +156,10 @@ def simulate(scenario: Scenario, *, avoidance: bool = True,
             if bool(m.valid):
                 measurement = (m.stamp, float(m.loom), float(m.los), float(m.los_rate))
         target = scenario.trajectory.position(t)
+        accel = odometry.update(t, float(robot.v))
         cmd = loop.step(t, measurement=measurement, x=float(robot.x), y=float(robot.y),
-                        heading=float(robot.yaw), speed=float(robot.v), odometry_stamp=t,
-                        target=target, enabled=avoidance)
+                        heading=float(robot.yaw), speed=float(robot.v), accel=accel,
+                        odometry_stamp=t, target=target, enabled=avoidance)
         truth = los_geometry(robot_xy, robot_vxy, obstacle_xy, obstacle.velocity_xy())
         row = (t, robot.x, robot.y, robot.yaw, robot.v, robot.w, obstacle.x, obstacle.y,
                obstacle.heading, obstacle.speed, truth.rho, truth.rho_dot, target[0], target[1],

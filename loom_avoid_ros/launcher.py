@@ -1,0 +1,191 @@
+"""Start the nodes of the simulated loop as separate processes, as a launch file would.
+
+No ``launch`` package exists on these machines, so this module does the little a launch file
+would: write one params file per run, start every node with the venv's own interpreter (the ROS
+wheels need it), stream their logs to files, and stop every process it started -- on success,
+on failure, on Ctrl-C and on SIGTERM -- so no process outlives the run. Children also get
+SIGTERM if this process dies (PR_SET_PDEATHSIG).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .core.errors import LoomAvoidError
+from .core.scenario import Scenario
+from .core.tracking import PolynomialTrajectory, WaypointTrajectory
+
+__all__ = ['node_parameters', 'write_params_file', 'NodeProcess', 'ProcessGroup']
+
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent() -> None:  # runs in the child between fork and exec
+    try:
+        ctypes.CDLL('libc.so.6', use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    except OSError:
+        pass
+
+
+def _trajectory_parameters(scenario: Scenario) -> dict[str, Any]:
+    traj = scenario.trajectory
+    if isinstance(traj, PolynomialTrajectory):
+        return {'type': 'polynomial', 'cx': [float(c) for c in traj.cx],
+                'cy': [float(c) for c in traj.cy], 't_end': float(traj.t_end)}
+    if isinstance(traj, WaypointTrajectory):
+        return {'type': 'waypoints', 'points': [float(c) for p in traj.points for c in p],
+                'speed': float(traj.speed), 'start_time': float(traj.start_time)}
+    raise LoomAvoidError(f'{scenario.source}: trajectory type {type(traj).__name__} cannot be '
+                         'given to the avoidance node as parameters')
+
+
+def node_parameters(scenario: Scenario, scenario_file: str | Path, *,
+                    expected_subscribers: int = 1, summary_path: str = '',
+                    trace_path: str = '') -> dict[str, dict[str, Any]]:
+    """ROS parameters of sim, perception_emulator and avoidance for a lockstep run."""
+    cam = scenario.perception
+    law = {**scenario.params.as_dict()}
+    ctl = scenario.controller
+    controller = {
+        'engagement': ctl.engagement.value, 'engage_ttc': ctl.engage_ttc,
+        'release_ttc': ctl.release_ttc, 'release_hold': ctl.release_hold,
+        'side_rule': ctl.side_rule.value, 'side_fade': ctl.side_fade,
+        'speed_policy': ctl.speed_policy.value, 'turn_rate_limit': ctl.turn_rate_limit,
+        'perception_timeout': ctl.perception_timeout, 'odometry_timeout': ctl.odometry_timeout,
+    }
+    return {
+        'sim': {'scenario': str(scenario_file), 'expected_subscribers': expected_subscribers,
+                'summary_path': summary_path, 'trace_path': trace_path},
+        'perception_emulator': {
+            'use_sim_time': True, 'lockstep': True, 'pairing': 'exact',
+            'tracker_qos': 'reliable', 'seed': scenario.seed,
+            'los_noise_std': cam.los_noise_std, 'los_rate_noise_std': cam.los_rate_noise_std,
+            'loom_noise_std': cam.loom_noise_std, 'delay': cam.delay, 'dropout': cam.dropout,
+            'max_range': 0.0 if math.isinf(cam.max_range) else cam.max_range,
+            'fov': cam.fov, 'camera_yaw': cam.camera_yaw},
+        'avoidance': {
+            'use_sim_time': True, 'lockstep': True, 'control_rate': scenario.control_rate,
+            'allow_unproven_gains': bool(scenario.params.violations()),
+            **law, **controller, 'k_heading': scenario.tracking.k_heading,
+            'k_speed': scenario.tracking.k_speed,
+            'trajectory': _trajectory_parameters(scenario)},
+    }
+
+
+def write_params_file(path: Path, parameters: Mapping[str, Mapping[str, Any]]) -> Path:
+    """Write a ROS params file with one ``ros__parameters`` section per node."""
+    def clean(value: Any) -> Any:
+        if isinstance(value, Mapping):
+            return {k: clean(v) for k, v in value.items()}
+        if isinstance(value, float) and math.isinf(value):
+            return value  # yaml writes .inf, which rcl reads as a double
+        return value
+
+    data = {node: {'ros__parameters': clean(dict(p))} for node, p in parameters.items()}
+    path.write_text(yaml.safe_dump(data, sort_keys=False), encoding='utf-8')
+    return path
+
+
+class NodeProcess:
+    """One node started with ``python -m loom_avoid_ros.nodes.<module>``."""
+
+    def __init__(self, module: str, args: Sequence[str], log_path: Path,
+                 env: Mapping[str, str] | None = None) -> None:
+        self.module = module
+        self.log_path = log_path
+        self._log = open(log_path, 'wb')  # noqa: SIM115 - closed in stop()
+        command = [sys.executable, '-m', f'loom_avoid_ros.nodes.{module}', *args]
+        self.process = subprocess.Popen(
+            command, stdout=self._log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+            env=dict(env) if env is not None else None, start_new_session=True,
+            preexec_fn=_die_with_parent)
+
+    @property
+    def returncode(self) -> int | None:
+        """Exit status, None while running."""
+        return self.process.poll()
+
+    def stop(self, grace: float = 5.0) -> int:
+        """SIGINT, then SIGKILL after ``grace`` seconds; returns the exit status."""
+        if self.process.poll() is None:
+            try:
+                os.killpg(self.process.pid, signal.SIGINT)
+            except ProcessLookupError:
+                pass
+            try:
+                self.process.wait(grace)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.process.pid, signal.SIGKILL)
+                self.process.wait()
+        self._log.close()
+        return self.process.returncode
+
+    def log_tail(self, lines: int = 15) -> str:
+        """The last lines of the node's log."""
+        try:
+            text = self.log_path.read_text(errors='replace')
+        except OSError:
+            return ''
+        return '\n'.join(text.splitlines()[-lines:])
+
+
+class ProcessGroup:
+    """Processes that are stopped together; a context manager, also on SIGTERM."""
+
+    def __init__(self) -> None:
+        self.nodes: dict[str, NodeProcess] = {}
+        self._previous_handler: Any = None
+
+    def start(self, name: str, module: str, args: Sequence[str], log_path: Path,
+              env: Mapping[str, str] | None = None) -> NodeProcess:
+        """Start a node process under ``name``."""
+        node = NodeProcess(module, args, log_path, env)
+        self.nodes[name] = node
+        return node
+
+    def wait(self, name: str, timeout: float) -> int:
+        """Wait for one process to exit; fail early if another one dies first.
+
+        Raises:
+            LoomAvoidError: ``timeout`` passed, or another process exited with an error.
+        """
+        deadline = time.monotonic() + timeout
+        target = self.nodes[name]
+        while time.monotonic() < deadline:
+            code = target.returncode
+            if code is not None:
+                return code
+            for other, node in self.nodes.items():
+                code = node.returncode
+                if other != name and code is not None:
+                    raise LoomAvoidError(f'{other} exited early with status {code}:\n'
+                                         f'{node.log_tail()}')
+            time.sleep(0.02)
+        raise LoomAvoidError(f'{name} did not finish within {timeout:g} s:\n'
+                             f'{target.log_tail()}')
+
+    def stop_all(self) -> dict[str, int]:
+        """Stop every process (SIGINT, then SIGKILL); returns their exit statuses."""
+        return {name: node.stop() for name, node in self.nodes.items()}
+
+    def __enter__(self) -> ProcessGroup:
+        def terminate(signum: int, frame: Any) -> None:
+            raise KeyboardInterrupt
+
+        self._previous_handler = signal.signal(signal.SIGTERM, terminate)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop_all()
+        signal.signal(signal.SIGTERM, self._previous_handler)

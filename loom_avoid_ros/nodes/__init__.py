@@ -1,0 +1,3 @@
+"""Thin rclpy adapters, one module per executable; all mathematics lives in ``core``."""
+
+__all__: list[str] = []

@@ -1,0 +1,430 @@
+"""avoidance: u = u_tr + u_ca from LOS angle, LOS rate and loom -- never the obstacle's range.
+
+Subscriptions:
+    perception (geometry_msgs/Vector3Stamped): x = LOS angle [rad], y = LOS rate [rad/s],
+        z = loom [1/s]; header.frame_id must be the odometry's frame (world-frame LOS angle) or
+        its child frame (body-frame bearing).
+    odom (nav_msgs/Odometry): the robot's own heading, speed (twist.linear.x) and position;
+        the acceleration comes from successive speeds. On a Jackal remap to
+        platform/odom/filtered.
+    estop (std_msgs/Bool): true forces zero velocity.
+    mission/path (nav_msgs/Path): the mission when ``trajectory.type`` is ``path``.
+    perception/frame (sensor_msgs/TimeReference): only with ``lockstep`` (simulation).
+
+Publications:
+    cmd_vel (geometry_msgs/TwistStamped, or Twist with ``cmd_vel_type: twist``):
+        linear.x = V_r [m/s], angular.z = u [rad/s], every control period, stamped with the
+        node clock (the Jazzy diff_drive_controller drops commands older than 0.5 s).
+    avoidance/u_ca, avoidance/u_tr (std_msgs/Float64) [rad/s]; avoidance/engaged
+        (std_msgs/Bool); avoidance/target (geometry_msgs/PointStamped): the virtual target
+        of the mission; avoidance/state (std_msgs/String, latched): mode and why.
+
+Service:
+    avoidance/enable (std_srvs/SetBool): false -> tracking only.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from geometry_msgs.msg import PointStamped, Twist, TwistStamped, Vector3Stamped
+from nav_msgs.msg import Odometry, Path
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import TimeReference
+from std_msgs.msg import Bool, Float64, String
+from std_srvs.srv import SetBool
+
+from ..core.angles import wrap_angle
+from ..core.config import split_parameters
+from ..core.controller import ControllerConfig, Mode
+from ..core.errors import LoomAvoidError, ParameterError
+from ..core.params import AvoidanceParams
+from ..core.simulate import ControlLoop, OdometryDifferentiator
+from ..core.tracking import PolynomialTrajectory, TrackingGains, Trajectory, WaypointTrajectory
+from .common import (ThrottledCounter, TrackerSample, describe, latched_qos, reliable_qos,
+                     run_node, sensor_qos, to_seconds, to_stamp, tracker_from_msg)
+
+__all__ = ['AvoidanceNode', 'main', 'LAW_PARAMETERS']
+
+_CONTROLLER_TEXT = {
+    'engagement': ('when u_ca is applied: always | approaching | conflict | hysteresis',
+                   None, None),
+    'engage_ttc': ('hysteresis: engage at time-to-collision <= this [s]', 0.01, 1e6),
+    'release_ttc': ('hysteresis: release at time-to-collision > this [s] (inf: once receding)',
+                    0.01, math.inf),
+    'release_hold': ('release only after the release condition held this long [s]', 0.0, 60.0),
+    'side_rule': ('alpha_0 side: raw (as printed) | hold (kept through psi = lambda)',
+                  None, None),
+    'side_fade': ('hold: band below |psi - lambda| = pi where alpha_0 fades to 0 [rad]', 0.0,
+                  math.pi / 2),
+    'speed_policy': ('speed while engaged: tracking (paper) | max (V_r,max)', None, None),
+    'turn_rate_limit': ('|u| saturation, the robot turn-rate limit [rad/s]', 1e-3, 100.0),
+    'perception_timeout': ('engaged and no perception this long -> stop [s]', 1e-3, 60.0),
+    'odometry_timeout': ('no odometry this long -> stop [s]', 1e-3, 60.0),
+}
+_TRACKING_TEXT = {
+    'k_heading': ('tracking gain: u_tr = -k_heading sin(psi_e) [rad/s]', 1e-3, 100.0),
+    'k_speed': ('tracking gain: V_r = k_speed D cos(psi_e) [1/s]', 1e-3, 100.0),
+}
+LAW_PARAMETERS = (tuple(AvoidanceParams.field_specs()) + tuple(_CONTROLLER_TEXT)
+                  + tuple(_TRACKING_TEXT))
+"""Names of the parameters that define the law, the controller layer and the tracker."""
+
+
+class AvoidanceNode(Node):
+    """The distance-free avoidance controller on top of a path follower."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('avoidance', **kwargs)
+        self._declare_law()
+        p = self.declare_parameter
+        self._allow_unproven = p('allow_unproven_gains', False, describe(
+            "run even if the gains violate the theorem's sufficient conditions (warns once)",
+            read_only=True)).value
+        rate = p('control_rate', 50.0, describe('command rate [Hz]', low=1.0, high=1000.0,
+                                                read_only=True)).value
+        self._cmd_type = p('cmd_vel_type', 'twist_stamped', describe(
+            'twist_stamped (Jazzy Jackal) or twist', read_only=True)).value
+        self._cmd_frame = p('cmd_frame_id', 'base_link', describe(
+            'header.frame_id of TwistStamped commands', read_only=True)).value
+        self._lockstep = p('lockstep', False, describe(
+            'simulation: compute one command per odometry + perception frame of equal stamp '
+            'instead of on a timer', read_only=True)).value
+        input_qos = p('input_qos', 'sensor_data', describe(
+            'perception and odometry subscription QoS: sensor_data or reliable',
+            read_only=True)).value
+        self._trajectory = self._declare_trajectory()
+        if self._cmd_type not in ('twist_stamped', 'twist'):
+            raise LoomAvoidError(f'parameter cmd_vel_type: {self._cmd_type!r} is not '
+                                 'twist_stamped or twist')
+        if input_qos not in ('sensor_data', 'reliable'):
+            raise LoomAvoidError(f'parameter input_qos: {input_qos!r} is not sensor_data or '
+                                 'reliable')
+
+        params, controller, tracking = self._law_from(self._current_law())
+        violations = params.violations()
+        if violations and not self._allow_unproven:
+            raise LoomAvoidError(
+                "refusing gains that violate the theorem's sufficient conditions "
+                '(set allow_unproven_gains to run anyway):\n  ' + '\n  '.join(violations))
+        if violations:
+            self.get_logger().warn('running with unproven gains (allow_unproven_gains):\n  '
+                                   + '\n  '.join(violations))
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._after_set_parameters)
+
+        self.dt = 1.0 / rate
+        self._loop = ControlLoop(params=params, controller=controller, tracking=tracking,
+                                 trajectory=self._trajectory, dt=self.dt)
+        self._odometry = OdometryDifferentiator()
+        self._rejects = ThrottledCounter(self)
+        self._odom: TrackerSample | None = None
+        self._odom_frames: tuple[str, str] = ('', '')
+        self._pending: tuple[float, float, float, float] | None = None
+        self._latest_measurement_ns = -1
+        self._frame_ns: tuple[int, int] | None = None
+        self._last_step_ns = -1
+        self._mission_origin: float | None = None
+        self._estop = False
+        self._enabled = True
+        self._state_text = ''
+        self._started = False
+        self.commands = 0
+        self.last_command: dict[str, Any] = {}
+
+        lock = self._lockstep
+        qos_in = reliable_qos(100) if input_qos == 'reliable' or lock else sensor_qos()
+        if lock:
+            qos_in = latched_qos(100)
+        self.create_subscription(Vector3Stamped, 'perception', self._on_perception, qos_in)
+        self.create_subscription(Odometry, 'odom', self._on_odom, qos_in)
+        self.create_subscription(Bool, 'estop', self._on_estop, reliable_qos(1))
+        if lock:
+            self.create_subscription(TimeReference, 'perception/frame', self._on_frame, qos_in)
+        if isinstance(self._trajectory, str):  # 'path': mission arrives on a topic
+            self.create_subscription(Path, 'mission/path', self._on_path, latched_qos(1))
+        out = latched_qos(100) if lock else reliable_qos(10)
+        cmd_type = TwistStamped if self._cmd_type == 'twist_stamped' else Twist
+        self._pub_cmd = self.create_publisher(cmd_type, 'cmd_vel', out)
+        self._pub_uca = self.create_publisher(Float64, 'avoidance/u_ca', out)
+        self._pub_utr = self.create_publisher(Float64, 'avoidance/u_tr', out)
+        self._pub_engaged = self.create_publisher(Bool, 'avoidance/engaged', out)
+        self._pub_target = self.create_publisher(PointStamped, 'avoidance/target', out)
+        self._pub_state = self.create_publisher(String, 'avoidance/state', latched_qos(1))
+        self.create_service(SetBool, 'avoidance/enable', self._on_enable)
+        if not lock:
+            self.create_timer(self.dt, self._on_timer)
+        self._publish_state('waiting for odometry')
+
+    # parameters --------------------------------------------------------------------------
+
+    def _declare_law(self) -> None:
+        for name, spec in AvoidanceParams.field_specs().items():
+            self.declare_parameter(name, spec['default'], describe(
+                f'{spec["description"]} [{spec["unit"]}] (paper: {spec["default"]:g})',
+                low=spec['low'], high=spec['high']))
+        defaults = ControllerConfig()
+        for name, (text, low, high) in _CONTROLLER_TEXT.items():
+            value = getattr(defaults, name)
+            value = value.value if hasattr(value, 'value') else value
+            self.declare_parameter(name, value, describe(text, low=low, high=high))
+        gains = TrackingGains()
+        for name, (text, low, high) in _TRACKING_TEXT.items():
+            self.declare_parameter(name, getattr(gains, name), describe(text, low=low,
+                                                                         high=high))
+
+    def _declare_trajectory(self) -> Trajectory | str | None:
+        p = self.declare_parameter
+        kind = p('trajectory.type', 'none', describe(
+            'mission: polynomial | line | waypoints | path (nav_msgs/Path on mission/path) | '
+            'none (hold position: zero command)', read_only=True)).value
+        cx = p('trajectory.cx', [0.0], describe('polynomial: x(t) coefficients, ascending',
+                                                read_only=True)).value
+        cy = p('trajectory.cy', [0.0], describe('polynomial: y(t) coefficients, ascending',
+                                                read_only=True)).value
+        t_end = p('trajectory.t_end', 1.0, describe('polynomial: end time [s]', low=1e-3,
+                                                    high=1e6, read_only=True)).value
+        points = p('trajectory.points', [0.0, 0.0, 1.0, 0.0], describe(
+            'line / waypoints: flat list x0, y0, x1, y1, ... [m]', read_only=True)).value
+        speed = p('trajectory.speed', 0.3, describe('line / waypoints / path: target speed '
+                                                    '[m/s]', low=1e-3, high=100.0,
+                                                    read_only=True)).value
+        self._mission_speed = speed
+        start = p('trajectory.start_time', 0.0, describe(
+            'mission time at which the target starts moving [s]; mission time 0 is the first '
+            'odometry message', low=0.0, high=1e6, read_only=True)).value
+        try:
+            if kind == 'polynomial':
+                return PolynomialTrajectory(tuple(cx), tuple(cy), t_end)
+            if kind in ('line', 'waypoints'):
+                if len(points) % 2 or len(points) < 4:
+                    raise ParameterError('trajectory.points',
+                                         'needs an even number of values, at least 4')
+                pts = tuple(zip(points[0::2], points[1::2]))
+                return WaypointTrajectory(pts, speed, start)
+        except ParameterError as exc:
+            raise LoomAvoidError(f'parameter trajectory: {exc}') from None
+        if kind == 'path':
+            return 'path'
+        if kind != 'none':
+            raise LoomAvoidError(f'parameter trajectory.type: {kind!r} is not polynomial, '
+                                 'line, waypoints, path or none')
+        return None
+
+    def _current_law(self) -> dict[str, Any]:
+        return {name: self.get_parameter(name).value for name in LAW_PARAMETERS}
+
+    @staticmethod
+    def _law_from(values: dict[str, Any]
+                  ) -> tuple[AvoidanceParams, ControllerConfig, TrackingGains]:
+        params, controller, tracking, _ = split_parameters(values, 'avoidance parameters')
+        return params, controller, tracking
+
+    def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
+        values = self._current_law()
+        for change in changes:
+            if change.name in values:
+                values[change.name] = change.value
+        try:
+            params, controller, tracking = self._law_from(values)
+        except (ParameterError, TypeError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        violations = params.violations()
+        if violations and not self._allow_unproven:
+            return SetParametersResult(successful=False, reason=(
+                "rejected: violates the theorem's sufficient conditions: "
+                + '; '.join(violations)))
+        return SetParametersResult(successful=True)
+
+    def _after_set_parameters(self, changes: list[Parameter]) -> None:
+        if any(change.name in LAW_PARAMETERS for change in changes):
+            self._loop.params, self._loop.controller, self._loop.tracking = self._law_from(
+                self._current_law())
+            self.get_logger().info('law parameters updated: '
+                                   + ', '.join(f'{c.name}={c.value}' for c in changes))
+
+    # inputs ------------------------------------------------------------------------------
+
+    def _on_odom(self, msg: Odometry) -> None:
+        try:
+            sample = tracker_from_msg(msg)
+        except LoomAvoidError as exc:
+            self._rejects.reject('odometry_invalid', str(exc))
+            return
+        if self._odom is not None and sample.stamp < self._odom.stamp:
+            self._rejects.reject('odometry_stamp_backwards',
+                                 f'{sample.stamp:.9f} after {self._odom.stamp:.9f}')
+            return
+        self._odometry.update(sample.stamp, sample.speed)
+        self._odom = sample
+        self._odom_frames = (msg.header.frame_id, msg.child_frame_id)
+        if self._mission_origin is None:
+            self._mission_origin = sample.stamp
+        if self._lockstep:
+            self._try_lockstep()
+
+    def _on_perception(self, msg: Vector3Stamped) -> None:
+        v = msg.vector
+        stamp = to_seconds(msg.header.stamp)
+        if not (math.isfinite(v.x) and math.isfinite(v.y) and math.isfinite(v.z)):
+            self._rejects.reject('perception_non_finite', f'({v.x}, {v.y}, {v.z})')
+            return
+        if v.z > 0.0:
+            self._rejects.reject('perception_positive_loom', f'loom {v.z} > 0 (loom <= 0 by '
+                                                            'definition)')
+            return
+        if self._pending is not None and stamp < self._pending[0]:
+            self._rejects.reject('perception_stamp_backwards', f'{stamp:.9f}')
+            return
+        los = v.x
+        world, body = self._odom_frames
+        frame = msg.header.frame_id
+        if frame == body and body:
+            if self._odom is None:
+                self._rejects.reject('perception_before_odometry', 'body-frame bearing needs '
+                                                                   'the heading')
+                return
+            los = float(wrap_angle(v.x + self._odom.yaw))
+        elif self._odom is not None and frame != world:
+            self._rejects.reject('perception_frame', f'frame {frame!r} is neither the '
+                                                     f'odometry frame {world!r} nor {body!r}')
+            return
+        self._pending = (stamp, v.z, los, v.y)
+        self._latest_measurement_ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        if self._lockstep:
+            self._try_lockstep()
+
+    def _on_frame(self, msg: TimeReference) -> None:
+        stamp_ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        ref_ns = msg.time_ref.sec * 10**9 + msg.time_ref.nanosec
+        self._frame_ns = (stamp_ns, ref_ns)
+        self._try_lockstep()
+
+    def _on_estop(self, msg: Bool) -> None:
+        if msg.data != self._estop:
+            self.get_logger().warn(f'e-stop {"asserted" if msg.data else "released"}')
+        self._estop = bool(msg.data)
+
+    def _on_path(self, msg: Path) -> None:
+        points = [(ps.pose.position.x, ps.pose.position.y) for ps in msg.poses]
+        if len(points) < 2 or not all(math.isfinite(c) for p in points for c in p):
+            self._rejects.reject('path_invalid', f'{len(points)} poses (need >= 2, finite)')
+            return
+        now = self._now()
+        origin = self._mission_origin if self._mission_origin is not None else now
+        self._loop.trajectory = WaypointTrajectory(tuple(points), self._mission_speed,
+                                                   max(now - origin, 0.0))
+        self.get_logger().info(f'mission path with {len(points)} poses received')
+
+    def _on_enable(self, request: SetBool.Request, response: SetBool.Response
+                   ) -> SetBool.Response:
+        self._enabled = bool(request.data)
+        response.success = True
+        response.message = f'avoidance {"enabled" if self._enabled else "disabled"}'
+        self.get_logger().info(response.message)
+        return response
+
+    # control -----------------------------------------------------------------------------
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_timer(self) -> None:
+        self._control(self._now())
+
+    def _try_lockstep(self) -> None:
+        if self._odom is None or self._frame_ns is None:
+            return
+        odom_ns = round(self._odom.stamp * 1e9)
+        frame_ns, ref_ns = self._frame_ns
+        if odom_ns != frame_ns or odom_ns <= self._last_step_ns:
+            return
+        if ref_ns and self._latest_measurement_ns < ref_ns:
+            return  # the measurement this frame released is still in flight
+        self._last_step_ns = odom_ns
+        self._control(self._odom.stamp)
+
+    def _control(self, now: float) -> None:
+        odom, trajectory = self._odom, self._loop.trajectory
+        if odom is None or trajectory is None or isinstance(trajectory, str):
+            why = 'waiting for odometry' if odom is None else 'no mission trajectory'
+            self._publish(now, {'v': 0.0, 'omega': 0.0, 'u_ca': 0.0, 'u_tr': 0.0,
+                                'engaged': False, 'mode': -1}, why)
+            return
+        if not self._started:
+            self._started = True
+            self._loop.v_prev = odom.speed  # slew the speed command from where the robot is
+        measurement, self._pending = self._pending, None
+        mission_time = now - (self._mission_origin or 0.0)
+        target = trajectory.position(mission_time)
+        cmd = self._loop.step(now, measurement=measurement, x=odom.x, y=odom.y,
+                              heading=odom.yaw, speed=odom.speed, accel=self._odometry.accel,
+                              odometry_stamp=odom.stamp, target=target, estop=self._estop,
+                              enabled=self._enabled)
+        point = PointStamped()
+        point.header.stamp = to_stamp(now)
+        point.header.frame_id = self._odom_frames[0]
+        point.point.x, point.point.y = float(target[0]), float(target[1])
+        self._pub_target.publish(point)
+        self._publish(now, cmd, _MODE_TEXT[Mode(cmd['mode'])])
+
+    def _publish(self, now: float, cmd: dict[str, Any], why: str) -> None:
+        v, omega = cmd['v'], cmd['omega']
+        if not (math.isfinite(v) and math.isfinite(omega)):  # belt and braces: never NaN out
+            v, omega, why = 0.0, 0.0, 'non-finite command suppressed'
+        if self._cmd_type == 'twist_stamped':
+            msg = TwistStamped()
+            msg.header.stamp = to_stamp(now)
+            msg.header.frame_id = self._cmd_frame
+            twist = msg.twist
+        else:
+            msg = twist = Twist()
+        twist.linear.x, twist.angular.z = float(v), float(omega)
+        self._pub_uca.publish(Float64(data=float(cmd['u_ca'])))
+        self._pub_utr.publish(Float64(data=float(cmd['u_tr'])))
+        self._pub_engaged.publish(Bool(data=bool(cmd['engaged'])))
+        self._pub_cmd.publish(msg)
+        self.commands += 1
+        self.last_command = dict(cmd, v=v, omega=omega, t=now)
+        self._publish_state(why)
+
+    def _publish_state(self, text: str) -> None:
+        if text != self._state_text:
+            self._state_text = text
+            self._pub_state.publish(String(data=text))
+            log = self.get_logger()
+            (log.error if text.startswith('STOP') else log.info)(f'state: {text}')
+
+    def on_shutdown(self) -> None:
+        """Publish a final zero command before the node goes away."""
+        now = self._now()
+        self._publish(now, {'v': 0.0, 'omega': 0.0, 'u_ca': 0.0, 'u_tr': 0.0,
+                            'engaged': False, 'mode': -1}, 'shut down: zero command sent')
+
+    @property
+    def rejected(self) -> dict[str, int]:
+        """Rejected inputs by reason."""
+        return dict(self._rejects.counts)
+
+
+_MODE_TEXT = {
+    Mode.TRACKING: 'tracking: no approaching obstacle perceived',
+    Mode.AVOIDING: 'avoiding: u = u_tr + u_ca',
+    Mode.STOP_STALE_PERCEPTION: 'STOP: engaged and perception is stale',
+    Mode.STOP_STALE_ODOMETRY: 'STOP: odometry is stale',
+    Mode.STOP_ESTOP: 'STOP: e-stop asserted',
+    Mode.TRACKING_AVOIDANCE_DISABLED: 'tracking only: avoidance disabled by service',
+    Mode.STOP_INVALID_INPUT: 'STOP: non-finite command suppressed',
+}
+
+
+def main(args=None) -> int:
+    """Entry point of ``ros2 run loom_avoid_ros avoidance``."""
+    return run_node(AvoidanceNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,196 @@
+"""Shared edge code of the nodes: message conversion, QoS, parameters and the ``main`` idiom."""
+
+from __future__ import annotations
+
+import math
+import signal
+import sys
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import Any
+
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
+                       qos_profile_sensor_data)
+from rclpy.signals import SignalHandlerOptions
+
+from ..core.angles import yaw_from_quaternion
+from ..core.errors import LoomAvoidError
+
+__all__ = ['TrackerSample', 'TRACKER_TYPES', 'tracker_from_msg', 'to_seconds', 'to_stamp',
+           'sensor_qos', 'reliable_qos', 'latched_qos', 'describe', 'run_node',
+           'ThrottledCounter']
+
+TRACKER_TYPES = {
+    'odometry': Odometry,
+    'pose': PoseStamped,
+    'pose_with_covariance': PoseWithCovarianceStamped,
+}
+"""Tracker input types by parameter value (the drivers in the README publish these)."""
+
+
+def to_seconds(stamp: Time) -> float:
+    """builtin_interfaces/Time to seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def to_stamp(seconds: float) -> Time:
+    """Seconds to builtin_interfaces/Time (rounded to the nanosecond)."""
+    ns = round(seconds * 1e9)
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def sensor_qos(depth: int = 10) -> QoSProfile:
+    """Best-effort, volatile: receives from both reliable and best-effort tracker drivers."""
+    profile = QoSProfile(depth=depth)
+    profile.reliability = qos_profile_sensor_data.reliability
+    profile.history = HistoryPolicy.KEEP_LAST
+    return profile
+
+
+def reliable_qos(depth: int = 10) -> QoSProfile:
+    """Reliable, volatile, keep-last ``depth``."""
+    return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def latched_qos(depth: int = 1) -> QoSProfile:
+    """Reliable, transient-local: the last ``depth`` messages reach late joiners too."""
+    return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+@dataclass(frozen=True)
+class TrackerSample:
+    """A tracker pose converted at the edge (world frame, SI units).
+
+    Attributes:
+        stamp: Header stamp [s].
+        frame_id: World frame of the pose.
+        x: Position x [m].
+        y: Position y [m].
+        yaw: Heading [rad].
+        vx: World-frame velocity x [m/s], None when the message has no twist.
+        vy: World-frame velocity y [m/s], None when the message has no twist.
+        speed: Forward speed [m/s] (Odometry twist.linear.x), None without twist.
+    """
+
+    stamp: float
+    frame_id: str
+    x: float
+    y: float
+    yaw: float
+    vx: float | None = None
+    vy: float | None = None
+    speed: float | None = None
+
+
+def tracker_from_msg(msg: Any) -> TrackerSample:
+    """Convert PoseStamped, PoseWithCovarianceStamped or Odometry to a :class:`TrackerSample`.
+
+    Raises:
+        LoomAvoidError: Non-finite values or a zero-norm quaternion.
+    """
+    pose = msg.pose.pose if isinstance(msg, (Odometry, PoseWithCovarianceStamped)) else msg.pose
+    p, q = pose.position, pose.orientation
+    if not (math.isfinite(p.x) and math.isfinite(p.y)):
+        raise LoomAvoidError(f'non-finite position ({p.x}, {p.y})')
+    yaw = yaw_from_quaternion(q.x, q.y, q.z, q.w)
+    stamp = to_seconds(msg.header.stamp)
+    if not isinstance(msg, Odometry):
+        return TrackerSample(stamp, msg.header.frame_id, p.x, p.y, yaw)
+    # Odometry's twist is in the child (body) frame: rotate it into the world frame.
+    lin = msg.twist.twist.linear
+    if not (math.isfinite(lin.x) and math.isfinite(lin.y)):
+        raise LoomAvoidError(f'non-finite twist ({lin.x}, {lin.y})')
+    c, s = math.cos(yaw), math.sin(yaw)
+    return TrackerSample(stamp, msg.header.frame_id, p.x, p.y, yaw,
+                         c * lin.x - s * lin.y, s * lin.x + c * lin.y, lin.x)
+
+
+def describe(description: str, *, low: float | None = None, high: float | None = None,
+             integer: bool = False, read_only: bool = False,
+             constraints: str = '') -> ParameterDescriptor:
+    """A ParameterDescriptor with an optional inclusive range."""
+    d = ParameterDescriptor(description=description, read_only=read_only,
+                            additional_constraints=constraints)
+    if low is not None and high is not None:
+        if integer:
+            d.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=1)]
+        else:
+            d.floating_point_range = [FloatingPointRange(from_value=float(low),
+                                                         to_value=float(high), step=0.0)]
+    return d
+
+
+
+class ThrottledCounter:
+    """Counts rejected inputs by reason and logs each reason at most every ``period`` seconds."""
+
+    def __init__(self, node: Node, period: float = 5.0) -> None:
+        self._node = node
+        self._period = period
+        self.counts: dict[str, int] = {}
+
+    def reject(self, reason: str, detail: str = '') -> None:
+        """Count one rejected input and log it, throttled per reason."""
+        self.counts[reason] = self.counts.get(reason, 0) + 1
+        self._node.get_logger().warn(
+            f'rejected input ({reason}): {detail} [{self.counts[reason]} so far]',
+            throttle_duration_sec=self._period, skip_first=False)
+
+    @property
+    def total(self) -> int:
+        """All rejections so far."""
+        return sum(self.counts.values())
+
+
+def run_node(factory: Callable[[], Node], args: Iterable[str] | None = None,
+             spin: Callable[[Node], None] = rclpy.spin) -> int:
+    """The Jazzy ``main`` idiom: init, spin, catch interrupts, destroy, try_shutdown.
+
+    rclpy's own signal handlers are replaced so that SIGINT and SIGTERM raise
+    KeyboardInterrupt while the context is still valid: a node's ``on_shutdown()`` (if any)
+    can then still publish (e.g. a final zero velocity) before it is destroyed.
+
+    Args:
+        factory: Creates the node (after rclpy.init).
+        args: Command line (``--ros-args ...``); default sys.argv.
+        spin: What runs the node; a simulator passes its own driver loop.
+
+    Returns:
+        The process exit status (0 on a clean stop, 1 on a start-up error, or the node's
+        ``exit_status``).
+    """
+    rclpy.init(args=list(args) if args is not None else sys.argv,
+               signal_handler_options=SignalHandlerOptions.NO)
+
+    def interrupt(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, interrupt)
+    signal.signal(signal.SIGTERM, interrupt)
+    node = None
+    status = 0
+    try:
+        node = factory()
+        spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except LoomAvoidError as exc:  # bad parameters at start-up: one clear line, exit 1
+        rclpy.logging.get_logger('loom_avoid_ros').fatal(str(exc))
+        status = 1
+    finally:
+        if node is not None:
+            finish = getattr(node, 'on_shutdown', None)
+            if finish is not None and rclpy.ok():
+                finish()
+            status = max(status, getattr(node, 'exit_status', 0))
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status

@@ -1,0 +1,255 @@
+"""sim: lockstep kinematic simulator of robot and obstacle, owner of /clock.
+
+Each step n it publishes the state at t_n = n dt, waits (with a wall-clock deadline) for the
+command stamped t_n, then integrates the robot (unicycle within its limits) and the obstacle
+(the scenario's motion model) by dt. The loop runs as fast as the nodes answer, and the same
+scenario and seed give the same commands whatever the machine's load. A missed deadline is
+counted and logged; the last command is held for that step.
+
+Publications (all stamped t_n):
+    /clock (rosgraph_msgs/Clock)
+    robot/pose, obstacle/pose: tracker-like streams (``tracker_type``), world frame.
+    odom (nav_msgs/Odometry): the robot's own odometry (world frame, child base_link).
+    ground_truth/range (sensor_msgs/Range): true range [m]; ground_truth/collision
+        (std_msgs/Bool): range <= r. For tests and bags only: no controller may use them.
+
+Subscriptions:
+    cmd_vel (geometry_msgs/TwistStamped); avoidance/u_ca, avoidance/u_tr (std_msgs/Float64)
+    and avoidance/engaged (std_msgs/Bool), to write the run's summary.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, TwistStamped
+from nav_msgs.msg import Odometry
+import numpy as np
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Range
+from std_msgs.msg import Bool, Float64
+
+from ..core.angles import quaternion_from_yaw
+from ..core.errors import LoomAvoidError
+from ..core.geometry import los_geometry
+from ..core.metrics import json_safe, summarize
+from ..core.scenario import load_scenario, resolve_scenario
+from ..core.unicycle import robot_step
+from .common import describe, latched_qos, run_node, to_seconds, to_stamp
+
+__all__ = ['SimNode', 'main']
+
+
+class SimNode(Node):
+    """Lockstep simulator; :meth:`run` drives the loop (it is the node's spin)."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('sim', **kwargs)
+        p = self.declare_parameter
+        name = p('scenario', 'paper_scenario_1', describe(
+            'scenario YAML file or the name of a shipped scenario', read_only=True)).value
+        self.scenario = load_scenario(resolve_scenario(name))
+        self._deadline = p('step_deadline', 2.0, describe(
+            'wall-clock time a step waits for its command [s]', low=1e-3, high=3600.0,
+            read_only=True)).value
+        self._startup_timeout = p('startup_timeout', 30.0, describe(
+            'wall-clock time to wait for the other nodes [s]', low=0.1, high=3600.0,
+            read_only=True)).value
+        self._expected = p('expected_subscribers', 1, describe(
+            'subscriptions each state topic needs before step 0 (2 with a recorder)', low=1,
+            high=100, integer=True, read_only=True)).value
+        self._tracker = p('tracker_type', 'odometry', describe(
+            'tracker message type: odometry | pose | pose_with_covariance',
+            read_only=True)).value
+        self._world = p('world_frame', 'map', describe('world frame id', read_only=True)).value
+        self._summary_path = p('summary_path', '', describe(
+            'write the run summary (JSON) here; empty: do not', read_only=True)).value
+        self._trace_path = p('trace_path', '', describe(
+            'write the per-step record (.npz) here; empty: do not', read_only=True)).value
+        types = {'odometry': Odometry, 'pose': PoseStamped,
+                 'pose_with_covariance': PoseWithCovarianceStamped}
+        if self._tracker not in types:
+            raise LoomAvoidError(f'parameter tracker_type: {self._tracker!r} is not one of '
+                                 f'{", ".join(types)}')
+        qos = latched_qos(100)
+        self._pub_clock = self.create_publisher(Clock, '/clock', 10)
+        self._pub_robot = self.create_publisher(types[self._tracker], 'robot/pose', qos)
+        self._pub_obstacle = self.create_publisher(types[self._tracker], 'obstacle/pose', qos)
+        self._pub_odom = self.create_publisher(Odometry, 'odom', qos)
+        self._pub_range = self.create_publisher(Range, 'ground_truth/range', qos)
+        self._pub_collision = self.create_publisher(Bool, 'ground_truth/collision', qos)
+        self._commands: dict[int, tuple[float, float]] = {}
+        self._debug: dict[str, list[float]] = {'u_ca': [], 'u_tr': [], 'engaged': []}
+        self.create_subscription(TwistStamped, 'cmd_vel', self._on_cmd, qos)
+        for topic, msg_type in (('u_ca', Float64), ('u_tr', Float64), ('engaged', Bool)):
+            self.create_subscription(msg_type, f'avoidance/{topic}',
+                                     lambda m, k=topic: self._debug[k].append(float(m.data)),
+                                     qos)
+        self.missed_deadlines = 0
+        self.exit_status = 0
+
+    def _on_cmd(self, msg: TwistStamped) -> None:
+        ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        self._commands[ns] = (msg.twist.linear.x, msg.twist.angular.z)
+
+    # publishing one state ----------------------------------------------------------------
+
+    def _tracker_msg(self, stamp, frame: str, x: float, y: float, yaw: float, speed: float,
+                     turn_rate: float):
+        qx, qy, qz, qw = quaternion_from_yaw(yaw)
+        if self._tracker == 'odometry':
+            msg = Odometry()
+            msg.child_frame_id = frame
+            pose = msg.pose.pose
+            msg.twist.twist.linear.x = float(speed)
+            msg.twist.twist.angular.z = float(turn_rate)
+        elif self._tracker == 'pose':
+            msg = PoseStamped()
+            pose = msg.pose
+        else:
+            msg = PoseWithCovarianceStamped()
+            pose = msg.pose.pose
+        msg.header.stamp = stamp
+        msg.header.frame_id = self._world
+        pose.position.x, pose.position.y = float(x), float(y)
+        pose.orientation.x, pose.orientation.y = qx, qy
+        pose.orientation.z, pose.orientation.w = qz, qw
+        return msg
+
+    def _publish_state(self, stamp, robot, obstacle, rho: float) -> None:
+        self._pub_clock.publish(Clock(clock=stamp))
+        self._pub_obstacle.publish(self._tracker_msg(
+            stamp, 'obstacle', obstacle.x, obstacle.y, obstacle.heading, obstacle.speed,
+            obstacle.turn_rate))
+        self._pub_robot.publish(self._tracker_msg(stamp, 'base_link', robot.x, robot.y,
+                                                  robot.yaw, robot.v, robot.w))
+        odom = Odometry()
+        odom.header.stamp = stamp
+        odom.header.frame_id = self._world
+        odom.child_frame_id = 'base_link'
+        qx, qy, qz, qw = quaternion_from_yaw(float(robot.yaw))
+        odom.pose.pose.position.x, odom.pose.pose.position.y = float(robot.x), float(robot.y)
+        o = odom.pose.pose.orientation
+        o.x, o.y, o.z, o.w = qx, qy, qz, qw
+        odom.twist.twist.linear.x = float(robot.v)
+        odom.twist.twist.angular.z = float(robot.w)
+        self._pub_odom.publish(odom)
+        rng = Range()
+        rng.header.stamp = stamp
+        rng.header.frame_id = 'base_link'
+        rng.radiation_type = Range.INFRARED
+        rng.field_of_view = float(2 * math.pi)
+        rng.min_range, rng.max_range = 0.0, float('inf')
+        rng.range = float(rho)
+        self._pub_range.publish(rng)
+        self._pub_collision.publish(Bool(data=bool(rho <= self.scenario.params.r)))
+
+    # the loop ----------------------------------------------------------------------------
+
+    def _wait_for_peers(self, executor: SingleThreadedExecutor) -> bool:
+        deadline = time.monotonic() + self._startup_timeout
+        pubs = (self._pub_robot, self._pub_obstacle, self._pub_odom)
+        while time.monotonic() < deadline:
+            if (all(pub.get_subscription_count() >= self._expected for pub in pubs)
+                    and self.count_publishers('cmd_vel') >= 1):
+                return True
+            executor.spin_once(timeout_sec=0.05)
+        self.get_logger().error(
+            f'peers not up after {self._startup_timeout:g} s: robot/pose has '
+            f'{self._pub_robot.get_subscription_count()} subscriber(s), odom '
+            f'{self._pub_odom.get_subscription_count()}, cmd_vel '
+            f'{self.count_publishers("cmd_vel")} publisher(s)')
+        return False
+
+    def run(self) -> None:
+        """Run the scenario to its end (the node's spin)."""
+        executor = SingleThreadedExecutor()
+        executor.add_node(self)
+        sc = self.scenario
+        if not self._wait_for_peers(executor):
+            self.exit_status = 1
+            return
+        dt_ns = round(1e9 / sc.control_rate)
+        dt = dt_ns * 1e-9
+        robot, obstacle = sc.robot_start, sc.obstacle_start
+        names = ('t', 'robot_x', 'robot_y', 'robot_yaw', 'robot_v', 'obstacle_x', 'obstacle_y',
+                 'rho', 'rho_dot', 'v_cmd', 'w_cmd')
+        rows = []
+        command = (0.0, 0.0)
+        wall_start = time.perf_counter()
+        for n in range(sc.steps):
+            t_ns = n * dt_ns
+            stamp = to_stamp(t_ns * 1e-9)
+            truth = los_geometry(robot.position_xy(), robot.velocity_xy(),
+                                 obstacle.position_xy(), obstacle.velocity_xy())
+            self._publish_state(stamp, robot, obstacle, truth.rho)
+            deadline = time.monotonic() + (self._deadline if n else self._startup_timeout)
+            while t_ns not in self._commands:
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    self.missed_deadlines += 1
+                    self.get_logger().error(
+                        f'step {n} (t = {t_ns * 1e-9:.3f} s): no command within the deadline; '
+                        f'holding ({command[0]:.3f} m/s, {command[1]:.3f} rad/s) '
+                        f'[{self.missed_deadlines} missed]')
+                    break
+                executor.spin_once(timeout_sec=min(remaining, 0.1))
+            command = self._commands.pop(t_ns, command)
+            rows.append((t_ns * 1e-9, robot.x, robot.y, robot.yaw, robot.v, obstacle.x,
+                         obstacle.y, truth.rho, truth.rho_dot, *command))
+            next_obstacle = sc.obstacle.step(obstacle, t_ns * 1e-9, dt, robot.position_xy())
+            robot = robot_step(robot, command[0], command[1], dt, sc.limits)
+            obstacle = next_obstacle
+        wall = time.perf_counter() - wall_start
+        # the debug topics of the last steps may still be in flight
+        deadline = time.monotonic() + self._deadline
+        while len(self._debug['engaged']) < sc.steps and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        self._finish(names, rows, wall, dt)
+
+    def _finish(self, names, rows, wall: float, dt: float) -> None:
+        sc = self.scenario
+        cols = {k: np.array([float(r[i]) for r in rows]) for i, k in enumerate(names)}
+        n = len(rows)
+        debug = {k: np.array(v[:n]) for k, v in self._debug.items()}
+        complete = all(len(v) >= n for v in self._debug.values())
+        target = None
+        error = np.zeros(n)
+        if hasattr(sc.trajectory, 'position'):
+            target = sc.trajectory.position(cols['t'])
+            error = np.hypot(target[:, 0] - cols['robot_x'], target[:, 1] - cols['robot_y'])
+        engaged = debug['engaged'].astype(bool) if complete else np.zeros(n, dtype=bool)
+        # the command is saturated exactly when it sits on the turn-rate limit while engaged
+        saturated = engaged & (np.abs(cols['w_cmd']) >= sc.controller.turn_rate_limit - 1e-12)
+        summary = summarize(sc.params, t=cols['t'], rho=cols['rho'], rho_dot=cols['rho_dot'],
+                            u_ca=debug['u_ca'] if complete else np.zeros(n), engaged=engaged,
+                            saturated=saturated, tracking_error=error, dt=dt)
+        summary.update(wall_time=wall, real_time_factor=(n * dt / wall if wall > 0 else None),
+                       missed_deadlines=self.missed_deadlines, steps=n,
+                       debug_complete=complete)
+        self.summary = summary
+        self.get_logger().info(
+            f'{sc.name}: {n} steps in {wall:.2f} s wall ({n * dt / max(wall, 1e-9):.1f}x real '
+            f'time), rho_min {summary["rho_min"]:.3f} m, missed deadlines '
+            f'{self.missed_deadlines}')
+        if self._summary_path:
+            Path(self._summary_path).write_text(json.dumps(json_safe(summary), indent=2) + '\n')
+        if self._trace_path:
+            np.savez(self._trace_path, **cols, **{f'debug_{k}': v for k, v in debug.items()})
+        if self.missed_deadlines:
+            self.exit_status = 3
+
+
+def main(args=None) -> int:
+    """Entry point of ``ros2 run loom_avoid_ros sim``."""
+    return run_node(SimNode, args, spin=lambda node: node.run())
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,74 @@
+"""Pure-core closed loop on the shipped scenarios: the reference the ROS loop is held to."""
+
+import pytest
+
+from loom_avoid_ros.core import load_scenario, simulate
+from loom_avoid_ros.core.scenario import builtin_scenarios
+
+SHIPPED = builtin_scenarios()
+SAFE = ['paper_scenario_1', 'paper_scenario_2', 'paper_scenario_1_noisy', 'crossing_left',
+        'parked_on_path', 'head_on_fast']
+
+
+def run(name, **kw):
+    return simulate(load_scenario(SHIPPED[name]), **kw).summary
+
+
+@pytest.mark.parametrize('name', sorted(SHIPPED))
+def test_without_avoidance_every_shipped_scenario_collides(name):
+    summary = run(name, avoidance=False)
+    assert summary['collided'], summary
+    assert summary['engaged_time'] == 0.0
+
+
+@pytest.mark.parametrize('name', SAFE)
+def test_with_avoidance_the_robot_stays_out_of_the_anti_target_set(name, record_property):
+    summary = run(name)
+    for key in ('rho_min', 'tau_min', 'engaged_time', 'max_abs_u_ca', 'engagements'):
+        record_property(key, summary[key])
+    assert not summary['collided'], summary
+    assert not summary['entered_anti_target'], summary
+    assert summary['rho_min'] > 1.0
+    assert summary['engaged_time'] > 0.0
+
+
+def test_paper_scenario_2_engages_twice():
+    result = simulate(load_scenario(SHIPPED['paper_scenario_2']))
+    engaged = result.columns['engaged']
+    starts = result.columns['t'][1:][engaged[1:] & ~engaged[:-1]]
+    assert result.summary['engagements'] == 2
+    assert starts[0] < 1.0 and 5.0 < starts[1] < 7.0
+
+
+LIMIT = ('known limit: a pursuer at 0.8 m/s (> V_r,max = 0.5 m/s), constant speed, turning at '
+         "the assumed 0.5 rad/s, starting outside A -- the theorem's assumptions hold -- "
+         'reaches the robot: at |psi - lambda| = pi the law can only run straight away. ')
+
+
+@pytest.mark.xfail(strict=True, reason=LIMIT + (
+    'Default controller: rho_min 0.002 m, min TTC 0.013 s, |u_ca| peak 118 rad/s.'))
+def test_known_limit_faster_pursuer():
+    summary = run('pursuit_fast')
+    assert not summary['collided'], summary
+
+
+@pytest.mark.xfail(strict=True, reason=LIMIT + (
+    'Not a saturation artefact: the law as printed, always on, raw alpha_0, 99 rad/s limit and '
+    'an ideal robot at 500 Hz also collide (rho_min < 0.001 m).'))
+def test_known_limit_faster_pursuer_ideal_robot():
+    scenario = load_scenario(SHIPPED['pursuit_fast'])
+    ideal = scenario.with_changes(
+        control_rate=500.0,
+        robot={'start': scenario.raw['robot']['start'],
+               'limits': {'v_max': 100.0, 'w_max': 1e6, 'a_max': 1e6, 'alpha_max': 1e9}},
+        controller={'turn_rate_limit': 99.0, 'side_rule': 'raw', 'side_fade': 0.0,
+                    'engagement': 'always', 'speed_policy': 'tracking'})
+    summary = simulate(ideal).summary
+    assert not summary['collided'], summary
+
+
+def test_the_paper_law_as_printed_is_unsafe_without_a_principled_engagement():
+    # The conflict-region threshold alone (TTC <= gamma/beta ~ 1 s) engages too late.
+    scenario = load_scenario(SHIPPED['paper_scenario_1'])
+    late = simulate(scenario, controller=scenario.controller.replace(engagement='conflict'))
+    assert late.summary['collided']
