@@ -16,7 +16,8 @@ from .obstacles import (BoundedRandom, ConstantVelocity, ObstacleModel, Obstacle
                         WaypointFollower, ZigZag)
 from .params import PAPER_PARAMS, AvoidanceParams, Condition
 from .perception import Measurement, PerceptionConfig, PerceptionModel, Reason, VelocityEstimator
-from .scenario import Scenario, dump_scenario, load_scenario, resolve_scenario, scenario_from_mapping
+from .scenario import (Scenario, dump_scenario, load_scenario, resolve_scenario,
+                       scenario_from_mapping)
 from .simulate import ControlLoop, OdometryDifferentiator, SimResult, simulate
 from .tracking import (LineTrajectory, PolynomialTrajectory, TrackingGains, Trajectory,
                        WaypointTrajectory, path_distance, tracking_command)

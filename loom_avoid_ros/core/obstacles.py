@@ -153,7 +153,8 @@ class WaypointFollower:
     def __post_init__(self) -> None:
         arr = np.asarray(self.points, dtype=float)
         if arr.ndim != 2 or arr.shape[1] != 2 or len(arr) < 1 or not np.all(np.isfinite(arr)):
-            raise ParameterError('points', f'expected a list of finite [x, y], got {self.points!r}')
+            raise ParameterError('points',
+                                 f'expected a list of finite [x, y], got {self.points!r}')
         object.__setattr__(self, 'points', tuple(map(tuple, arr.tolist())))
         _check('speed', self.speed)
         _check('turn_rate', self.turn_rate, inclusive=False)

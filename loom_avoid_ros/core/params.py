@@ -118,7 +118,7 @@ class AvoidanceParams:
 
     @property
     def gamma(self) -> float:
-        """gamma = tau_safe * beta + pi (definition below eq. ``omega``)."""
+        """Gamma = tau_safe * beta + pi (definition below eq. ``omega``)."""
         return self.tau_safe * self.beta + math.pi
 
     @property

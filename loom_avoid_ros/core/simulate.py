@@ -48,8 +48,11 @@ class OdometryDifferentiator:
         self.accel = 0.0
 
     def update(self, t: float, speed: float) -> float:
-        """Acceleration [m/s^2] at ``t`` [s]: 0 for the first sample; unchanged for a stamp that
-        does not increase (a repeated odometry message)."""
+        """Acceleration [m/s^2] at ``t`` [s].
+
+        0 for the first sample; unchanged for a stamp that does not increase (a repeated
+        odometry message).
+        """
         if self._last is None:
             self._last = (t, speed)
         elif t > self._last[0]:

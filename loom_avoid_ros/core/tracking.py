@@ -27,7 +27,7 @@ class Trajectory(Protocol):
     """A desired trajectory: the virtual target the robot follows."""
 
     def position(self, t: ArrayLike) -> np.ndarray:
-        """Target position(s) [m] at time(s) ``t`` [s], shape (..., 2)."""
+        """Return where the target is [m] at the time(s) ``t`` [s], shape (..., 2)."""
 
     def polyline(self, samples: int = 200) -> np.ndarray:
         """The path as a polyline, shape (samples, 2), for distances and plots."""

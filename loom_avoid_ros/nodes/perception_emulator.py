@@ -79,7 +79,7 @@ class PerceptionEmulator(Node):
             'low-pass time constant of velocities estimated from poses [s]', low=0.0, high=10.0,
             read_only=True)).value
         self._los_frame = p('los_frame', 'world', describe(
-            'frame of the published LOS angle: world (the trackers\' frame, the paper\'s '
+            "frame of the published LOS angle: world (the trackers' frame, the paper's "
             'lambda) or body (bearing relative to the robot heading, frame body_frame_id)',
             read_only=True)).value
         self._body_frame = p('body_frame_id', 'base_link', describe(
@@ -173,9 +173,10 @@ class PerceptionEmulator(Node):
                 self._rejects.reject('pair_too_old', f'obstacle pose {age:.3f} s from robot pose')
                 return
             # extrapolate the obstacle to the robot's stamp (constant velocity over <= age)
-            obstacle = TrackerSample(robot.stamp, obstacle.frame_id, obstacle.x + obstacle.vx * age,
-                                     obstacle.y + obstacle.vy * age, obstacle.yaw, obstacle.vx,
-                                     obstacle.vy, obstacle.speed)
+            obstacle = TrackerSample(
+                robot.stamp, obstacle.frame_id, obstacle.x + obstacle.vx * age,
+                obstacle.y + obstacle.vy * age, obstacle.yaw, obstacle.vx, obstacle.vy,
+                obstacle.speed)
         if robot.frame_id != obstacle.frame_id:
             self._rejects.reject('frame_mismatch', f'robot in {robot.frame_id!r}, obstacle in '
                                                    f'{obstacle.frame_id!r}')

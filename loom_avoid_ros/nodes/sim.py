@@ -41,7 +41,7 @@ from ..core.geometry import los_geometry
 from ..core.metrics import json_safe, summarize
 from ..core.scenario import load_scenario, resolve_scenario
 from ..core.unicycle import robot_step
-from .common import describe, latched_qos, run_node, to_seconds, to_stamp
+from .common import describe, latched_qos, run_node, to_stamp
 
 __all__ = ['SimNode', 'main']
 
