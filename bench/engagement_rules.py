@@ -18,17 +18,21 @@ import numpy as np
 from loom_avoid_ros.core import scenario_from_mapping, simulate
 from loom_avoid_ros.core.encounters import encounter_mapping
 
+NO_HOLD = dict(release_hold=0.0)
 RULES = {
-    'always (paper as printed)': dict(engagement='always'),
-    'approaching (l < 0)': dict(engagement='approaching'),
-    'conflict (l <= -beta/gamma)': dict(engagement='conflict'),
-    'hysteresis 3 s / 6 s': dict(engagement='hysteresis', engage_ttc=3, release_ttc=6),
-    'hysteresis 5 s / 10 s': dict(engagement='hysteresis', engage_ttc=5, release_ttc=10),
-    'hysteresis 8 s / 16 s': dict(engagement='hysteresis', engage_ttc=8, release_ttc=16),
+    'always (paper as printed)': dict(engagement='always', **NO_HOLD),
+    'approaching (l < 0)': dict(engagement='approaching', **NO_HOLD),
+    'conflict (l <= -beta/gamma)': dict(engagement='conflict', **NO_HOLD),
+    'hysteresis 3 s / 6 s': dict(engagement='hysteresis', engage_ttc=3, release_ttc=6,
+                                 **NO_HOLD),
+    'hysteresis 5 s / 10 s': dict(engagement='hysteresis', engage_ttc=5, release_ttc=10,
+                                  **NO_HOLD),
+    'hysteresis 8 s / 16 s': dict(engagement='hysteresis', engage_ttc=8, release_ttc=16,
+                                  **NO_HOLD),
     'hysteresis 8 s / 16 s, hold 1 s': dict(engagement='hysteresis', engage_ttc=8,
                                             release_ttc=16, release_hold=1.0),
     'hysteresis 8 s / l=0, hold 1 s': dict(engagement='hysteresis', engage_ttc=8,
-                                           release_ttc=1e9, release_hold=1.0),
+                                           release_ttc=math.inf, release_hold=1.0),
     'hysteresis 5 s / 10 s, hold 1 s': dict(engagement='hysteresis', engage_ttc=5,
                                             release_ttc=10, release_hold=1.0),
 }
