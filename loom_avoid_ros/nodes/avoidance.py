@@ -18,6 +18,11 @@ Publications:
     avoidance/u_ca, avoidance/u_tr (std_msgs/Float64) [rad/s]; avoidance/engaged
         (std_msgs/Bool); avoidance/target (geometry_msgs/PointStamped): the virtual target
         of the mission; avoidance/state (std_msgs/String, latched): mode and why.
+    /diagnostics (diagnostic_msgs/DiagnosticArray, every ``diagnostics_period``):
+        perception age and rate, control mode, saturation share and loop jitter, the
+        theorem's conditions for the active gains, odometry age, rejected inputs.
+    avoidance/markers (visualization_msgs/MarkerArray, ``marker_rate``): LOS ray (a bearing:
+        its length is not a range), heading, safety radius r and the mode, for RViz/Foxglove.
 
 Service:
     avoidance/enable (std_srvs/SetBool): false -> tracking only.
@@ -28,7 +33,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from geometry_msgs.msg import PointStamped, Twist, TwistStamped, Vector3Stamped
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Point, PointStamped, Twist, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
@@ -36,11 +42,13 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import TimeReference
 from std_msgs.msg import Bool, Float64, String
 from std_srvs.srv import SetBool
+from visualization_msgs.msg import Marker, MarkerArray
 
 from ..core.angles import wrap_angle
 from ..core.config import split_parameters
 from ..core.controller import ControllerConfig, Mode
 from ..core.errors import LoomAvoidError, ParameterError
+from ..core.monitor import EventWindow, Level, LoopStats
 from ..core.params import AvoidanceParams
 from ..core.simulate import ControlLoop, OdometryDifferentiator
 from ..core.tracking import PolynomialTrajectory, TrackingGains, Trajectory, WaypointTrajectory
@@ -96,6 +104,15 @@ class AvoidanceNode(Node):
         input_qos = p('input_qos', 'sensor_data', describe(
             'perception and odometry subscription QoS: sensor_data or reliable',
             read_only=True)).value
+        self._diag_period = p('diagnostics_period', 1.0, describe(
+            'period of /diagnostics [s]; 0 disables', low=0.0, high=60.0,
+            read_only=True)).value
+        marker_rate = p('marker_rate', 10.0, describe(
+            'rate of avoidance/markers [Hz]; 0 disables', low=0.0, high=100.0,
+            read_only=True)).value
+        self._los_length = p('marker_los_length', 2.0, describe(
+            'drawn length of the LOS ray [m] (the node does not know the range)', low=0.1,
+            high=100.0, read_only=True)).value
         self._trajectory = self._declare_trajectory()
         if self._cmd_type not in ('twist_stamped', 'twist'):
             raise LoomAvoidError(f'parameter cmd_vel_type: {self._cmd_type!r} is not '
@@ -132,6 +149,13 @@ class AvoidanceNode(Node):
         self._enabled = True
         self._state_text = ''
         self._started = False
+        self._perception_events = EventWindow(2.0)
+        self._control_events = EventWindow(2.0)
+        self._last_measurement_stamp = -math.inf
+        self._rejected_reported = 0
+        self._marker_every = max(1, round(rate / marker_rate)) if marker_rate > 0 else 0
+        self._unproven = violations
+        self.received = {'odom': 0, 'perception': 0, 'frame': 0, 'estop': 0, 'path': 0}
         self.commands = 0
         self.last_command: dict[str, Any] = {}
 
@@ -154,9 +178,13 @@ class AvoidanceNode(Node):
         self._pub_engaged = self.create_publisher(Bool, 'avoidance/engaged', out)
         self._pub_target = self.create_publisher(PointStamped, 'avoidance/target', out)
         self._pub_state = self.create_publisher(String, 'avoidance/state', latched_qos(1))
+        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._pub_markers = self.create_publisher(MarkerArray, 'avoidance/markers', 10)
         self.create_service(SetBool, 'avoidance/enable', self._on_enable)
         if not lock:
             self.create_timer(self.dt, self._on_timer)
+        if self._diag_period > 0:
+            self.create_timer(self._diag_period, self._publish_diagnostics)
         self._publish_state('waiting for odometry')
 
     # parameters --------------------------------------------------------------------------
@@ -243,12 +271,14 @@ class AvoidanceNode(Node):
         if any(change.name in LAW_PARAMETERS for change in changes):
             self._loop.params, self._loop.controller, self._loop.tracking = self._law_from(
                 self._current_law())
+            self._unproven = self._loop.params.violations()
             self.get_logger().info('law parameters updated: '
                                    + ', '.join(f'{c.name}={c.value}' for c in changes))
 
     # inputs ------------------------------------------------------------------------------
 
     def _on_odom(self, msg: Odometry) -> None:
+        self.received['odom'] += 1
         try:
             sample = tracker_from_msg(msg)
         except LoomAvoidError as exc:
@@ -267,6 +297,7 @@ class AvoidanceNode(Node):
             self._try_lockstep()
 
     def _on_perception(self, msg: Vector3Stamped) -> None:
+        self.received['perception'] += 1
         v = msg.vector
         stamp = to_seconds(msg.header.stamp)
         if not (math.isfinite(v.x) and math.isfinite(v.y) and math.isfinite(v.z)):
@@ -293,22 +324,27 @@ class AvoidanceNode(Node):
                                                      f'odometry frame {world!r} nor {body!r}')
             return
         self._pending = (stamp, v.z, los, v.y)
+        self._last_measurement_stamp = stamp
+        self._perception_events.add(self._now() if not self._lockstep else stamp)
         self._latest_measurement_ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
         if self._lockstep:
             self._try_lockstep()
 
     def _on_frame(self, msg: TimeReference) -> None:
+        self.received['frame'] += 1
         stamp_ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
         ref_ns = msg.time_ref.sec * 10**9 + msg.time_ref.nanosec
         self._frame_ns = (stamp_ns, ref_ns)
         self._try_lockstep()
 
     def _on_estop(self, msg: Bool) -> None:
+        self.received['estop'] += 1
         if msg.data != self._estop:
             self.get_logger().warn(f'e-stop {"asserted" if msg.data else "released"}')
         self._estop = bool(msg.data)
 
     def _on_path(self, msg: Path) -> None:
+        self.received['path'] += 1
         points = [(ps.pose.position.x, ps.pose.position.y) for ps in msg.poses]
         if len(points) < 2 or not all(math.isfinite(c) for p in points for c in p):
             self._rejects.reject('path_invalid', f'{len(points)} poses (need >= 2, finite)')
@@ -369,6 +405,9 @@ class AvoidanceNode(Node):
         point.header.frame_id = self._odom_frames[0]
         point.point.x, point.point.y = float(target[0]), float(target[1])
         self._pub_target.publish(point)
+        self._control_events.add(now, bool(cmd['saturated']))
+        if self._marker_every and self.commands % self._marker_every == 0:
+            self._publish_markers(now, odom, cmd)
         self._publish(now, cmd, _MODE_TEXT[Mode(cmd['mode'])])
 
     def _publish(self, now: float, cmd: dict[str, Any], why: str) -> None:
@@ -395,8 +434,116 @@ class AvoidanceNode(Node):
         if text != self._state_text:
             self._state_text = text
             self._pub_state.publish(String(data=text))
-            log = self.get_logger()
-            (log.error if text.startswith('STOP') else log.info)(f'state: {text}')
+            # rclpy ties a severity to a call site: one call per severity
+            if text.startswith('STOP'):
+                self.get_logger().error(f'state: {text}')
+            else:
+                self.get_logger().info(f'state: {text}')
+
+    # observability -----------------------------------------------------------------------
+
+    def _status(self, name: str, level: int, message: str, **values: Any) -> DiagnosticStatus:
+        return DiagnosticStatus(
+            level=bytes([level]), name=f'{self.get_name()}: {name}', message=message,
+            hardware_id=self.get_fully_qualified_name(),
+            values=[KeyValue(key=k, value=f'{v:.4g}' if isinstance(v, float) else str(v))
+                    for k, v in values.items()])
+
+    def diagnostics(self, now: float | None = None) -> list[DiagnosticStatus]:
+        """The node's health as diagnostic statuses (also published on /diagnostics)."""
+        now = self._now() if now is None else now
+        ctl = self._loop.controller
+        engaged = bool(self._loop.state.engaged)
+        age = now - self._last_measurement_stamp
+        rate = self._perception_events.rate(now)
+        if engaged and age > ctl.perception_timeout:
+            perception = (Level.ERROR, f'engaged and perception is stale ({age:.2f} s old)')
+        elif math.isinf(age):
+            perception = (Level.OK, 'no obstacle perceived yet')
+        else:
+            perception = (Level.OK, f'last measurement {age:.2f} s ago, {rate:.1f} Hz')
+        stats = LoopStats.of(self._control_events, now, self.dt)
+        saturated = self._control_events.flagged_fraction(now)
+        mode = self.last_command.get('mode', -1)
+        text = self._state_text
+        if text.startswith('STOP'):
+            control = (Level.ERROR, text)
+        elif saturated > 0.5:
+            control = (Level.WARN, f'turn rate saturated {100 * saturated:.0f} % of the time')
+        elif not self._lockstep and math.isfinite(stats.jitter_max) \
+                and stats.jitter_max > 0.5 * self.dt:
+            control = (Level.WARN, f'control loop jitter {1e3 * stats.jitter_max:.1f} ms')
+        else:
+            control = (Level.OK, text)
+        gains = ((Level.WARN, 'unproven gains: ' + '; '.join(self._unproven))
+                 if self._unproven else (Level.OK, "the theorem's sufficient conditions hold"))
+        odom_age = now - self._odom.stamp if self._odom is not None else math.inf
+        odometry = ((Level.ERROR, f'odometry stale ({odom_age:.2f} s old)')
+                    if odom_age > ctl.odometry_timeout else (Level.OK, 'odometry fresh'))
+        total = self._rejects.total
+        new = total - self._rejected_reported
+        self._rejected_reported = total
+        inputs = ((Level.WARN, f'{new} input(s) rejected since the last report')
+                  if new else (Level.OK, 'no rejected inputs'))
+        return [
+            self._status('perception', *perception, age=age, rate=rate, engaged=engaged),
+            self._status('control', *control, mode=mode, engaged=engaged,
+                         saturated_fraction=saturated, rate=stats.rate,
+                         period_mean=stats.period_mean, jitter_max=stats.jitter_max),
+            self._status('gains', *gains, **{c.name: f'{c.value:.6g} {c.relation} '
+                                                      f'{c.bound:.6g}'
+                                             for c in self._loop.params.conditions()}),
+            self._status('odometry', *odometry, age=odom_age),
+            self._status('inputs', *inputs, **self._rejects.counts),
+        ]
+
+    def _publish_diagnostics(self) -> None:
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.status = self.diagnostics()
+        self._pub_diag.publish(msg)
+
+    def _publish_markers(self, now: float, odom: TrackerSample, cmd: dict[str, Any]) -> None:
+        stamp, frame = to_stamp(now), self._odom_frames[0]
+        engaged = bool(cmd['engaged'])
+
+        def marker(mid: int, kind: int, rgba: tuple[float, float, float, float]) -> Marker:
+            m = Marker()
+            m.header.stamp, m.header.frame_id = stamp, frame
+            m.ns, m.id, m.type, m.action = 'loom_avoid_ros', mid, kind, Marker.ADD
+            m.color.r, m.color.g, m.color.b, m.color.a = rgba
+            m.lifetime.nanosec = 500_000_000
+            m.pose.orientation.w = 1.0
+            return m
+
+        origin = Point(x=odom.x, y=odom.y, z=0.1)
+        markers = []
+        fresh = now - self._last_measurement_stamp <= self._loop.controller.perception_timeout
+        los = marker(0, Marker.ARROW, (1.0, 0.1, 0.1, 0.9) if engaged else (1.0, 0.8, 0.1, 0.7))
+        if fresh:
+            lam = float(self._loop.state.los)
+            los.points = [origin, Point(x=odom.x + self._los_length * math.cos(lam),
+                                        y=odom.y + self._los_length * math.sin(lam), z=0.1)]
+            los.scale.x, los.scale.y, los.scale.z = 0.03, 0.08, 0.1
+        else:
+            los.action = Marker.DELETE
+        heading = marker(1, Marker.ARROW, (0.2, 0.4, 1.0, 0.9))
+        heading.points = [origin, Point(x=odom.x + 0.6 * math.cos(odom.yaw),
+                                        y=odom.y + 0.6 * math.sin(odom.yaw), z=0.1)]
+        heading.scale.x, heading.scale.y, heading.scale.z = 0.05, 0.1, 0.1
+        radius = marker(2, Marker.CYLINDER, (1.0, 0.2, 0.2, 0.25) if engaged
+                        else (0.5, 0.5, 0.5, 0.2))
+        radius.pose.position = Point(x=odom.x, y=odom.y, z=0.01)
+        radius.scale.x = radius.scale.y = 2.0 * self._loop.params.r
+        radius.scale.z = 0.02
+        label = marker(3, Marker.TEXT_VIEW_FACING, (1.0, 1.0, 1.0, 0.9))
+        label.pose.position = Point(x=odom.x, y=odom.y, z=0.6)
+        label.scale.z = 0.15
+        loom = float(self._loop.state.loom)
+        ttc = f', TTC {-1.0 / loom:.1f} s' if fresh and loom < 0 else ''
+        label.text = ('AVOIDING' if engaged else self._state_text.split(':')[0]) + ttc
+        markers = [los, heading, radius, label]
+        self._pub_markers.publish(MarkerArray(markers=markers))
 
     def on_shutdown(self) -> None:
         """Publish a final zero command before the node goes away."""
