@@ -1,0 +1,92 @@
+"""The full loop over DDS: sim, perception_emulator and avoidance as separate processes."""
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rclpy.node import Node
+
+from conftest import spin_until
+from loom_avoid_ros.core import load_scenario, simulate
+from loom_avoid_ros.core.scenario import builtin_scenarios
+from loom_avoid_ros.demo import run_loop
+from loom_avoid_ros.launcher import ProcessGroup, node_parameters, write_params_file
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+SHIPPED = builtin_scenarios()
+
+
+def processes_mentioning(text):
+    """PIDs of live processes whose command line contains ``text``."""
+    found = []
+    for entry in Path('/proc').iterdir():
+        if entry.name.isdigit():
+            try:
+                cmdline = (entry / 'cmdline').read_bytes().replace(b'\0', b' ').decode()
+            except OSError:
+                continue
+            if text in cmdline and int(entry.name) != os.getpid():
+                found.append(int(entry.name))
+    return found
+
+
+def loop_and_core(name, tmp_path):
+    out = tmp_path / name
+    summary = run_loop(name, out, trace=True)
+    assert not processes_mentioning(str(out)), 'a node outlived the run'
+    trace = np.load(out / 'trace.npz')
+    core = simulate(load_scenario(SHIPPED[name]))
+    return summary, trace, core
+
+
+@pytest.mark.parametrize('name', ['paper_scenario_1', 'paper_scenario_2'])
+def test_loop_is_safe_and_matches_the_pure_core_simulation(name, tmp_path, record_property):
+    summary, trace, core = loop_and_core(name, tmp_path)
+    for key in ('rho_min', 'tau_min', 'engaged_time', 'real_time_factor', 'missed_deadlines'):
+        record_property(key, summary[key])
+    assert summary['missed_deadlines'] == 0 and summary['debug_complete']
+    assert not summary['collided'] and not summary['entered_anti_target']
+    c = core.columns
+    assert summary['steps'] == len(c['t'])
+    # same engagement at every step, same commands, same trajectory
+    np.testing.assert_array_equal(trace['debug_engaged'].astype(bool), c['engaged'])
+    np.testing.assert_allclose(trace['v_cmd'], c['v_cmd'], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(trace['w_cmd'], c['w_cmd'], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(trace['debug_u_ca'], c['u_ca'], rtol=0, atol=1e-9)
+    assert summary['rho_min'] == pytest.approx(core.summary['rho_min'], abs=1e-6)
+    assert summary['engaged_time'] == pytest.approx(core.summary['engaged_time'], abs=1e-9)
+    assert summary['engagements'] == core.summary['engagements']
+
+
+def test_two_runs_give_identical_commands(tmp_path):
+    # the noisy scenario: seeded noise, 60 ms delay and dropouts all go through DDS
+    runs = [loop_and_core('paper_scenario_1_noisy', tmp_path / str(k))[1] for k in range(2)]
+    for key in ('v_cmd', 'w_cmd', 'debug_u_ca', 'debug_engaged', 'robot_x', 'robot_y'):
+        np.testing.assert_array_equal(runs[0][key], runs[1][key])
+    assert np.count_nonzero(runs[0]['debug_engaged']) > 0
+
+
+def test_avoidance_process_subscribes_to_no_obstacle_or_ground_truth_topic(ros, tmp_path):
+    context, executor = ros
+    scenario = load_scenario(SHIPPED['paper_scenario_1'])
+    params = write_params_file(tmp_path / 'params.yaml',
+                               node_parameters(scenario, SHIPPED['paper_scenario_1']))
+    probe = Node('graph_probe', context=context)
+    executor.add_node(probe)
+    with ProcessGroup() as group:
+        group.start('avoidance', 'avoidance', ['--ros-args', '--params-file', str(params)],
+                    tmp_path / 'avoidance.log')
+
+        def subscriptions():
+            if 'avoidance' not in probe.get_node_names():
+                return {}
+            return dict(probe.get_subscriber_names_and_types_by_node('avoidance', '/'))
+
+        spin_until(executor, lambda: '/perception/frame' in subscriptions(), 20)
+        topics = subscriptions()
+    # (rclpy adds /parameter_events only when the node uses parameter event handlers)
+    assert set(topics) - {'/parameter_events'} == {
+        '/perception', '/perception/frame', '/odom', '/estop', '/clock'}, topics
+    assert topics['/odom'] == ['nav_msgs/msg/Odometry']
+    assert not processes_mentioning(str(params))
