@@ -81,7 +81,7 @@ def test_avoidance_commands_are_always_finite_and_within_limits(avoidance, event
             msg.vector.x, msg.vector.y, msg.vector.z = a, b, c
             node._on_perception(msg)
         else:
-            node._control(t)
+            node.control_step(t)
             check_command(node, node.last_command['v'], node.last_command['omega'])
 
 
@@ -96,7 +96,7 @@ def test_every_fuzzed_command_also_arrives_clean_over_dds(avoidance):
         msg.header.frame_id = 'map'
         msg.vector.x, msg.vector.y, msg.vector.z = b, c, -abs(a) if a == a else a
         node._on_perception(msg)
-        node._control(0.02 * k)
+        node.control_step(0.02 * k)
     spin_until(executor, lambda: len(received) >= 60, 10)
     for m in received.messages:
         check_command(node, m.twist.linear.x, m.twist.angular.z)

@@ -30,6 +30,7 @@ Service:
 
 from __future__ import annotations
 
+from collections import deque
 import math
 from typing import Any
 
@@ -141,9 +142,12 @@ class AvoidanceNode(Node):
         self._odom: TrackerSample | None = None
         self._odom_frames: tuple[str, str] = ('', '')
         self._pending: tuple[float, float, float, float] | None = None
+        # lockstep: inputs buffered by stamp, so frames can be processed in order even when
+        # the next instant's messages arrive before this one's are complete
+        self._lock_odom: dict[int, tuple[TrackerSample, float]] = {}
+        self._lock_frames: deque[tuple[int, int]] = deque()
+        self._lock_measurements: deque[tuple[int, tuple[float, float, float, float]]] = deque()
         self._latest_measurement_ns = -1
-        self._frame_ns: tuple[int, int] | None = None
-        self._last_step_ns = -1
         self._mission_origin: float | None = None
         self._estop = False
         self._enabled = True
@@ -288,12 +292,13 @@ class AvoidanceNode(Node):
             self._rejects.reject('odometry_stamp_backwards',
                                  f'{sample.stamp:.9f} after {self._odom.stamp:.9f}')
             return
-        self._odometry.update(sample.stamp, sample.speed)
+        accel = self._odometry.update(sample.stamp, sample.speed)
         self._odom = sample
         self._odom_frames = (msg.header.frame_id, msg.child_frame_id)
         if self._mission_origin is None:
             self._mission_origin = sample.stamp
         if self._lockstep:
+            self._lock_odom[_ns(msg.header.stamp)] = (sample, accel)
             self._try_lockstep()
 
     def _on_perception(self, msg: Vector3Stamped) -> None:
@@ -307,8 +312,9 @@ class AvoidanceNode(Node):
             self._rejects.reject('perception_positive_loom', f'loom {v.z} > 0 (loom <= 0 by '
                                                             'definition)')
             return
-        if self._pending is not None and stamp < self._pending[0]:
-            self._rejects.reject('perception_stamp_backwards', f'{stamp:.9f}')
+        if stamp < self._last_measurement_stamp:
+            self._rejects.reject('perception_stamp_backwards',
+                                 f'{stamp:.9f} after {self._last_measurement_stamp:.9f}')
             return
         los = v.x
         world, body = self._odom_frames
@@ -323,18 +329,19 @@ class AvoidanceNode(Node):
             self._rejects.reject('perception_frame', f'frame {frame!r} is neither the '
                                                      f'odometry frame {world!r} nor {body!r}')
             return
-        self._pending = (stamp, v.z, los, v.y)
+        measurement = (stamp, v.z, los, v.y)
         self._last_measurement_stamp = stamp
         self._perception_events.add(self._now() if not self._lockstep else stamp)
-        self._latest_measurement_ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
         if self._lockstep:
+            self._latest_measurement_ns = _ns(msg.header.stamp)
+            self._lock_measurements.append((self._latest_measurement_ns, measurement))
             self._try_lockstep()
+        else:
+            self._pending = measurement
 
     def _on_frame(self, msg: TimeReference) -> None:
         self.received['frame'] += 1
-        stamp_ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
-        ref_ns = msg.time_ref.sec * 10**9 + msg.time_ref.nanosec
-        self._frame_ns = (stamp_ns, ref_ns)
+        self._lock_frames.append((_ns(msg.header.stamp), _ns(msg.time_ref)))
         self._try_lockstep()
 
     def _on_estop(self, msg: Bool) -> None:
@@ -369,22 +376,38 @@ class AvoidanceNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_timer(self) -> None:
-        self._control(self._now())
+        self.control_step(self._now())
+
+    def control_step(self, now: float) -> None:
+        """One timer-driven control period at ``now`` [s] with the newest inputs."""
+        measurement, self._pending = self._pending, None
+        self._control(now, self._odom, self._odometry.accel, measurement)
 
     def _try_lockstep(self) -> None:
-        if self._odom is None or self._frame_ns is None:
-            return
-        odom_ns = round(self._odom.stamp * 1e9)
-        frame_ns, ref_ns = self._frame_ns
-        if odom_ns != frame_ns or odom_ns <= self._last_step_ns:
-            return
-        if ref_ns and self._latest_measurement_ns < ref_ns:
-            return  # the measurement this frame released is still in flight
-        self._last_step_ns = odom_ns
-        self._control(self._odom.stamp)
+        """Run every complete instant, oldest first: odometry, frame and its measurement."""
+        while self._lock_frames:
+            frame_ns, ref_ns = self._lock_frames[0]
+            if frame_ns not in self._lock_odom:
+                if any(ns > frame_ns for ns in self._lock_odom):
+                    self._lock_frames.popleft()  # that instant's odometry was rejected
+                    self._rejects.reject('lockstep_frame_without_odometry', f'{frame_ns} ns')
+                    continue
+                return
+            if ref_ns and self._latest_measurement_ns < ref_ns:
+                return  # the measurement this frame released is still in flight
+            self._lock_frames.popleft()
+            measurement = None
+            while self._lock_measurements and (
+                    ref_ns and self._lock_measurements[0][0] <= ref_ns):
+                measurement = self._lock_measurements.popleft()[1]
+            odom, accel = self._lock_odom.pop(frame_ns)
+            for ns in [ns for ns in self._lock_odom if ns < frame_ns]:
+                del self._lock_odom[ns]
+            self._control(odom.stamp, odom, accel, measurement)
 
-    def _control(self, now: float) -> None:
-        odom, trajectory = self._odom, self._loop.trajectory
+    def _control(self, now: float, odom: TrackerSample | None, accel: float,
+                 measurement: tuple[float, float, float, float] | None) -> None:
+        trajectory = self._loop.trajectory
         if odom is None or trajectory is None or isinstance(trajectory, str):
             why = 'waiting for odometry' if odom is None else 'no mission trajectory'
             self._publish(now, {'v': 0.0, 'omega': 0.0, 'u_ca': 0.0, 'u_tr': 0.0,
@@ -393,11 +416,10 @@ class AvoidanceNode(Node):
         if not self._started:
             self._started = True
             self._loop.v_prev = odom.speed  # slew the speed command from where the robot is
-        measurement, self._pending = self._pending, None
         mission_time = now - (self._mission_origin or 0.0)
         target = trajectory.position(mission_time)
         cmd = self._loop.step(now, measurement=measurement, x=odom.x, y=odom.y,
-                              heading=odom.yaw, speed=odom.speed, accel=self._odometry.accel,
+                              heading=odom.yaw, speed=odom.speed, accel=accel,
                               odometry_stamp=odom.stamp, target=target, estop=self._estop,
                               enabled=self._enabled)
         point = PointStamped()
@@ -555,6 +577,11 @@ class AvoidanceNode(Node):
     def rejected(self) -> dict[str, int]:
         """Rejected inputs by reason."""
         return dict(self._rejects.counts)
+
+
+def _ns(stamp: Any) -> int:
+    """builtin_interfaces/Time as integer nanoseconds (exact, for matching stamps)."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 _MODE_TEXT = {

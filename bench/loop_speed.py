@@ -1,0 +1,164 @@
+"""Speed of the ROS loop: lockstep real-time factor, and pose-in to cmd_vel-out latency.
+
+Usage: .venv/bin/python bench/loop_speed.py [--rtf-only | --latency-only] [--duration S]
+
+1. Real-time factor of the lockstep loop (sim + perception_emulator + avoidance processes) on
+   a 30 s version of the paper's Scenario 1 at 50 Hz (target >= 20x).
+2. Added latency from tracker pose in to cmd_vel out with 200 Hz input: this process publishes
+   robot/obstacle tracker Odometry and the robot odometry (one stamp per instant) and times the
+   command carrying that stamp; side by side, the same hops through two bare rclpy relays (the
+   DDS floor). Median and p99 of each, and the difference.
+"""
+
+import argparse
+import os
+from pathlib import Path
+import random
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+import yaml
+
+from loom_avoid_ros.core.scenario import builtin_scenarios, load_scenario
+from loom_avoid_ros.demo import run_loop
+from loom_avoid_ros.launcher import ProcessGroup, node_parameters, write_params_file
+
+HERE = Path(__file__).resolve().parent
+
+
+def real_time_factor(duration, work):
+    source = builtin_scenarios()['paper_scenario_1']
+    data = yaml.safe_load(source.read_text())
+    data.update(name='paper_scenario_1_long', duration=duration)
+    data['trajectory']['t_end'] = duration
+    path = work / 'long.yaml'
+    path.write_text(yaml.safe_dump(data))
+    summary = run_loop(str(path), work / 'rtf')
+    print(f'lockstep loop, {duration:g} s at 50 Hz: {summary["steps"]} steps in '
+          f'{summary["sim_duration"] / summary["real_time_factor"]:.2f} s wall -> '
+          f'{summary["real_time_factor"]:.1f}x real time (target >= 20x); '
+          f'{summary["wall_time"]:.2f} s including start-up; missed deadlines '
+          f'{summary["missed_deadlines"]}')
+
+
+def latency(work, rate=200.0, seconds=10.0):
+    import rclpy
+    from geometry_msgs.msg import TwistStamped
+    from rclpy.node import Node
+
+    from loom_avoid_ros.nodes.common import latched_qos, to_stamp
+    sys.path.insert(0, str(HERE.parent / 'test'))
+    from rosutil import odometry
+
+    scenario = load_scenario(builtin_scenarios()['paper_scenario_1'])
+    params = node_parameters(scenario, builtin_scenarios()['paper_scenario_1'])
+    # wall-clock stamps, no /clock: the nodes' lockstep logic works on stamps
+    for name in ('perception_emulator', 'avoidance'):
+        params[name]['use_sim_time'] = False
+    params['avoidance']['control_rate'] = rate
+    params_file = write_params_file(work / 'latency.yaml', params)
+    results = {}
+    for label in ('relays (DDS floor)', 'perception_emulator + avoidance'):
+        rclpy.init()
+        node = Node('latency_driver')
+        qos = latched_qos(100)
+        pubs = {t: node.create_publisher(type(odometry(0, 0, 0, 0)), t, qos)
+                for t in ('robot/pose', 'obstacle/pose', 'odom')}
+        sent, got = {}, {}
+
+        def on_cmd(msg, got=got):
+            got[(msg.header.stamp.sec, msg.header.stamp.nanosec)] = time.perf_counter()
+
+        node.create_subscription(TwistStamped, 'cmd_vel', on_cmd, qos)
+        with ProcessGroup() as group:
+            if label.startswith('relays'):
+                for role in ('first', 'second'):
+                    group.nodes[role] = _script(HERE / 'relay_node.py', [role],
+                                                work / f'relay_{role}.log')
+            else:
+                args = ['--ros-args', '--params-file', str(params_file)]
+                group.start('emulator', 'perception_emulator', args, work / 'emu.log')
+                group.start('avoidance', 'avoidance', args, work / 'avoid.log')
+            deadline = time.monotonic() + 30
+            needed = [pubs['robot/pose'], pubs['odom']]
+            while not (all(p.get_subscription_count() for p in needed)
+                       and node.count_publishers('cmd_vel')):
+                if time.monotonic() > deadline:
+                    raise RuntimeError('nodes did not come up')
+                rclpy.spin_once(node, timeout_sec=0.05)
+            period, start = 1.0 / rate, time.perf_counter()
+            t0 = time.time()
+            for k in range(int(rate * seconds)):
+                while time.perf_counter() < start + k * period:
+                    rclpy.spin_once(node, timeout_sec=0.0)
+                stamp_s = t0 + k * period
+                st = to_stamp(stamp_s)
+                key = (st.sec, st.nanosec)
+                x = 0.4 * k * period
+                robot = odometry(stamp_s, x - 3.0, -0.8, 0.0, 0.4)
+                obstacle = odometry(stamp_s, 2.0, -0.7, 3.14159, 0.6)
+                sent[key] = time.perf_counter()
+                pubs['obstacle/pose'].publish(obstacle)
+                pubs['odom'].publish(robot)
+                pubs['robot/pose'].publish(robot)
+            end = time.monotonic() + 2.0
+            while len(got) < len(sent) and time.monotonic() < end:
+                rclpy.spin_once(node, timeout_sec=0.01)
+        node.destroy_node()
+        rclpy.try_shutdown()
+        lat = np.array([got[k] - sent[k] for k in sent if k in got]) * 1e3
+        results[label] = lat
+        print(f'{label:34s} n={len(lat):5d}/{len(sent)}  median {np.median(lat):6.3f} ms  '
+              f'p99 {np.percentile(lat, 99):6.3f} ms')
+    a, b = (results[k] for k in results)
+    print(f'{"added by the nodes":34s}          median {np.median(b) - np.median(a):+6.3f} ms  '
+          f'p99 {np.percentile(b, 99) - np.percentile(a, 99):+6.3f} ms')
+
+
+class _Script:
+    def __init__(self, proc, log):
+        self.process, self._log = proc, log
+
+    @property
+    def returncode(self):
+        return self.process.poll()
+
+    def stop(self, grace=5.0):
+        self.process.send_signal(2)
+        try:
+            self.process.wait(grace)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            self.process.wait()
+        self._log.close()
+        return self.process.returncode
+
+
+def _script(path, args, log_path):
+    log = open(log_path, 'wb')
+    proc = subprocess.Popen([sys.executable, str(path), *args], stdout=log,
+                            stderr=subprocess.STDOUT, start_new_session=True)
+    return _Script(proc, log)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--rtf-only', action='store_true')
+    ap.add_argument('--latency-only', action='store_true')
+    ap.add_argument('--duration', type=float, default=30.0)
+    args = ap.parse_args()
+    os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 101)))
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        if not args.latency_only:
+            real_time_factor(args.duration, work)
+        if not args.rtf_only:
+            latency(work)
+
+
+if __name__ == '__main__':
+    main()
