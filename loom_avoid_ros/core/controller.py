@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .angles import wrap_angle
+from .arrays import clip, fit
 from .errors import ParameterError
 from .law import _magnitude
 from .params import AvoidanceParams
@@ -293,7 +294,7 @@ def controller_step(config: ControllerConfig, params: AvoidanceParams, state: Co
                         raw, state.side)
         alpha_0 = side
         if config.side_fade > 0.0:
-            alpha_0 = side * np.clip((np.pi - np.abs(rel)) / config.side_fade, 0.0, 1.0)
+            alpha_0 = side * clip((np.pi - np.abs(rel)) / config.side_fade, 0.0, 1.0)
     else:
         side = raw
         alpha_0 = raw
@@ -304,15 +305,15 @@ def controller_step(config: ControllerConfig, params: AvoidanceParams, state: Co
     v_tr = np.asarray(inputs.v_tr, dtype=float)
     u_sum = u_tr + u_ca
     limit = config.turn_rate_limit
-    omega = np.where(engaged, np.clip(u_sum, -limit, limit), u_tr)
+    omega = np.where(engaged, clip(u_sum, -limit, limit), u_tr)
     saturated = engaged & (np.abs(u_sum) > limit)
     v = v_tr
     if config.speed_policy is SpeedPolicy.MAX:
         # Flee at V_r,max, reached within the acceleration bound the theorem assumes.
         v_prev = np.asarray(inputs.v_prev, dtype=float)
         step = params.a_r_max * inputs.dt
-        v_flee = np.clip(v_prev + np.clip(params.v_r_max - v_prev, -step, step),
-                         params.v_r_min, params.v_r_max)
+        v_flee = clip(v_prev + clip(params.v_r_max - v_prev, -step, step),
+                       params.v_r_min, params.v_r_max)
         v = np.where(engaged, v_flee, v_tr)
 
     mode = np.where(engaged, int(Mode.AVOIDING), int(Mode.TRACKING))
@@ -335,13 +336,10 @@ def controller_step(config: ControllerConfig, params: AvoidanceParams, state: Co
     new_state = ControllerState(engaged=engaged, side=side, release_since=release_since,
                                 has_measurement=has, stamp=stamp,
                                 loom=loom, los=los, los_rate=los_rate)
-    shape = np.broadcast(v, omega).shape
+    shape = np.broadcast_shapes(np.shape(v), np.shape(omega), np.shape(u_ca), np.shape(u_tr),
+                                np.shape(engaged), np.shape(saturated), np.shape(mode))
     output = ControlOutput(
-        v=np.broadcast_to(v, shape).astype(float),
-        omega=np.broadcast_to(omega, shape).astype(float),
-        u_ca=np.broadcast_to(u_ca, shape).astype(float),
-        u_tr=np.broadcast_to(u_tr, shape).astype(float),
-        engaged=np.broadcast_to(engaged, shape).copy(),
-        saturated=np.broadcast_to(saturated, shape).copy(),
-        mode=np.broadcast_to(mode, shape).astype(np.int8))
+        v=fit(v, shape, float), omega=fit(omega, shape, float), u_ca=fit(u_ca, shape, float),
+        u_tr=fit(u_tr, shape, float), engaged=fit(engaged, shape, bool),
+        saturated=fit(saturated, shape, bool), mode=fit(mode, shape, np.int8))
     return new_state, output

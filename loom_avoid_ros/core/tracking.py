@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .angles import wrap_angle
+from .arrays import clip
 from .errors import ParameterError
 from .params import AvoidanceParams
 
@@ -66,7 +67,7 @@ class PolynomialTrajectory:
             raise ParameterError('t_end', f'must be a positive time, got {self.t_end!r}')
 
     def position(self, t: ArrayLike) -> np.ndarray:
-        tau = np.clip(np.asarray(t, dtype=float), 0.0, self.t_end)
+        tau = clip(np.asarray(t, dtype=float), 0.0, self.t_end)
         poly = np.polynomial.polynomial.polyval
         return np.stack([poly(tau, self.cx), poly(tau, self.cy)], axis=-1)
 
@@ -101,7 +102,7 @@ class WaypointTrajectory:
 
     def position(self, t: ArrayLike) -> np.ndarray:
         arr = np.asarray(self.points)
-        s = np.clip((np.asarray(t, dtype=float) - self.start_time) * self.speed, 0.0,
+        s = clip((np.asarray(t, dtype=float) - self.start_time) * self.speed, 0.0,
                     self._cumulative[-1])
         return np.stack([np.interp(s, self._cumulative, arr[:, 0]),
                          np.interp(s, self._cumulative, arr[:, 1])], axis=-1)
@@ -123,7 +124,7 @@ def path_distance(trajectory: Trajectory, xy: ArrayLike) -> np.ndarray | float:
     a, b = line[:-1], line[1:]
     ab = b - a
     denom = np.maximum(np.sum(ab * ab, axis=-1), 1e-18)
-    s = np.clip(np.sum((p - a) * ab, axis=-1) / denom, 0.0, 1.0)
+    s = clip(np.sum((p - a) * ab, axis=-1) / denom, 0.0, 1.0)
     d = np.min(np.linalg.norm(p - (a + s[..., None] * ab), axis=-1), axis=-1)
     return float(d) if d.ndim == 0 else d
 
@@ -172,9 +173,9 @@ def tracking_command(gains: TrackingGains, params: AvoidanceParams, *, x: ArrayL
     ey = target[..., 1] - np.asarray(y, dtype=float)
     distance = np.hypot(ex, ey)
     psi_e = np.asarray(wrap_angle(np.asarray(heading, dtype=float) - np.arctan2(ey, ex)))
-    u_tr = np.clip(-gains.k_heading * np.sin(psi_e), -params.u_tr_max, params.u_tr_max)
-    v_des = np.clip(gains.k_speed * distance * np.cos(psi_e), params.v_r_min, params.v_r_max)
+    u_tr = clip(-gains.k_heading * np.sin(psi_e), -params.u_tr_max, params.u_tr_max)
+    v_des = clip(gains.k_speed * distance * np.cos(psi_e), params.v_r_min, params.v_r_max)
     step = params.a_r_max * dt
     v_prev = np.asarray(v_prev, dtype=float)
-    v_r = v_prev + np.clip(v_des - v_prev, -step, step)
-    return u_tr, np.clip(v_r, params.v_r_min, params.v_r_max)
+    v_r = v_prev + clip(v_des - v_prev, -step, step)
+    return u_tr, clip(v_r, params.v_r_min, params.v_r_max)

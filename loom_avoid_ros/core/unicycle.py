@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .angles import wrap_angle
+from .arrays import clip
 from .errors import ParameterError
 
 __all__ = ['RobotLimits', 'JACKAL_LIMITS', 'UnicycleState', 'unicycle_step', 'robot_step']
@@ -107,11 +108,11 @@ def robot_step(state: UnicycleState, v_cmd: ArrayLike, w_cmd: ArrayLike, dt: flo
     """
     if not (math.isfinite(dt) and dt > 0):
         raise ParameterError('dt', f'must be a positive period, got {dt!r}')
-    v_target = np.clip(np.asarray(v_cmd, dtype=float), -limits.v_max, limits.v_max)
-    w_target = np.clip(np.asarray(w_cmd, dtype=float), -limits.w_max, limits.w_max)
+    v_target = clip(np.asarray(v_cmd, dtype=float), -limits.v_max, limits.v_max)
+    w_target = clip(np.asarray(w_cmd, dtype=float), -limits.w_max, limits.w_max)
     v_old = np.asarray(state.v, dtype=float)
     w_old = np.asarray(state.w, dtype=float)
-    v = v_old + np.clip(v_target - v_old, -limits.a_max * dt, limits.a_max * dt)
-    w = w_old + np.clip(w_target - w_old, -limits.alpha_max * dt, limits.alpha_max * dt)
+    v = v_old + clip(v_target - v_old, -limits.a_max * dt, limits.a_max * dt)
+    w = w_old + clip(w_target - w_old, -limits.alpha_max * dt, limits.alpha_max * dt)
     x, y, yaw = unicycle_step(state.x, state.y, state.yaw, v, w, dt)
     return UnicycleState(x, y, yaw, v, w)
