@@ -15,6 +15,7 @@ setup(
         (f'share/{PACKAGE}', ['package.xml', 'README.md']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
         (f'share/{PACKAGE}/config/scenarios', glob('config/scenarios/*.yaml')),
+        (f'share/{PACKAGE}/config/trackers', glob('config/trackers/*.yaml')),
         (f'share/{PACKAGE}/launch', glob('launch/*.py')),
     ],
     install_requires=['setuptools'],
@@ -23,7 +24,8 @@ setup(
     maintainer_email='loom-avoid-ros@example.com',
     description='Distance-free collision avoidance (loom, LOS angle, LOS rate) for ROS 2 Jazzy.',
     license='Apache-2.0',
-    tests_require=['pytest'],
+    # colcon-ros finds pytest here (setuptools >= 72 ignores tests_require)
+    extras_require={'test': ['pytest']},
     entry_points={
         'console_scripts': [
             f'perception_emulator = {PACKAGE}.nodes.perception_emulator:main',

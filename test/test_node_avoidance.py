@@ -88,22 +88,32 @@ def twist(msg):
     return t.linear.x, t.angular.z
 
 
-def test_subscribes_only_to_distance_free_inputs(ros):
-    for params in ({}, {'trajectory.type': 'path'}, {'lockstep': True}):
-        # lockstep inputs are transient-local: the volatile test publishers do not match them
-        rig = Rig(ros, wait=False, **params)
-        spin_until(rig.executor, lambda: 'avoidance' in rig.test.get_node_names(), 10)
-        spin_until(rig.executor, lambda: len(
-            rig.test.get_subscriber_names_and_types_by_node('avoidance', '/')) >= 4, 10)
-        topics = dict(rig.test.get_subscriber_names_and_types_by_node('avoidance', '/'))
-        assert set(topics) <= ALLOWED, set(topics) - ALLOWED
-        assert '/perception' in topics and '/odom' in topics
-        for name in topics:
-            assert not any(w in name for w in ('obstacle', 'ground_truth', 'range', 'pose'))
-        assert topics['/perception'] == ['geometry_msgs/msg/Vector3Stamped']
-        for n in (rig.node, rig.test):
-            rig.executor.remove_node(n)
-            n.destroy_node()
+def subscriptions_of_a_fresh_node(ros, **params):
+    # lockstep inputs are transient-local: the volatile test publishers do not match them
+    rig = Rig(ros, wait=False, **params)
+
+    def topics():
+        return dict(rig.test.get_subscriber_names_and_types_by_node('avoidance', '/'))
+
+    spin_until(rig.executor, lambda: 'avoidance' in rig.test.get_node_names(), 10)
+    spin_until(rig.executor, lambda: len(topics()) >= 4, 10)
+    found = topics()
+    for n in (rig.node, rig.test):
+        rig.executor.remove_node(n)
+        n.destroy_node()
+    return found
+
+
+@pytest.mark.parametrize('params', [{}, {'trajectory.type': 'path'}, {'lockstep': True}],
+                         ids=['timer', 'path mission', 'lockstep'])
+def test_subscribes_only_to_distance_free_inputs(ros, params):
+    topics = subscriptions_of_a_fresh_node(ros, **params)
+    assert set(topics) <= ALLOWED, set(topics) - ALLOWED
+    assert '/perception' in topics and '/odom' in topics
+    for name in topics:
+        assert not any(w in name for w in ('obstacle', 'ground_truth', 'range', 'pose'))
+    assert topics['/perception'] == ['geometry_msgs/msg/Vector3Stamped']
+    assert topics['/odom'] == ['nav_msgs/msg/Odometry']
 
 
 def test_without_obstacle_the_command_is_exactly_tracking(ros):

@@ -46,9 +46,10 @@ def _flatten(data: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
 def read_parameters(path: str | Path, node: str = 'avoidance') -> dict[str, Any]:
     """Parameters of ``node`` from a ROS params file, or a plain mapping file.
 
-    A ROS params file maps node names (or ``/**``) to ``ros__parameters``; both the wildcard
-    and the node's own section are merged, the node's section winning. Nested keys are joined
-    with dots, as ROS does.
+    A ROS params file maps node names to ``ros__parameters``. Sections that apply to ``node``
+    are merged from the least to the most specific: ``/**``, then ``/**/node``, then
+    ``node``, ``/node`` or any ``/<namespace>/node``. Nested keys are joined with dots, as ROS
+    does.
 
     Raises:
         ParameterError: The file is unreadable, not YAML, or not a mapping.
@@ -66,7 +67,9 @@ def read_parameters(path: str | Path, node: str = 'avoidance') -> dict[str, Any]
     if not sections:
         return _flatten(data)
     merged: dict[str, Any] = {}
-    for key in ('/**', node, f'/{node}'):
+    specific = [k for k in data if isinstance(k, str) and k not in ('/**', f'/**/{node}')
+                and (k == node or k.endswith(f'/{node}'))]
+    for key in ('/**', f'/**/{node}', *specific):
         section = data.get(key)
         if isinstance(section, Mapping):
             params = section.get('ros__parameters') or {}

@@ -14,7 +14,7 @@ from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
                        qos_profile_sensor_data)
@@ -25,7 +25,7 @@ from ..core.errors import LoomAvoidError
 
 __all__ = ['TrackerSample', 'TRACKER_TYPES', 'tracker_from_msg', 'to_seconds', 'to_stamp',
            'sensor_qos', 'reliable_qos', 'latched_qos', 'describe', 'run_node',
-           'ThrottledCounter']
+           'ThrottledCounter', 'spin_interruptibly']
 
 TRACKER_TYPES = {
     'odometry': Odometry,
@@ -150,8 +150,24 @@ class ThrottledCounter:
         return sum(self.counts.values())
 
 
+def spin_interruptibly(node: Node, period: float = 0.1) -> None:
+    """Spin ``node`` like rclpy.spin, but wake every ``period`` s.
+
+    With rclpy's signal handlers replaced (see :func:`run_node`), Python runs a signal handler
+    only when the executor's wait returns: a node without timers and without incoming data
+    would otherwise never notice SIGINT or SIGTERM.
+    """
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        while node.context.ok():
+            executor.spin_once(timeout_sec=period)
+    finally:
+        executor.remove_node(node)
+
+
 def run_node(factory: Callable[[], Node], args: Iterable[str] | None = None,
-             spin: Callable[[Node], None] = rclpy.spin) -> int:
+             spin: Callable[[Node], None] = spin_interruptibly) -> int:
     """The Jazzy ``main`` idiom: init, spin, catch interrupts, destroy, try_shutdown.
 
     rclpy's own signal handlers are replaced so that SIGINT and SIGTERM raise

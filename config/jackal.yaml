@@ -1,0 +1,95 @@
+# loom_avoid_ros on a Clearpath Jackal J100 (ROS 2 Jazzy), with Vive trackers standing in for a
+# monocular camera, as in the paper's experiments.
+#
+#   ros2 launch loom_avoid_ros robot.launch.py namespace:=j100_0001
+#   ros2 run loom_avoid_ros avoidance --ros-args -r __ns:=/j100_0001 \
+#       -r odom:=platform/odom/filtered --params-file <share>/config/jackal.yaml
+#
+# The sections are keyed "/**/<node>" so that they match the nodes in any namespace
+# (a plain "avoidance:" key only matches a node at the root, /avoidance).
+#
+# Frames (REP-103 / REP-105). The avoidance node accepts a perception message whose
+# header.frame_id is either its odometry's header.frame_id (a world-frame LOS angle lambda) or
+# its odometry's child_frame_id (a bearing relative to the robot's heading; it then adds the
+# odometry's yaw). Only psi - lambda enters the law, and the LOS rate is frame-free, so:
+#   * here: los_frame body + body_frame_id base_link, and the avoidance node's odom remapped to
+#     the J100's wheel/IMU odometry platform/odom/filtered (frame odom, child base_link). The
+#     trackers' world frame and the robot's odom frame never have to be aligned; the robot's
+#     tracker must give the robot's heading (mount it with its x axis along base_link x).
+#   * alternative: los_frame world, and the avoidance node's odom remapped to the robot
+#     tracker's nav_msgs/Odometry (vive_ros2), so lambda and the odometry share the trackers'
+#     frame. The mission (trajectory) is then in the trackers' frame too.
+# With wheel odometry the mission is in the odom frame (platform/odom/filtered).
+#
+# Clocks: perception is stamped with the trackers' clock, odometry and the staleness checks
+# use the robot's; run the tracker driver on the robot or keep both machines synchronised
+# (chrony), or perception_timeout / odometry_timeout will stop the robot.
+
+/**/perception_emulator:
+  ros__parameters:
+    # Tracker input profile. Default: libsurvive_ros2 (config/trackers/libsurvive.yaml).
+    # Pass config/trackers/vive_ros2.yaml as a second params file for vive_ros2.
+    robot_input_type: pose_with_covariance
+    obstacle_input_type: pose_with_covariance
+    tracker_qos: sensor_data        # best effort: receives from reliable and best-effort drivers
+    pairing: latest                 # two independent streams: pair by nearest stamp
+    max_pair_age: 0.05              # [s] largest robot/obstacle stamp difference of a pair
+    velocity_time_constant: 0.1     # [s] low-pass of velocities differentiated from poses
+    # Output frame: bearing relative to the robot's heading, frame_id = odometry child frame.
+    los_frame: body
+    body_frame_id: base_link
+    # An ideal camera: no noise, no delay, no dropout, unlimited range, all-round view.
+    los_noise_std: 0.0
+    los_rate_noise_std: 0.0
+    loom_noise_std: 0.0
+    delay: 0.0
+    dropout: 0.0
+    max_range: 0.0                  # 0 = unlimited
+    fov: 6.283185307179586          # 2 pi
+    camera_yaw: 0.0
+    seed: 0
+
+/**/avoidance:
+  ros__parameters:
+    # --- the law: the paper's experiment (Section VI); all four sufficient conditions hold
+    # (check: python -m loom_avoid_ros check-params config/jackal.yaml).
+    beta: 6.3                       # [rad/s] avoidance-set design parameter
+    omega: 1.75                     # [m] conflict-region outer range
+    k: 1.0                          # loom gain
+    r: 0.5                          # [m] safety distance
+    tau_safe: 0.5                   # [s] minimum time-to-collision
+    v_o_max: 2.0                    # [m/s] obstacle maximum speed (assumed)
+    psi_dot_o_max: 0.5              # [rad/s] obstacle maximum turn rate (assumed)
+    a_o_max: 0.0                    # [m/s^2] obstacle maximum acceleration (eq. kgain: <= 0.0027)
+    v_r_min: 0.2                    # [m/s] robot speed range V_r; J100 limit |v| <= 2.0 m/s
+    v_r_max: 0.5
+    a_r_max: 3.5                    # [m/s^2] assumed bound; the J100 accelerates <= 2.0 m/s^2
+    u_tr_max: 1.0                   # [rad/s] tracking turn-rate authority
+    allow_unproven_gains: false     # refuse gains that violate the theorem's conditions
+    # --- the robot: Clearpath j100 limits |v| <= 2.0 m/s, |w| <= 4.0 rad/s,
+    # linear accel 2.0 m/s^2, angular accel 4.0 rad/s^2, controller at 50 Hz.
+    turn_rate_limit: 4.0            # [rad/s] |u| saturation = the J100's |w| limit
+    # --- commands: geometry_msgs/TwistStamped on cmd_vel (into twist_mux), 50 Hz, stamped
+    # with the node clock (the Jazzy diff_drive_controller drops commands older than 0.5 s).
+    control_rate: 50.0              # [Hz]
+    cmd_vel_type: twist_stamped     # or twist for other robots / older stacks
+    cmd_frame_id: base_link
+    input_qos: sensor_data
+    # --- controller layer (not the paper's; the node's defaults, written out)
+    engagement: hysteresis
+    engage_ttc: 8.0                 # [s]
+    release_ttc: 16.0               # [s]
+    release_hold: 1.0               # [s]
+    side_rule: hold
+    side_fade: 0.3                  # [rad]
+    speed_policy: max
+    perception_timeout: 0.3         # [s] engaged and no perception -> stop
+    odometry_timeout: 0.3           # [s] platform/odom/filtered is 50 Hz
+    # --- path following
+    k_heading: 3.0
+    k_speed: 1.5
+    # --- the mission: a nav_msgs/Path on mission/path (latched; in the odometry's frame,
+    # here odom), followed at trajectory.speed. Until one arrives the node commands zero.
+    trajectory:
+      type: path
+      speed: 0.3                    # [m/s], within [v_r_min, v_r_max]
