@@ -29,10 +29,10 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- Not in rosdep's base keys on every distro: install from PyPI (requirements.txt). -->
   <exec_depend>python3-mcap-pip</exec_depend>
-  <exec_depend>python3-mcap-ros2-support-pip</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-mcap-ros2-support-pip</test_depend>
   <test_depend>python3-hypothesis</test_depend>
 
   <export>

@@ -13,6 +13,7 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from .bag.commands import COMMANDS as _BAG_COMMANDS
 from .core.errors import LoomAvoidError
 
 __all__ = ['main']
@@ -111,6 +112,7 @@ _COMMANDS: dict[str, tuple[str, Configure, Run]] = {
                  _configure_simulate, _run_simulate),
     'check-params': ("check the theorem's sufficient conditions for a parameter file",
                      _configure_check, _run_check),
+    **_BAG_COMMANDS,  # replay, evaluate, plot, info
 }
 
 

@@ -52,7 +52,8 @@ def run_loop(scenario_name: str, out_dir: Path, *, record: bool = False,
     with ProcessGroup() as group:
         if record:
             from .bag.record import recorder_arguments
-            group.start('recorder', 'recorder', recorder_arguments(out_dir / 'bag'),
+            group.start('recorder', 'recorder',
+                        recorder_arguments(out_dir / 'bag', params_file=params_file),
                         out_dir / 'recorder.log', env)
         group.start('perception_emulator', 'perception_emulator', ros_args,
                     out_dir / 'perception_emulator.log', env)

@@ -4,4 +4,4 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/setup.sh
-exec .venv/bin/python -m loom_avoid_ros demo --out demo_out --no-record "$@"
+exec .venv/bin/python -m loom_avoid_ros demo --out demo_out "$@"

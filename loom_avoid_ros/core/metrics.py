@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike
 
 from .params import AvoidanceParams
 
-__all__ = ['SUMMARY_KEYS', 'summarize', 'format_summary', 'json_safe']
+__all__ = ['SUMMARY_KEYS', 'summarize', 'format_summary', 'format_table', 'json_safe']
 
 SUMMARY_KEYS = ('rho_min', 'tau_min', 'entered_anti_target', 'collided', 'max_abs_u_ca',
                 'engaged_time', 'engagements', 'saturated_fraction', 'max_tracking_error',
@@ -91,4 +91,32 @@ def format_summary(summary: Mapping[str, Any], title: str = '') -> str:
         else:
             text = str(value)
         lines.append(f'  {key:<{width}}  {text} {unit}'.rstrip())
+    return '\n'.join(lines)
+
+
+def _text(value: Any) -> str:
+    if isinstance(value, bool) or value is None:
+        return str(value).lower() if value is not None else 'n/a'
+    if isinstance(value, float):
+        return 'inf' if math.isinf(value) else f'{value:.4g}'
+    return str(value)
+
+
+def format_table(columns: Mapping[str, Mapping[str, Any]], title: str = '') -> str:
+    """Several summaries side by side, one column each (keys in first-seen order, units last).
+
+    A key missing from a summary shows as ``-``.
+    """
+    names = list(columns)
+    keys: list[str] = []
+    for summary in columns.values():
+        keys += [k for k in summary if k not in keys]
+    cells = [[_text(columns[n][k]) if k in columns[n] else '-' for n in names] for k in keys]
+    width = max((len(k) for k in keys), default=0)
+    widths = [max([len(n)] + [len(row[i]) for row in cells]) for i, n in enumerate(names)]
+    lines = [title] if title else []
+    lines.append('  ' + ' ' * width + ''.join(f'  {n:>{w}}' for n, w in zip(names, widths)))
+    for key, row in zip(keys, cells):
+        lines.append((f'  {key:<{width}}' + ''.join(f'  {c:>{w}}' for c, w in zip(row, widths))
+                      + f' {_UNITS.get(key, "")}').rstrip())
     return '\n'.join(lines)

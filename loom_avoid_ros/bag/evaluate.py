@@ -1,0 +1,374 @@
+"""Offline re-run of perception and avoidance on a bag's recorded poses (no ROS).
+
+The same code as the nodes: frames are paired from ``robot/pose`` and ``obstacle/pose`` by the
+perception emulator's rules (``exact`` or ``latest`` pairing, velocities from the Odometry twist
+or a :class:`~loom_avoid_ros.core.perception.VelocityEstimator`), measured by
+:class:`~loom_avoid_ros.core.perception.PerceptionModel` with the run's seed, and fed with the
+recorded ``odom`` to :class:`~loom_avoid_ros.core.simulate.ControlLoop` (acceleration from an
+:class:`~loom_avoid_ros.core.simulate.OdometryDifferentiator`, mission time from the first
+odometry stamp, the node's start-up speed slew and non-finite guard).
+
+When the steps happen: with ``lockstep`` (simulation) one step per frame that has odometry of
+the same stamp, as the node does; otherwise at the recorded commands' stamps (or, without
+them, at the odometry stamps), each with the newest odometry and the newest measurement at or
+before it -- an approximation of a timer-driven node on a robot, whose arrival delays the bag
+does not know.
+
+The re-run is open loop: the robot moves as recorded, whatever the re-computed commands say.
+``rho_min``, ``tau_min``, ``collided``, ``entered_anti_target`` and ``max_tracking_error``
+therefore describe the recorded motion; u_ca, engagement and saturation come from the re-run.
+Metrics are :func:`~loom_avoid_ros.core.metrics.summarize` with the sim's definitions (truth from
+the tracker poses, saturated = engaged and |omega| on the turn-rate limit), so on a simulated
+bag they reproduce the demo's ``summary.json``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..core.errors import BagError
+from ..core.geometry import los_geometry
+from ..core.metrics import SUMMARY_KEYS, summarize
+from ..core.perception import PerceptionModel, VelocityEstimator
+from ..core.simulate import ControlLoop, OdometryDifferentiator
+from .data import PoseSeries, RunData, RunParameters, seconds
+
+__all__ = ['Evaluation', 'evaluate_run', 'compare_summaries']
+
+_SATURATION_EPS = 1e-12  # the sim's test: |w_cmd| >= turn_rate_limit - 1e-12 while engaged
+
+
+@dataclass
+class Evaluation:
+    """Result of an offline re-run.
+
+    Attributes:
+        steps: Control steps re-computed.
+        duration: Span of the steps [s] (summary's sim_duration).
+        summary: Metrics of the re-run (the keys of the demo's summary.json).
+        recorded_summary: The same metrics from the recorded controller outputs (u_ca, engaged,
+            cmd_vel), None without them.
+        agreement: Re-computed vs recorded commands, None without recorded commands.
+        columns: Per-step arrays: t [s], v [m/s], omega [rad/s], u_ca, u_tr [rad/s], engaged,
+            saturated, mode, rho [m], rho_dot [m/s], robot_x, robot_y, target_x, target_y [m].
+        frames: Perception frames processed; measurements: valid measurements released.
+        rejected: Inputs the nodes would have rejected, by reason.
+        loop_time: Wall time of the re-run [s].
+    """
+
+    steps: int
+    duration: float
+    summary: dict[str, Any]
+    recorded_summary: dict[str, Any] | None
+    agreement: dict[str, Any] | None
+    columns: dict[str, np.ndarray]
+    frames: int = 0
+    measurements: int = 0
+    rejected: dict[str, int] = field(default_factory=dict)
+    loop_time: float = 0.0
+
+
+@dataclass
+class _Sample:
+    ns: int
+    stamp: float
+    frame_id: str
+    x: float
+    y: float
+    yaw: float
+    vx: float | None
+    vy: float | None
+
+
+def _frames(robot: PoseSeries, obstacle: PoseSeries, params: RunParameters,
+            rejected: dict[str, int]) -> list[tuple[_Sample, _Sample]]:
+    """Pose pairs as the perception emulator forms them (its ``_on_pose``/``_try_frame``)."""
+    def reject(reason: str) -> None:
+        rejected[reason] = rejected.get(reason, 0) + 1
+
+    streams = {'robot': robot, 'obstacle': obstacle}
+    stamps = {k: s.t for k, s in streams.items()}
+    valid = {k: s.valid for k, s in streams.items()}
+    # Arrival order: by stamp; at equal stamps the obstacle first (the sim publishes it first,
+    # and "latest" pairing then pairs equal stamps).
+    events = sorted([(int(t), 0, i) for i, t in enumerate(obstacle.t_ns)]
+                    + [(int(t), 1, i) for i, t in enumerate(robot.t_ns)])
+    latest: dict[str, _Sample | None] = {'robot': None, 'obstacle': None}
+    estimators = {k: VelocityEstimator(params.velocity_time_constant) for k in streams}
+    last_frame = -math.inf
+    out: list[tuple[_Sample, _Sample]] = []
+    for ns, kind, i in events:
+        which = 'robot' if kind else 'obstacle'
+        series = streams[which]
+        if not valid[which][i]:
+            reject(f'{which}_invalid')
+            continue
+        sample = _Sample(ns, float(stamps[which][i]), series.frame_ids[i], float(series.x[i]),
+                         float(series.y[i]), float(series.yaw[i]),
+                         float(series.vx[i]) if series.has_velocity else None,
+                         float(series.vy[i]) if series.has_velocity else None)
+        previous = latest[which]
+        if previous is not None and sample.stamp <= previous.stamp:
+            reject(f'{which}_stamp_not_increasing')
+            continue
+        if sample.vx is None:
+            v = estimators[which].update(sample.stamp, (sample.x, sample.y))
+            if v is None:
+                latest[which] = sample
+                continue
+            sample.vx, sample.vy = float(v[0]), float(v[1])
+        latest[which] = sample
+        r, o = latest['robot'], latest['obstacle']
+        if r is None or o is None or r.vx is None or o.vx is None:
+            continue
+        if params.pairing == 'exact':
+            if r.stamp != o.stamp:
+                continue
+        else:
+            if which != 'robot':
+                continue
+            age = r.stamp - o.stamp
+            if abs(age) > params.max_pair_age:
+                reject('pair_too_old')
+                continue
+            o = _Sample(r.ns, r.stamp, o.frame_id, o.x + o.vx * age, o.y + o.vy * age, o.yaw,
+                        o.vx, o.vy)
+        if r.frame_id != o.frame_id:
+            reject('frame_mismatch')
+            continue
+        if r.stamp <= last_frame:
+            continue
+        last_frame = r.stamp
+        out.append((r, o))
+    return out
+
+
+def _latest_index(times: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Index of the newest entry of sorted ``times`` at or before each ``t`` (-1: none)."""
+    return np.searchsorted(times, t, side='right') - 1
+
+
+def _truth(robot: PoseSeries, obstacle: PoseSeries, step_ns: np.ndarray
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(rho, rho_dot, robot x, robot y) at each step from the newest poses at or before it."""
+    def at(series: PoseSeries) -> tuple[np.ndarray, np.ndarray]:
+        idx = np.clip(_latest_index(series.t_ns, step_ns), 0, None)
+        xy = np.stack([series.x[idx], series.y[idx]], axis=-1)
+        if series.has_velocity:
+            v = np.stack([series.vx[idx], series.vy[idx]], axis=-1)
+        else:  # finite differences of the poses, for ground truth only
+            t = series.t
+            vx = np.gradient(series.x, t) if t.size > 1 else np.zeros_like(t)
+            vy = np.gradient(series.y, t) if t.size > 1 else np.zeros_like(t)
+            v = np.stack([vx[idx], vy[idx]], axis=-1)
+        return xy, v
+
+    rxy, rv = at(robot)
+    oxy, ov = at(obstacle)
+    geo = los_geometry(rxy, rv, oxy, ov)
+    return (np.atleast_1d(geo.rho), np.atleast_1d(geo.rho_dot), rxy[:, 0].copy(),
+            rxy[:, 1].copy())
+
+
+def _metrics(params: RunParameters, t: np.ndarray, rho: np.ndarray, rho_dot: np.ndarray,
+             u_ca: np.ndarray, engaged: np.ndarray, omega: np.ndarray,
+             error: np.ndarray) -> dict[str, Any]:
+    saturated = engaged & (np.abs(omega) >= params.controller.turn_rate_limit - _SATURATION_EPS)
+    return summarize(params.law, t=t, rho=rho, rho_dot=rho_dot, u_ca=u_ca, engaged=engaged,
+                     saturated=saturated, tracking_error=error, dt=params.dt)
+
+
+def evaluate_run(run: RunData, params: RunParameters) -> Evaluation:
+    """Re-run perception and avoidance on the bag's poses and compare with what was recorded.
+
+    Needs robot/pose, obstacle/pose and odom (nav_msgs/Odometry); uses cmd_vel and the
+    avoidance debug topics when present.
+
+    Raises:
+        BagError: A needed topic is missing or has the wrong type.
+    """
+    robot = run.poses('robot', 'the offline re-run (robot tracker poses)')
+    obstacle = run.poses('obstacle', 'the offline re-run (obstacle tracker poses)')
+    run.bag.require(run.topics['odom'], 'the offline re-run (robot odometry)',
+                    ('nav_msgs/msg/Odometry',))
+    odom = run.poses('odom', 'the offline re-run (robot odometry)')
+    has_cmd = run.has('cmd')
+    start = time.perf_counter()
+    rejected: dict[str, int] = {}
+    frames = _frames(robot, obstacle, params, rejected)
+
+    # perception: what each frame releases -----------------------------------------------------
+    camera = PerceptionModel(params.camera, seed=params.seed)
+    frame_ns = np.zeros(len(frames), dtype=np.int64)
+    frame_meas: list[tuple[float, float, float, float] | None] = []
+    measurements = 0
+    for k, (r, o) in enumerate(frames):
+        frame_ns[k] = r.ns
+        newest = None
+        for m in camera.observe(r.stamp, (r.x, r.y), (r.vx, r.vy), r.yaw, (o.x, o.y),
+                                (o.vx, o.vy)):
+            if bool(m.valid):
+                newest = (float(m.stamp), float(m.loom), float(m.los), float(m.los_rate))
+                measurements += 1
+        frame_meas.append(newest)
+
+    # when the node steps ---------------------------------------------------------------------
+    odom_ok = odom.valid
+    odom_ns = odom.t_ns[odom_ok]
+    odom_t = odom.t[odom_ok]
+    odom_x, odom_y = odom.x[odom_ok], odom.y[odom_ok]
+    odom_yaw, odom_v = odom.yaw[odom_ok], odom.speed[odom_ok]
+    if params.lockstep:
+        step_ns = np.intersect1d(frame_ns, odom_ns)
+    elif has_cmd:
+        step_ns = np.unique(run.commands()['t_ns'])
+    else:
+        step_ns = np.unique(odom_ns)
+    if odom_ns.size:
+        step_ns = step_ns[step_ns >= odom_ns[0]]
+    if not frames:
+        why = ', '.join(f'{k} {v}' for k, v in sorted(rejected.items())) or 'none rejected'
+        raise BagError(f'{run.bag.path}: no perception frame can be formed from '
+                       f'{robot.topic} and {obstacle.topic} ({params.pairing} pairing; {why})')
+    if step_ns.size == 0:
+        raise BagError(f'{run.bag.path}: no control step: no valid {odom.topic} message '
+                       + ('with the stamp of a perception frame (lockstep)' if params.lockstep
+                          else 'before the recorded commands'))
+
+    # the control loop, step by step ----------------------------------------------------------
+    loop = ControlLoop(params=params.law, controller=params.controller, tracking=params.tracking,
+                       trajectory=params.trajectory, dt=1.0 / params.control_rate)
+    differentiator = OdometryDifferentiator()
+    n = step_ns.size
+    names = ('v', 'omega', 'u_ca', 'u_tr', 'target_x', 'target_y')
+    out = {k: np.zeros(n) for k in names}
+    engaged = np.zeros(n, dtype=bool)
+    mode = np.full(n, -1, dtype=np.int8)
+    t_steps = np.zeros(n)
+    origin = float(odom_t[0]) if odom_t.size else 0.0
+    next_odom = 0
+    next_frame = 0
+    started = False
+    for i in range(n):
+        ns = int(step_ns[i])
+        while next_odom < odom_ns.size and odom_ns[next_odom] <= ns:
+            differentiator.update(float(odom_t[next_odom]), float(odom_v[next_odom]))
+            next_odom += 1
+        pending = None
+        while next_frame < frame_ns.size and frame_ns[next_frame] <= ns:
+            if frame_meas[next_frame] is not None:
+                pending = frame_meas[next_frame]
+            next_frame += 1
+        j = next_odom - 1
+        now = float(odom_t[j]) if params.lockstep else float(seconds(np.array([ns]))[0])
+        t_steps[i] = now
+        if params.trajectory is None:
+            continue  # the node's "no mission trajectory": zero command, mode -1
+        if not started:
+            started = True
+            loop.v_prev = float(odom_v[j])
+        target = params.trajectory.position(now - origin)
+        cmd = loop.step(now, measurement=pending, x=float(odom_x[j]), y=float(odom_y[j]),
+                        heading=float(odom_yaw[j]), speed=float(odom_v[j]),
+                        accel=differentiator.accel, odometry_stamp=float(odom_t[j]),
+                        target=target)
+        v, omega = cmd['v'], cmd['omega']
+        if not (math.isfinite(v) and math.isfinite(omega)):
+            v, omega = 0.0, 0.0
+        out['v'][i], out['omega'][i] = v, omega
+        out['u_ca'][i], out['u_tr'][i] = cmd['u_ca'], cmd['u_tr']
+        out['target_x'][i], out['target_y'][i] = float(target[0]), float(target[1])
+        engaged[i] = cmd['engaged']
+        mode[i] = cmd['mode']
+    rho, rho_dot, rx, ry = _truth(robot, obstacle, step_ns)
+    error = (np.hypot(out['target_x'] - rx, out['target_y'] - ry) if params.trajectory
+             is not None else np.zeros(n))
+    summary = _metrics(params, t_steps, rho, rho_dot, out['u_ca'], engaged, out['omega'], error)
+    loop_time = time.perf_counter() - start
+    columns = {'t': t_steps, 't_ns': step_ns, **out, 'engaged': engaged, 'mode': mode,
+               'rho': rho, 'rho_dot': rho_dot, 'robot_x': rx, 'robot_y': ry,
+               'saturated': engaged & (np.abs(out['omega'])
+                                       >= params.controller.turn_rate_limit - _SATURATION_EPS)}
+    recorded, agreement = None, None
+    if has_cmd:
+        recorded, agreement = _against_recorded(run, params, columns)
+    return Evaluation(n, summary['sim_duration'], summary, recorded, agreement, columns,
+                      len(frames), measurements, rejected, loop_time)
+
+
+def _against_recorded(run: RunData, params: RunParameters, columns: dict[str, np.ndarray]
+                      ) -> tuple[dict[str, Any] | None, dict[str, Any]]:
+    """Metrics of the recorded outputs, and how far the re-computed commands are from them."""
+    cmd = run.commands()
+    rec_ns = cmd['t_ns']
+    # The first command of each stamp is the step's (a shutdown zero command may repeat one).
+    _, first = np.unique(rec_ns, return_index=True)
+    first = np.sort(first)
+    debug = {k: run.debug(k)['value'] for k in ('u_ca', 'u_tr', 'engaged') if run.has(k)}
+    ours = {int(ns): i for i, ns in enumerate(columns['t_ns'])}
+    pairs = [(ours[int(rec_ns[k])], k) for k in first if int(rec_ns[k]) in ours]
+    mine = np.array([p[0] for p in pairs], dtype=int)
+    theirs = np.array([p[1] for p in pairs], dtype=int)
+
+    def gap(a: np.ndarray, b: np.ndarray) -> dict[str, float]:
+        d = np.abs(a - b)
+        return {'max': float(d.max()) if d.size else 0.0,
+                'rms': float(math.sqrt(np.mean(d * d))) if d.size else 0.0}
+
+    agreement: dict[str, Any] = {
+        'recorded_commands': int(rec_ns.size),
+        'recorded_steps': int(first.size),
+        'recomputed_steps': int(columns['t_ns'].size),
+        'compared_steps': len(pairs),
+        'only_recorded': int(first.size - len(pairs)),
+        'only_recomputed': int(columns['t_ns'].size - len(pairs)),
+        'omega': gap(columns['omega'][mine], cmd['omega'][theirs]),
+        'v': gap(columns['v'][mine], cmd['v'][theirs]),
+    }
+    for key in ('u_ca', 'u_tr'):
+        if key in debug and debug[key].size == rec_ns.size:
+            agreement[key] = gap(columns[key][mine], debug[key][theirs])
+    if 'engaged' in debug and debug['engaged'].size == rec_ns.size:
+        agreement['engaged_mismatches'] = int(np.count_nonzero(
+            columns['engaged'][mine] != debug['engaged'][theirs]))
+    if not ({'u_ca', 'engaged'} <= set(debug)) or first.size == 0:
+        return None, agreement
+    k = first[first < min(debug['u_ca'].size, debug['engaged'].size)]
+    step_ns = rec_ns[k]
+    t = seconds(step_ns)
+    robot, obstacle = run.poses('robot'), run.poses('obstacle')
+    rho, rho_dot, rx, ry = _truth(robot, obstacle, step_ns)
+    error = np.zeros(t.size)
+    if params.trajectory is not None:
+        odom_t0 = run.poses('odom').t[0]
+        target = params.trajectory.position(t - odom_t0)
+        error = np.hypot(target[:, 0] - rx, target[:, 1] - ry)
+    recorded = _metrics(params, t, rho, rho_dot, debug['u_ca'][k], debug['engaged'][k],
+                        cmd['omega'][k], error)
+    return recorded, agreement
+
+
+def compare_summaries(a: dict[str, Any], b: dict[str, Any], rtol: float = 1e-9,
+                      atol: float = 1e-12) -> list[str]:
+    """Keys of :data:`SUMMARY_KEYS` on which two summaries differ (floats within tolerance)."""
+    out = []
+    for key in SUMMARY_KEYS:
+        x, y = a.get(key), b.get(key)
+        if isinstance(x, bool) or isinstance(y, bool) or isinstance(x, int) and isinstance(
+                y, int):
+            if x != y:
+                out.append(f'{key}: {x} != {y}')
+            continue
+        fx = math.inf if x is None else float(x)
+        fy = math.inf if y is None else float(y)
+        if math.isinf(fx) or math.isinf(fy):
+            if fx != fy:
+                out.append(f'{key}: {x} != {y}')
+        elif not math.isclose(fx, fy, rel_tol=rtol, abs_tol=atol):
+            out.append(f'{key}: {x} != {y}')
+    return out

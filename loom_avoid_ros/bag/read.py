@@ -1,0 +1,464 @@
+"""Reading rosbag2 MCAP bags -- ours, ``ros2 bag record``'s, or a bare ``.mcap`` -- and recovery.
+
+:func:`open_bag` reads a bag folder (``metadata.yaml`` plus its ``.mcap`` files), a folder with
+only ``.mcap`` files, or one ``.mcap`` file. It scans each file sequentially with
+``mcap.stream_reader.StreamReader`` (chunk CRCs checked), so it does not depend on the summary
+at the end of the file, and classifies what it finds:
+
+* closed cleanly: the footer is there (and metadata.yaml, for a folder);
+* not closed cleanly: no metadata.yaml and the ``.mcap`` ends without its summary -- what a
+  killed recorder leaves. Every complete chunk is recovered; a warning says so and what span
+  of time is there, and the tools carry on (their output says it is partial);
+* truncated: metadata.yaml says the bag was closed, but the ``.mcap`` ends inside a record;
+* corrupt: a record does not parse or a chunk fails its CRC.
+
+Truncated and corrupt files are errors (:class:`~loom_avoid_ros.core.errors.BagError`, one line
+naming the file, the byte offset and what is recoverable) unless ``recover=True``, which keeps
+every message before the damage.
+"""
+
+from __future__ import annotations
+
+import bisect
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from ..core.errors import BagError
+from .schema import typestore_for
+
+__all__ = ['BagTopic', 'Bag', 'open_bag', 'absolute_topic', 'NS_PER_S']
+
+NS_PER_S = 1_000_000_000
+
+_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)  # libyaml: ~10x faster on metadata
+
+
+def absolute_topic(name: str) -> str:
+    """``robot/pose`` -> ``/robot/pose`` (names in bags are fully qualified)."""
+    return name if name.startswith('/') else '/' + name
+
+
+@dataclass(frozen=True)
+class BagTopic:
+    """One topic of a bag.
+
+    Attributes:
+        name: Fully qualified topic name.
+        msgtype: ``pkg/msg/Name``.
+        count: Messages read (after recovery, what is really there).
+        offered_qos: The recorded publishers' offered QoS profiles (rosbag2 v9 mappings).
+        encoding: Message encoding (``cdr``).
+        type_hash: ``RIHS01_...`` when recorded, else empty.
+    """
+
+    name: str
+    msgtype: str
+    count: int
+    offered_qos: tuple[Mapping[str, Any], ...]
+    encoding: str
+    type_hash: str
+
+
+@dataclass
+class _Scan:
+    """What one sequential pass over an .mcap file found."""
+
+    path: Path
+    size: int
+    profile: str = ''
+    library: str = ''
+    schemas: dict[int, tuple[str, str, str]] = field(default_factory=dict)
+    channels: dict[int, tuple[str, int, str, dict[str, str]]] = field(default_factory=dict)
+    messages: list[tuple[int, int, bytes]] = field(default_factory=list)  # channel, t, data
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    complete: bool = False
+    damage: str = ''        # '' | 'truncated' | 'corrupt'
+    damage_at: int = 0      # byte offset where the readable part ends
+    detail: str = ''
+
+
+def _scan(path: Path) -> _Scan:
+    """Read every record of ``path`` up to its footer or the first damaged record."""
+    from mcap.exceptions import EndOfFile, InvalidMagic
+    from mcap.records import (Channel, Chunk, DataEnd, Footer, Header, Message, Metadata,
+                              Schema)
+    from mcap.stream_reader import StreamReader, breakup_chunk
+
+    try:
+        size = path.stat().st_size
+        handle = open(path, 'rb')  # noqa: SIM115 - closed below
+    except OSError as exc:
+        raise BagError(f'{path}: cannot read: {exc.strerror or exc}') from None
+    scan = _Scan(path, size)
+    good = 0
+    in_summary = False
+    with handle:
+        reader = StreamReader(handle, emit_chunks=True, validate_crcs=True,
+                              record_size_limit=max(size, 1))
+
+        def take(record: Any) -> None:
+            if isinstance(record, Schema):
+                scan.schemas[record.id] = (record.name, record.encoding,
+                                           record.data.decode('utf-8', errors='replace'))
+            elif isinstance(record, Channel):
+                scan.channels[record.id] = (record.topic, record.schema_id,
+                                            record.message_encoding, dict(record.metadata))
+            elif isinstance(record, Message):
+                scan.messages.append((record.channel_id, record.log_time, record.data))
+
+        try:
+            for record in reader.records:
+                if isinstance(record, Header):
+                    scan.profile, scan.library = record.profile, record.library
+                elif isinstance(record, Chunk):
+                    for inner in breakup_chunk(record, validate_crc=True):
+                        take(inner)
+                elif isinstance(record, Metadata):
+                    scan.metadata[record.name] = dict(record.metadata)
+                elif isinstance(record, DataEnd):
+                    in_summary = True  # schemas and channels repeated in the summary: skip
+                elif isinstance(record, Footer):
+                    scan.complete = True
+                elif not in_summary:
+                    take(record)
+                good = handle.tell()
+        except InvalidMagic as exc:
+            scan.damage, scan.damage_at, scan.detail = 'corrupt', good, str(exc)
+            if good == 0:
+                raise BagError(f'{path}: not an MCAP file (bad magic bytes)') from None
+        except EndOfFile:
+            scan.damage, scan.damage_at = 'truncated', good
+            scan.detail = f'the file ends inside a record after byte {good} of {size}'
+        except Exception as exc:  # noqa: BLE001 - parsers and decompressors of damaged data
+            # raise struct.error, ValueError, zstd and lz4 errors, UnicodeDecodeError, ...
+            at_end = handle.tell() >= size
+            scan.damage = 'truncated' if at_end else 'corrupt'
+            scan.damage_at = good
+            scan.detail = (f'the file ends inside a record after byte {good} of {size}'
+                           if at_end else
+                           f'damaged record after byte {good} ({type(exc).__name__}: {exc})')
+    if scan.complete and scan.damage == '':
+        scan.damage_at = size
+    return scan
+
+
+class Bag:
+    """A bag read into memory: topics, serialised messages, custom data and its state.
+
+    Attributes:
+        path: What was opened (folder or file).
+        files: The .mcap files read.
+        metadata: metadata.yaml's ``rosbag2_bagfile_information`` (None if absent).
+        topics: Topics by fully qualified name.
+        custom_data: metadata.yaml custom_data, else the recorder's MCAP metadata record.
+        closed_cleanly: Every .mcap ends with its footer (nothing was lost). A folder without
+            metadata.yaml but with complete files is closed cleanly, with a warning.
+        problems: Human-readable warnings (not closed cleanly, recovered data, ...).
+        start_ns: First log time [ns] (0 for an empty bag).
+        end_ns: Last log time [ns].
+    """
+
+    def __init__(self, path: Path, files: list[Path], metadata: dict[str, Any] | None,
+                 scans: list[_Scan], problems: list[str]) -> None:
+        self.path = path
+        self.files = files
+        self.metadata = metadata
+        self.problems = problems
+        self.closed_cleanly = all(s.complete and not s.damage for s in scans)
+        schemas: list[tuple[str, str, str]] = []
+        topics: dict[str, dict[str, Any]] = {}
+        per_topic: dict[str, tuple[list[int], list[bytes]]] = {}
+        order_topic: list[str] = []
+        order_time: list[int] = []
+        order_index: list[int] = []
+        for scan in scans:
+            for topic, schema_id, encoding, meta in scan.channels.values():
+                name, schema_encoding, text = scan.schemas.get(schema_id, ('', '', ''))
+                if topic not in topics:
+                    topics[topic] = {'msgtype': name, 'encoding': encoding,
+                                     'qos': meta.get('offered_qos_profiles', ''),
+                                     'hash': meta.get('topic_type_hash', '')}
+                    schemas.append((name, schema_encoding, text))
+                    per_topic[topic] = ([], [])
+            for channel, log_time, data in scan.messages:
+                info = scan.channels.get(channel)
+                if info is None:
+                    continue  # a message before its channel: damaged, and counted below
+                times, datas = per_topic[info[0]]
+                order_topic.append(info[0])
+                order_time.append(log_time)
+                order_index.append(len(times))
+                times.append(log_time)
+                datas.append(data)
+        self._raw = per_topic
+        order = np.argsort(np.asarray(order_time, dtype=np.int64), kind='stable')
+        self._order = [(order_topic[i], order_index[i]) for i in order]
+        times_all = np.asarray(order_time, dtype=np.int64)
+        self.start_ns = int(times_all.min()) if times_all.size else 0
+        self.end_ns = int(times_all.max()) if times_all.size else 0
+        self.message_count = int(times_all.size)
+        declared = _declared_qos(metadata)
+        self.topics = {
+            name: BagTopic(name, t['msgtype'], len(per_topic[name][0]),
+                           tuple(_parse_qos(t['qos']) or declared.get(name, ())),
+                           t['encoding'], t['hash'])
+            for name, t in sorted(topics.items())}
+        self.custom_data = _custom_data(metadata, scans)
+        self._schemas = schemas
+        self._store: Any = None
+        self._undecodable: dict[str, str] = {}
+        self._decoded: dict[str, list[Any]] = {}
+
+    # topics ---------------------------------------------------------------------------------
+
+    @property
+    def duration(self) -> float:
+        """Span of the log times [s]."""
+        return (self.end_ns - self.start_ns) / NS_PER_S
+
+    def has(self, topic: str) -> bool:
+        """Whether the bag has messages on ``topic``."""
+        t = self.topics.get(absolute_topic(topic))
+        return t is not None and t.count > 0
+
+    def require(self, topic: str, purpose: str, types: Sequence[str] | None = None) -> BagTopic:
+        """The topic, or a :class:`BagError` naming it, why it is needed and what the bag has."""
+        name = absolute_topic(topic)
+        info = self.topics.get(name)
+        if info is None or info.count == 0:
+            have = ', '.join(self.topics) or 'none'
+            state = 'has no messages' if info is not None else 'is missing'
+            raise BagError(f'{self.path}: topic {name} {state} (needed for {purpose}); topics in '
+                           f'the bag: {have}')
+        if types is not None and info.msgtype not in types:
+            self._typestore()
+            unknown = self._undecodable.get(info.msgtype)
+            if unknown is not None:
+                raise BagError(f'{self.path}: topic {name}: {unknown}; {purpose} needs '
+                               f'{" or ".join(types)}')
+            raise BagError(f'{self.path}: topic {name} has type {info.msgtype}; {purpose} needs '
+                           f'{" or ".join(types)}')
+        return info
+
+    def raw(self, topic: str) -> tuple[np.ndarray, list[bytes]]:
+        """(log times [ns] as int64, serialised messages) of a topic, in file order."""
+        times, datas = self._raw.get(absolute_topic(topic), ([], []))
+        return np.asarray(times, dtype=np.int64), datas
+
+    def messages(self, topics: Iterable[str] | None = None, start_ns: int | None = None
+                 ) -> Iterator[tuple[str, int, bytes]]:
+        """(topic, log time [ns], data) in log-time order (file order among equal times)."""
+        wanted = None if topics is None else {absolute_topic(t) for t in topics}
+        order = self._order
+        begin = 0
+        if start_ns is not None:
+            begin = bisect.bisect_left(
+                order, start_ns, key=lambda e: self._raw[e[0]][0][e[1]])
+        for topic, index in order[begin:]:
+            if wanted is None or topic in wanted:
+                times, datas = self._raw[topic]
+                yield topic, times[index], datas[index]
+
+    # decoding -------------------------------------------------------------------------------
+
+    def _typestore(self) -> Any:
+        if self._store is None:
+            self._store, self._undecodable = typestore_for(self._schemas, str(self.path))
+        return self._store
+
+    def decode(self, topic: str) -> list[Any]:
+        """Every message of ``topic`` decoded (rosbags message objects), in file order.
+
+        Raises:
+            BagError: Unknown type, non-CDR encoding, or a message that does not decode.
+        """
+        name = absolute_topic(topic)
+        if name in self._decoded:
+            return self._decoded[name]
+        info = self.topics.get(name)
+        if info is None:
+            raise BagError(f'{self.path}: topic {name} is missing')
+        store = self._typestore()
+        if info.msgtype in self._undecodable:
+            raise BagError(f'{self.path}: topic {name}: {self._undecodable[info.msgtype]}')
+        if info.encoding != 'cdr':
+            raise BagError(f'{self.path}: topic {name}: message encoding {info.encoding!r} is '
+                           'not cdr (not a ROS 2 bag?)')
+        deserialize = store.deserialize_cdr
+        out = []
+        for k, data in enumerate(self._raw[name][1]):
+            try:
+                out.append(deserialize(data, info.msgtype))
+            except Exception as exc:  # noqa: BLE001 - rosbags raises many types on bad bytes
+                raise BagError(f'{self.path}: topic {name}: message {k} does not decode as '
+                               f'{info.msgtype} ({type(exc).__name__}: {exc})') from None
+        self._decoded[name] = out
+        return out
+
+    def describe(self) -> str:
+        """A short multi-line description (as ``ros2 bag info`` gives)."""
+        lines = [f'bag: {self.path}',
+                 f'files: {", ".join(str(f.name) for f in self.files)}',
+                 f'closed cleanly: {"yes" if self.closed_cleanly else "no"}',
+                 f'duration: {self.duration:.3f} s (log time {self.start_ns / NS_PER_S:.3f} .. '
+                 f'{self.end_ns / NS_PER_S:.3f} s)',
+                 f'messages: {self.message_count}',
+                 f'topics ({len(self.topics)}):']
+        width = max((len(t) for t in self.topics), default=0)
+        for topic in self.topics.values():
+            qos = topic.offered_qos[0] if topic.offered_qos else {}
+            q = (f'{qos.get("reliability", "?")}, {qos.get("durability", "?")}' if qos else
+                 'no QoS recorded')
+            lines.append(f'  {topic.name:<{width}}  {topic.count:6d}  {topic.msgtype}  [{q}]')
+        if self.custom_data:
+            lines.append('custom data: ' + ', '.join(sorted(self.custom_data)))
+        return '\n'.join(lines)
+
+
+def _parse_qos(text: str) -> list[Mapping[str, Any]]:
+    if not text:
+        return []
+    try:
+        data = yaml.load(text, Loader=_LOADER)  # noqa: S506 - a safe loader
+    except yaml.YAMLError:
+        return []
+    return [d for d in data if isinstance(d, Mapping)] if isinstance(data, list) else []
+
+
+def _declared_qos(metadata: Mapping[str, Any] | None) -> dict[str, tuple[Mapping[str, Any], ...]]:
+    out: dict[str, tuple[Mapping[str, Any], ...]] = {}
+    for entry in (metadata or {}).get('topics_with_message_count') or []:
+        meta = entry.get('topic_metadata') if isinstance(entry, Mapping) else None
+        if not isinstance(meta, Mapping):
+            continue
+        qos = meta.get('offered_qos_profiles')
+        if isinstance(qos, str):
+            qos = _parse_qos(qos)
+        if isinstance(qos, list):
+            out[str(meta.get('name'))] = tuple(q for q in qos if isinstance(q, Mapping))
+    return out
+
+
+def _custom_data(metadata: Mapping[str, Any] | None, scans: list[_Scan]) -> dict[str, str]:
+    from .record import METADATA_RECORD
+
+    custom = (metadata or {}).get('custom_data')
+    if isinstance(custom, Mapping) and custom:
+        return {str(k): str(v) for k, v in custom.items()}
+    for scan in scans:
+        if METADATA_RECORD in scan.metadata:
+            return dict(scan.metadata[METADATA_RECORD])
+    return {}
+
+
+def _read_metadata(path: Path) -> dict[str, Any]:
+    try:
+        data = yaml.load(path.read_text(encoding='utf-8'), Loader=_LOADER)  # noqa: S506
+    except OSError as exc:
+        raise BagError(f'{path}: cannot read: {exc.strerror or exc}') from None
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        raise BagError(f'{path}: not valid YAML ({type(exc).__name__})') from None
+    info = data.get('rosbag2_bagfile_information') if isinstance(data, Mapping) else None
+    if not isinstance(info, Mapping):
+        raise BagError(f'{path}: not a rosbag2 metadata file (no rosbag2_bagfile_information)')
+    storage = info.get('storage_identifier')
+    if storage != 'mcap':
+        raise BagError(f'{path}: storage {storage!r} is not supported, only MCAP bags '
+                       '(ros2 bag record -s mcap; convert with ros2 bag convert)')
+    files = info.get('relative_file_paths')
+    if not (isinstance(files, list) and files and all(isinstance(f, str) for f in files)):
+        raise BagError(f'{path}: relative_file_paths is missing or not a list of file names')
+    if info.get('compression_mode') not in (None, ''):
+        raise BagError(f'{path}: rosbag2 {info["compression_mode"]} compression is not '
+                       'supported (MCAP chunk compression is)')
+    return dict(info)
+
+
+def _span(scans: list[_Scan]) -> str:
+    times = [t for s in scans for _, t, _ in s.messages]
+    if not times:
+        return 'no messages'
+    return (f'{len(times)} messages, log time {min(times) / NS_PER_S:.3f} .. '
+            f'{max(times) / NS_PER_S:.3f} s')
+
+
+def open_bag(path: str | Path, *, recover: bool = False) -> Bag:
+    """Open a bag folder or an .mcap file.
+
+    Args:
+        path: Bag folder (with metadata.yaml, or only .mcap files), metadata.yaml, or .mcap.
+        recover: Use what is readable of a truncated or corrupt file instead of failing.
+
+    Returns:
+        The bag, its problems listed in :attr:`Bag.problems`.
+
+    Raises:
+        BagError: Missing path, not a bag, unsupported storage, truncated or corrupt file
+            (without ``recover``), or nothing readable at all.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise BagError(f'{path}: no such file or folder')
+    metadata: dict[str, Any] | None = None
+    if path.is_file() and path.name == 'metadata.yaml':
+        path = path.parent
+    if path.is_file():
+        if path.suffix != '.mcap':
+            raise BagError(f'{path}: not a bag (expected a rosbag2 bag folder or an .mcap file)')
+        files = [path]
+    else:
+        meta_path = path / 'metadata.yaml'
+        if meta_path.is_file():
+            metadata = _read_metadata(meta_path)
+            files = [path / f for f in metadata['relative_file_paths']]
+            missing = [f.name for f in files if not f.is_file()]
+            if missing:
+                raise BagError(f'{path}: metadata.yaml lists {", ".join(missing)}, which is not '
+                               'in the folder')
+        else:
+            files = sorted(path.glob('*.mcap'))
+            if not files:
+                raise BagError(f'{path}: not a bag (no metadata.yaml and no .mcap file)')
+    scans = [_scan(f) for f in files]
+    problems: list[str] = []
+    for scan in scans:
+        if not scan.damage:
+            continue
+        readable = _span([scan])
+        if scan.damage == 'truncated' and metadata is None and not path.is_file():
+            problems.append(
+                f'{scan.path}: not closed cleanly (no metadata.yaml, and the .mcap ends without '
+                f'its summary, as a killed recorder leaves it); recovered up to the last '
+                f'complete chunk: {readable}')
+        elif scan.damage == 'truncated' and path.is_file():
+            problems.append(f'{scan.path}: not closed cleanly ({scan.detail}); recovered up to '
+                            f'the last complete chunk: {readable}')
+        elif recover:
+            problems.append(f'{scan.path}: {scan.damage}: {scan.detail}; recovered what precedes '
+                            f'it: {readable}')
+        else:
+            what = ('truncated' if scan.damage == 'truncated' else 'corrupt')
+            raise BagError(f'{scan.path}: {what}: {scan.detail}; {readable} before it are '
+                           'readable (pass --recover to use them)')
+    if metadata is None and path.is_dir() and all(s.complete for s in scans):
+        problems.append(f'{path}: no metadata.yaml (not written by rosbag2?); read the .mcap '
+                        'files alone')
+    if metadata is not None and all(s.complete for s in scans):
+        declared = metadata.get('message_count')
+        found = sum(len(s.messages) for s in scans)
+        if isinstance(declared, int) and declared != found:
+            problems.append(f'{path}: metadata.yaml says {declared} messages, the .mcap holds '
+                            f'{found}')
+    bag = Bag(path, files, metadata, scans, problems)
+    if bag.message_count == 0 and any(s.damage for s in scans):
+        raise BagError(f'{files[0]}: {scans[0].damage or "damaged"} and no complete chunk: '
+                       'nothing to recover')
+    profiles = {s.profile for s in scans if s.profile}
+    if profiles and profiles != {'ros2'}:
+        problems.append(f'{path}: MCAP profile {", ".join(sorted(profiles))} (expected ros2)')
+    return bag
