@@ -6,6 +6,7 @@ models, scenarios and the closed-loop simulation.
 """
 
 from .angles import quaternion_from_yaw, wrap_angle, yaw_from_quaternion
+from .batch import BatchResult, simulate_batch
 from .controller import (ControlInputs, ControlOutput, ControllerConfig, ControllerState,
                          Engagement, Mode, SideRule, SpeedPolicy, controller_step, initial_state)
 from .errors import BagError, LoomAvoidError, ParameterError, ScenarioError
@@ -15,6 +16,7 @@ from .metrics import SUMMARY_KEYS, format_summary, json_safe, summarize
 from .obstacles import (BoundedRandom, ConstantVelocity, ObstacleModel, ObstacleState, Pursuit,
                         WaypointFollower, ZigZag)
 from .params import PAPER_PARAMS, AvoidanceParams, Condition
+from .reference import ReferenceResult, run_reference
 from .perception import Measurement, PerceptionConfig, PerceptionModel, Reason, VelocityEstimator
 from .scenario import (Scenario, dump_scenario, load_scenario, resolve_scenario,
                        scenario_from_mapping)
@@ -24,17 +26,19 @@ from .tracking import (LineTrajectory, PolynomialTrajectory, TrackingGains, Traj
 from .unicycle import JACKAL_LIMITS, RobotLimits, UnicycleState, robot_step, unicycle_step
 
 __all__ = [
-    'AvoidanceParams', 'BagError', 'BoundedRandom', 'Condition', 'ConstantVelocity',
+    'AvoidanceParams', 'BagError', 'BatchResult', 'BoundedRandom', 'Condition', 'ConstantVelocity',
     'ControlInputs', 'ControlLoop', 'ControlOutput', 'ControllerConfig', 'ControllerState',
     'Engagement', 'JACKAL_LIMITS', 'LineTrajectory', 'LoomAvoidError', 'LosGeometry',
     'Measurement', 'Mode', 'ObstacleModel', 'ObstacleState', 'OdometryDifferentiator',
     'PAPER_PARAMS', 'ParameterError', 'PerceptionConfig', 'PerceptionModel',
-    'PolynomialTrajectory', 'Pursuit', 'Reason', 'RobotLimits', 'SUMMARY_KEYS', 'Scenario',
+    'PolynomialTrajectory', 'Pursuit', 'Reason', 'ReferenceResult', 'RobotLimits',
+    'SUMMARY_KEYS', 'Scenario',
     'ScenarioError', 'SideRule', 'SimResult', 'SpeedPolicy', 'TrackingGains', 'Trajectory',
     'UnicycleState', 'VelocityEstimator', 'WaypointFollower', 'WaypointTrajectory', 'ZigZag',
     'controller_step', 'dump_scenario', 'format_summary', 'initial_state', 'json_safe',
     'load_scenario', 'loom_from_range', 'los_geometry', 'path_distance', 'quaternion_from_yaw',
-    'raw_side', 'resolve_scenario', 'robot_step', 'scenario_from_mapping', 'simulate',
+    'raw_side', 'resolve_scenario', 'robot_step', 'run_reference', 'scenario_from_mapping',
+    'simulate', 'simulate_batch',
     'summarize', 'tracking_command', 'u_ca', 'u_ca_magnitude', 'unicycle_step', 'wrap_angle',
     'yaw_from_quaternion',
 ]

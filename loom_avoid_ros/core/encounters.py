@@ -25,7 +25,8 @@ def encounter_mapping(family: str, *, speed: float, angle: float = math.pi, miss
                       perception: dict[str, float] | None = None,
                       params: dict[str, float] | None = None,
                       controller: dict[str, Any] | None = None,
-                      turn_rate: float = 0.5) -> dict[str, Any]:
+                      turn_rate: float = 0.5, tracking: dict[str, float] | None = None,
+                      robot_limits: dict[str, float] | None = None) -> dict[str, Any]:
     """A scenario mapping for one encounter of a family.
 
     Args:
@@ -42,6 +43,9 @@ def encounter_mapping(family: str, *, speed: float, angle: float = math.pi, miss
         params: Law parameter overrides.
         controller: Controller overrides.
         turn_rate: Turn-rate bound of zig-zag, pursuit and random obstacles [rad/s].
+        tracking: Tracking-gain overrides (``k_heading``, ``k_speed``).
+        robot_limits: Robot limit overrides (``v_max`` [m/s], ``w_max`` [rad/s], ``a_max``
+            [m/s^2], ``alpha_max`` [rad/s^2]); default: the Jackal's.
 
     Returns:
         A mapping accepted by :func:`~.scenario.scenario_from_mapping`.
@@ -53,8 +57,10 @@ def encounter_mapping(family: str, *, speed: float, angle: float = math.pi, miss
     elif family == 'overtaking':
         angle = 0.0
     meet_x = mission_speed * t_conflict
-    # Obstacle start: back along its approach direction from the (offset) meeting point.
-    ux, uy = math.cos(angle), math.sin(angle)
+    # (ux, uy): unit vector from the meeting point toward where the obstacle comes from, in the
+    # world frame of a robot heading +x: theta = pi is ahead (+x), pi/2 the left (+y), 0 behind.
+    ux, uy = -math.cos(angle), math.sin(angle)
+    # The aim point is offset by `miss` to the right of the obstacle's course (head-on: +y).
     aim_x, aim_y = meet_x - miss * uy, miss * ux
     run = speed * t_conflict
     start_x, start_y = aim_x + run * ux, aim_y + run * uy
@@ -83,8 +89,10 @@ def encounter_mapping(family: str, *, speed: float, angle: float = math.pi, miss
                        'speed': mission_speed},
         'obstacle': obstacle,
     }
+    if robot_limits:
+        mapping['robot']['limits'] = dict(robot_limits)
     for key, value in (('perception', perception), ('params', params),
-                       ('controller', controller)):
+                       ('controller', controller), ('tracking', tracking)):
         if value:
             mapping[key] = dict(value)
     return mapping

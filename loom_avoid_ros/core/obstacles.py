@@ -8,7 +8,8 @@ arrays, so one model object can drive a whole batch of encounters.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, fields, replace
 from typing import Protocol
 
 import numpy as np
@@ -19,7 +20,8 @@ from .errors import ParameterError
 from .unicycle import unicycle_step
 
 __all__ = ['ObstacleState', 'ObstacleModel', 'ConstantVelocity', 'WaypointFollower', 'ZigZag',
-           'Pursuit', 'BoundedRandom', 'MODEL_TYPES']
+           'Pursuit', 'BoundedRandom', 'BoundedRandomBatch', 'MODEL_TYPES', 'stack_models',
+           'take_model', 'stack_states', 'take_state']
 
 
 @dataclass(frozen=True)
@@ -316,6 +318,136 @@ class BoundedRandom:
         return _advance(state, t, dt, start_time=self.start_time, speed=speeds[k],
                         accel=self.accel, desired_heading=None, turn_rate=self.turn_rate,
                         turn_rate_cmd=rates[k])
+
+
+@dataclass(frozen=True)
+class BoundedRandomBatch:
+    """Many :class:`BoundedRandom` obstacles stepped at once, one per element.
+
+    Each element keeps its own table of draws (its own seed), so element i behaves exactly as
+    the scalar model it was stacked from. Build it with :meth:`stack`.
+
+    Attributes:
+        rates: Turn-rate draws per element, shape (n, m) [rad/s] (short tables are padded with
+            their last draw, which the scalar model holds anyway).
+        speeds: Target-speed draws per element, shape (n, m) [m/s].
+        counts: Number of draws of each element's own table, shape (n,).
+        turn_rate: Turn-rate bound per element [rad/s].
+        accel: Speed slew bound per element [m/s^2].
+        segment: Time between draws per element [s].
+        start_time: Parked before this time, per element [s].
+        speed_max: Highest target speed per element [m/s].
+    """
+
+    rates: np.ndarray
+    speeds: np.ndarray
+    counts: np.ndarray
+    turn_rate: np.ndarray
+    accel: np.ndarray
+    segment: np.ndarray
+    start_time: np.ndarray
+    speed_max: np.ndarray
+
+    def __post_init__(self) -> None:
+        n = np.shape(self.counts)[0] if np.ndim(self.counts) == 1 else -1
+        if n < 0 or np.shape(self.rates)[:1] != (n,) or np.shape(self.rates) != np.shape(
+                self.speeds):
+            raise ParameterError('rates', 'rates and speeds must be (n, m) tables and counts '
+                                          '(n,)')
+        _check('turn_rate', self.turn_rate, inclusive=False)
+        _check('accel', self.accel, inclusive=False)
+        _check('segment', self.segment, inclusive=False)
+        _check('start_time', self.start_time)
+
+    @classmethod
+    def stack(cls, models: Sequence[BoundedRandom]) -> BoundedRandomBatch:
+        """One batch model from scalar :class:`BoundedRandom` models (one element each)."""
+        if not models:
+            raise ParameterError('models', 'need at least one model to stack')
+        tables = [(m._rates, m._speeds) for m in models]  # type: ignore[attr-defined]
+        width = max(len(r) for r, _ in tables)
+
+        def pad(a: np.ndarray) -> np.ndarray:
+            return np.concatenate([a, np.full(width - len(a), a[-1])])
+
+        def column(name: str) -> np.ndarray:
+            return np.array([float(getattr(m, name)) for m in models])
+
+        return cls(rates=np.stack([pad(r) for r, _ in tables]),
+                   speeds=np.stack([pad(s) for _, s in tables]),
+                   counts=np.array([len(r) for r, _ in tables]),
+                   turn_rate=column('turn_rate'), accel=column('accel'),
+                   segment=column('segment'), start_time=column('start_time'),
+                   speed_max=column('speed_max'))
+
+    def max_speed(self) -> float:
+        return float(np.max(self.speed_max))
+
+    def max_turn_rate(self) -> float:
+        return float(np.max(self.turn_rate))
+
+    def step(self, state: ObstacleState, t: float, dt: float,
+             robot_xy: np.ndarray) -> ObstacleState:
+        # Same index as the scalar model: min(int(max(t - start, 0) // segment), len - 1).
+        k = np.minimum(np.floor_divide(np.maximum(t - self.start_time, 0.0), self.segment),
+                       self.counts - 1).astype(np.intp)
+        rows = np.arange(len(self.counts))
+        return _advance(state, t, dt, start_time=self.start_time, speed=self.speeds[rows, k],
+                        accel=self.accel, desired_heading=None, turn_rate=self.turn_rate,
+                        turn_rate_cmd=self.rates[rows, k])
+
+
+_ARRAY_MODELS = (ConstantVelocity, ZigZag, Pursuit)
+
+
+def stack_models(models: Sequence[ObstacleModel]) -> ObstacleModel:
+    """One model driving element i as ``models[i]`` drives a single obstacle.
+
+    ConstantVelocity, ZigZag and Pursuit stack their parameters into arrays; BoundedRandom
+    becomes a :class:`BoundedRandomBatch`; WaypointFollower (whose waypoints cannot be arrays)
+    and any other model stack only when all models are equal.
+
+    Raises:
+        ParameterError: Empty input, mixed model types, or unequal unstackable models.
+    """
+    if not models:
+        raise ParameterError('models', 'need at least one model to stack')
+    kind = type(models[0])
+    if any(type(m) is not kind for m in models):
+        raise ParameterError('models', 'cannot stack different obstacle model types: '
+                                       + ', '.join(sorted({type(m).__name__ for m in models})))
+    if kind is BoundedRandom:
+        return BoundedRandomBatch.stack(models)  # type: ignore[arg-type]
+    if kind in _ARRAY_MODELS:
+        return kind(**{f.name: np.array([np.asarray(getattr(m, f.name), dtype=float)
+                                         for m in models])
+                       for f in fields(kind)})  # type: ignore[call-arg]
+    if all(m == models[0] for m in models):
+        return models[0]
+    raise ParameterError('models', f'{kind.__name__} models with different parameters cannot '
+                                   'be stacked')
+
+
+def take_model(model: ObstacleModel, index: np.ndarray, n: int) -> ObstacleModel:
+    """The stacked ``model`` (of ``n`` elements) restricted to, or repeated along, ``index``."""
+    changes = {f.name: getattr(model, f.name)[index] for f in fields(model)  # type: ignore
+               if isinstance(getattr(model, f.name), np.ndarray)
+               and getattr(model, f.name).shape[:1] == (n,)}
+    return replace(model, **changes) if changes else model  # type: ignore[type-var]
+
+
+def stack_states(states: Sequence[ObstacleState]) -> ObstacleState:
+    """One state of arrays (n,) from ``n`` scalar states."""
+    def column(name: str, dtype: type = float) -> np.ndarray:
+        return np.array([getattr(s, name) for s in states], dtype=dtype)
+
+    return ObstacleState(column('x'), column('y'), column('heading'), column('speed'),
+                         column('turn_rate'), column('accel'), column('index', int))
+
+
+def take_state(state: ObstacleState, index: np.ndarray) -> ObstacleState:
+    """A state of arrays restricted to, or repeated along, ``index``."""
+    return ObstacleState(*(np.asarray(getattr(state, f.name))[index] for f in fields(state)))
 
 
 MODEL_TYPES = {

@@ -1,0 +1,262 @@
+"""Full-information reference: which encounters can a robot with these limits avoid at all?
+
+The reference is an oracle, not a controller a robot could run: it knows the true range, the
+obstacle's position and velocity and -- because every candidate is simulated against the true
+obstacle model -- its whole future, including how a pursuer reacts to the robot. For each
+encounter it searches an exhaustive grid of escape manoeuvres, all flown through the robot's
+limits (``robot_step``) at the control rate:
+
+* **turn-and-run** (open loop): follow the mission until t_s, then turn toward a fixed world
+  heading as fast as the turn-rate and turn-acceleration limits allow and hold it at a fixed
+  speed in [V_r,min, V_r,max] to the end of the run;
+* **dodge** (closed loop on range and the obstacle's velocity): while the obstacle is closer
+  than a trigger distance and approaching, run at V_r,max perpendicular to the obstacle's
+  velocity (to its left, to its right, or to whichever side the robot already is); otherwise
+  follow the mission, or flee straight away from the obstacle. This is the manoeuvre that beats
+  a pursuer with a larger turning radius (Isaacs' homicidal chauffeur), which no fixed heading
+  does.
+
+"Tracking only" (no avoidance) is candidate 0. The reference keeps the best candidate by (no
+collision, outside T, then the largest rho_min among collisions or the largest anti-target
+margin min_t rho - max(r, -tau_safe rho_dot) otherwise), ties going to the earliest candidate,
+so it is never worse than no avoidance by construction. An encounter the reference keeps
+outside T is avoidable by this robot (a witness manoeuvre exists); one it cannot is unavoidable
+*within the searched class* -- a finer or cleverer manoeuvre might exist, so "unavoidable" is an
+estimate from below of what a robot could do.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from .angles import wrap_angle
+from .batch import BATCH_SUMMARY_KEYS, BatchSpec, run_spec
+from .errors import ParameterError
+from .obstacles import ObstacleState
+from .params import AvoidanceParams
+from .unicycle import RobotLimits, UnicycleState
+
+__all__ = ['TRACK', 'TURN_AND_RUN', 'DODGE', 'EscapeGrid', 'EscapePlan', 'ReferenceResult',
+           'reference_key', 'run_reference']
+
+TRACK = 0
+"""Candidate kind: follow the mission (no avoidance)."""
+TURN_AND_RUN = 1
+"""Candidate kind: turn to a fixed heading at t_s and run."""
+DODGE = 2
+"""Candidate kind: range-triggered dodge perpendicular to the obstacle's velocity."""
+
+
+@dataclass(frozen=True)
+class EscapeGrid:
+    """The searched manoeuvres.
+
+    Attributes:
+        start_times: Turn-and-run: times at which the escape may start [s].
+        headings: Turn-and-run: number of escape headings, evenly spaced over the circle
+            (world frame, 0 along the path).
+        speed_fractions: Turn-and-run: speeds as fractions of [V_r,min, V_r,max] (0: V_r,min,
+            1: V_r,max).
+        triggers: Dodge: ranges below which the robot dodges [m].
+    """
+
+    start_times: tuple[float, ...] = (0.0, 2.0)
+    headings: int = 12
+    speed_fractions: tuple[float, ...] = (1.0, 0.0)
+    triggers: tuple[float, ...] = (1.0, 1.75, 2.5, 4.0)
+
+    def __post_init__(self) -> None:
+        times = tuple(float(t) for t in self.start_times)
+        if not all(math.isfinite(t) and t >= 0.0 for t in times):
+            raise ParameterError('start_times', f'need finite times >= 0 s, got {times!r}')
+        if not (isinstance(self.headings, int) and self.headings >= 0):
+            raise ParameterError('headings', f'must be an integer >= 0, got {self.headings!r}')
+        fractions = tuple(float(f) for f in self.speed_fractions)
+        if not all(0.0 <= f <= 1.0 for f in fractions):
+            raise ParameterError('speed_fractions', f'need fractions in [0, 1], got '
+                                                    f'{fractions!r}')
+        triggers = tuple(float(d) for d in self.triggers)
+        if not all(math.isfinite(d) and d > 0.0 for d in triggers):
+            raise ParameterError('triggers', f'need positive ranges [m], got {triggers!r}')
+        object.__setattr__(self, 'start_times', times)
+        object.__setattr__(self, 'speed_fractions', fractions)
+        object.__setattr__(self, 'triggers', triggers)
+
+    @property
+    def size(self) -> int:
+        """Number of candidates, tracking only included."""
+        return (1 + len(self.start_times) * self.headings * len(self.speed_fractions)
+                + len(self.triggers) * 3 * 2)
+
+    def plan(self, params: AvoidanceParams) -> EscapePlan:
+        """Every candidate as one :class:`EscapePlan`; candidate 0 is tracking only."""
+        rows = [(TRACK, math.inf, 0.0, params.v_r_min, 0.0, 0.0, False)]
+        for t in self.start_times:
+            for j in range(self.headings):
+                heading = float(wrap_angle(2.0 * math.pi * j / self.headings))
+                for f in self.speed_fractions:
+                    speed = params.v_r_min + f * (params.v_r_max - params.v_r_min)
+                    rows.append((TURN_AND_RUN, t, heading, speed, 0.0, 0.0, False))
+        for d in self.triggers:
+            for side in (1.0, -1.0, 0.0):
+                for flee in (False, True):
+                    rows.append((DODGE, 0.0, 0.0, params.v_r_max, d, side, flee))
+        cols = list(zip(*rows))
+        return EscapePlan(np.array(cols[0], dtype=np.int8), *(np.array(c, dtype=float)
+                                                               for c in cols[1:6]),
+                          np.array(cols[6], dtype=bool))
+
+
+@dataclass(frozen=True)
+class EscapePlan:
+    """Per-element escape manoeuvre (a :class:`~.batch.CommandOverride`).
+
+    Attributes:
+        kind: :data:`TRACK`, :data:`TURN_AND_RUN` or :data:`DODGE`.
+        start: Turn-and-run start time [s].
+        heading: Turn-and-run heading [rad].
+        speed: Escape speed command [m/s].
+        trigger: Dodge trigger range [m].
+        side: Dodge side: +1 to the left of the obstacle's velocity, -1 to its right, 0 the side
+            the robot already is.
+        flee: Dodge: outside the trigger, flee straight away instead of following the mission.
+    """
+
+    kind: np.ndarray
+    start: np.ndarray
+    heading: np.ndarray
+    speed: np.ndarray
+    trigger: np.ndarray
+    side: np.ndarray
+    flee: np.ndarray
+
+    def take(self, index: np.ndarray) -> EscapePlan:
+        return EscapePlan(*(getattr(self, f.name)[index] for f in fields(self)))
+
+    def describe(self, i: int) -> str:
+        """Human-readable manoeuvre of element ``i``."""
+        kind = int(self.kind[i])
+        if kind == TRACK:
+            return 'tracking only'
+        if kind == TURN_AND_RUN:
+            return (f'turn-and-run: at t = {self.start[i]:g} s turn to '
+                    f'{math.degrees(self.heading[i]):.0f} deg, run at {self.speed[i]:.2f} m/s')
+        side = {1.0: 'left of', -1.0: 'right of', 0.0: 'away from'}[float(self.side[i])]
+        return (f"dodge: within {self.trigger[i]:g} m run {side} the obstacle's course, "
+                + ('else flee' if self.flee[i] else 'else track the mission'))
+
+    def command(self, t: float, robot: UnicycleState, obstacle: ObstacleState, v: np.ndarray,
+                omega: np.ndarray, limits: RobotLimits, params: AvoidanceParams,
+                dt: float) -> tuple[np.ndarray, np.ndarray]:
+        yaw = np.asarray(robot.yaw, dtype=float)
+        dx = np.asarray(obstacle.x, dtype=float) - np.asarray(robot.x, dtype=float)
+        dy = np.asarray(obstacle.y, dtype=float) - np.asarray(robot.y, dtype=float)
+        o_heading = np.asarray(obstacle.heading, dtype=float)
+        o_speed = np.asarray(obstacle.speed, dtype=float)
+        rho = np.hypot(dx, dy)
+        # rho_dot from the true velocities (full information).
+        rvx = np.asarray(robot.v) * np.cos(yaw)
+        rvy = np.asarray(robot.v) * np.sin(yaw)
+        ovx, ovy = o_speed * np.cos(o_heading), o_speed * np.sin(o_heading)
+        with np.errstate(invalid='ignore', divide='ignore'):
+            rho_dot = np.where(rho > 0, (dx * (ovx - rvx) + dy * (ovy - rvy)) / rho, 0.0)
+        # Which side of the obstacle's course the robot is on (+1: its left).
+        lateral = np.sign(np.cos(o_heading) * -dy - np.sin(o_heading) * -dx)
+        side = np.where(self.side == 0.0, np.where(lateral == 0.0, 1.0, lateral), self.side)
+        dodge_heading = o_heading + side * (math.pi / 2.0)
+        away = np.arctan2(-dy, -dx)
+        dodging = (rho <= self.trigger) & (rho_dot < 0.0)
+        kind = self.kind
+        target = np.where(kind == TURN_AND_RUN, self.heading,
+                          np.where(dodging, dodge_heading, away))
+        steer = ((kind == TURN_AND_RUN) & (t >= self.start)) | (
+            (kind == DODGE) & (dodging | self.flee))
+        error = np.asarray(wrap_angle(target - yaw))
+        # Fastest turn that can still stop on the heading: |w| <= sqrt(2 alpha_max |error|).
+        rate = np.minimum(np.minimum(limits.w_max, np.sqrt(2.0 * limits.alpha_max
+                                                           * np.abs(error))),
+                          np.abs(error) / dt)
+        return (np.where(steer, self.speed, v), np.where(steer, np.sign(error) * rate, omega))
+
+
+def reference_key(summary: dict[str, np.ndarray]) -> np.ndarray:
+    """Ranking of outcomes in one float, larger is better.
+
+    Lexicographic: no collision first, then outside T; among collisions the larger rho_min
+    [m], otherwise the larger anti-target margin min_margin [m].
+    """
+    collided = summary['collided']
+    grade = np.where(collided, 0.0, np.where(summary['entered_anti_target'], 1.0, 2.0))
+    second = np.where(collided, summary['rho_min'], summary['min_margin'])
+    second = np.clip(np.nan_to_num(second, nan=-1e3, neginf=-1e3, posinf=1e3), -1e3, 1e3)
+    return grade * 1e4 + second
+
+
+@dataclass
+class ReferenceResult:
+    """The reference's outcome per encounter.
+
+    Attributes:
+        summary: Metrics of the chosen manoeuvre (keys of ``BATCH_SUMMARY_KEYS``).
+        plan: The chosen manoeuvre per encounter (kind TRACK: tracking only was best).
+        searched: Whether the escape grid was searched for the encounter.
+        candidates: Number of candidates per searched encounter.
+    """
+
+    summary: dict[str, np.ndarray]
+    plan: EscapePlan
+    searched: np.ndarray
+    candidates: int
+
+    @property
+    def avoidable(self) -> np.ndarray:
+        """The chosen manoeuvre stays outside the anti-target set T."""
+        return ~self.summary['entered_anti_target']
+
+
+def run_reference(spec: BatchSpec, grid: EscapeGrid | None = None, *,
+                  search: np.ndarray | None = None, rejoin_tolerance: float = 0.5,
+                  chunk_size: int = 16384) -> ReferenceResult:
+    """Search the escape grid for every encounter of a batch.
+
+    Args:
+        spec: The encounters.
+        grid: The manoeuvres searched (default :class:`EscapeGrid`).
+        search: Mask of the encounters to search; the others keep tracking only. Default: the
+            encounters in which tracking only enters T (elsewhere it is already outside T).
+        rejoin_tolerance: As :func:`~.batch.run_spec`.
+        chunk_size: Elements simulated together.
+
+    Returns:
+        The chosen manoeuvre and its metrics per encounter.
+    """
+    grid = grid or EscapeGrid()
+    base, _ = run_spec(spec, avoidance=False, tracking_only=True,
+                       rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
+    if search is None:
+        search = base['entered_anti_target']
+    search = np.asarray(search, dtype=bool)
+    if search.shape != (spec.n,):
+        raise ParameterError('search', f'expected a mask of {spec.n} encounters')
+    candidates = grid.plan(spec.params)
+    summary = {k: v.copy() for k, v in base.items()}
+    best_all = np.zeros(spec.n, dtype=np.intp)
+    which = np.flatnonzero(search)
+    m = grid.size - 1                          # escapes only; candidate 0 is `base`
+    if which.size and m:
+        tiled = spec.take(np.repeat(which, m))
+        plan = candidates.take(np.tile(np.arange(1, grid.size), which.size))
+        runs, _ = run_spec(tiled, avoidance=False, tracking_only=True, override=plan,
+                           rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
+        keys = np.concatenate([reference_key(base)[which][:, None],
+                               reference_key(runs).reshape(which.size, m)], axis=1)
+        best = np.argmax(keys, axis=1)         # first maximum: tracking only wins ties
+        escaped = best > 0
+        flat = np.arange(which.size) * m + np.maximum(best - 1, 0)
+        for key in BATCH_SUMMARY_KEYS:
+            summary[key][which] = np.where(escaped, runs[key][flat], base[key][which])
+        best_all[which] = best
+    return ReferenceResult(summary, candidates.take(best_all), search, grid.size)
