@@ -30,8 +30,10 @@ PACKAGE = 'loom_avoid_ros'
 PYTHON = sys.executable  # the venv's interpreter (the ROS wheels need it, see NOTES.md)
 COLCON = Path(PYTHON).with_name('colcon')
 EXECUTABLES = ('perception_emulator', 'avoidance', 'sim', 'recorder')
-SOURCES = ('package.xml', 'setup.py', 'setup.cfg', 'pyproject.toml', 'README.md', 'LICENSE',
-           'resource', PACKAGE, 'config', 'launch', 'test')
+# everything a clone of the repository holds that the build or the package's tests read
+SOURCES = ('package.xml', 'setup.py', 'setup.cfg', 'pyproject.toml', 'requirements.txt',
+           'README.md', 'LICENSE', 'resource', PACKAGE, 'config', 'launch', 'test', 'bags',
+           'docs', 'bench', 'scripts')
 LAYOUTS = ('plain', 'symlink')
 BUILD_TIMEOUT = 300.0
 UP_TIMEOUT = 30.0     # a node needs 0.3-0.9 s on an idle machine; generous for a busy one
