@@ -52,8 +52,15 @@ def _trajectory_parameters(scenario: Scenario) -> dict[str, Any]:
 
 def node_parameters(scenario: Scenario, scenario_file: str | Path, *,
                     expected_subscribers: int = 1, summary_path: str = '',
-                    trace_path: str = '') -> dict[str, dict[str, Any]]:
-    """ROS parameters of sim, perception_emulator and avoidance for a lockstep run."""
+                    trace_path: str = '', executor: str = 'events'
+                    ) -> dict[str, dict[str, Any]]:
+    """ROS parameters of sim, perception_emulator and avoidance for a lockstep run.
+
+    The lockstep loop is a chain of message hops, so it runs on rclpy's EventsExecutor by
+    default (measured about twice the steps per second of the SingleThreadedExecutor on these
+    machines; ``bench/loop_speed.py``); ``executor='single_threaded'`` is the conservative
+    choice.
+    """
     cam = scenario.perception
     law = {**scenario.params.as_dict()}
     ctl = scenario.controller
@@ -66,9 +73,9 @@ def node_parameters(scenario: Scenario, scenario_file: str | Path, *,
     }
     return {
         'sim': {'scenario': str(scenario_file), 'expected_subscribers': expected_subscribers,
-                'summary_path': summary_path, 'trace_path': trace_path},
+                'summary_path': summary_path, 'trace_path': trace_path, 'executor': executor},
         'perception_emulator': {
-            'use_sim_time': True, 'lockstep': True, 'pairing': 'exact',
+            'use_sim_time': True, 'lockstep': True, 'pairing': 'exact', 'executor': executor,
             'tracker_qos': 'reliable', 'seed': scenario.seed,
             'los_noise_std': cam.los_noise_std, 'los_rate_noise_std': cam.los_rate_noise_std,
             'loom_noise_std': cam.loom_noise_std, 'delay': cam.delay, 'dropout': cam.dropout,
@@ -76,6 +83,7 @@ def node_parameters(scenario: Scenario, scenario_file: str | Path, *,
             'fov': cam.fov, 'camera_yaw': cam.camera_yaw},
         'avoidance': {
             'use_sim_time': True, 'lockstep': True, 'control_rate': scenario.control_rate,
+            'executor': executor,
             'allow_unproven_gains': bool(scenario.params.violations()),
             **law, **controller, 'k_heading': scenario.tracking.k_heading,
             'k_speed': scenario.tracking.k_speed,

@@ -231,6 +231,8 @@ def _node_interface(ros, exe):
     cls = getattr(importlib.import_module(f'{PACKAGE}.nodes.{module}'), class_name)
     node = cls(context=context)
     try:
+        from loom_avoid_ros.nodes.common import declare_executor
+        declare_executor(node)  # run_node declares it on every executable's node
         params = set(node.list_parameters([], 0).names)
         topics = {e.topic_name.lstrip('/') for e in (*node.subscriptions, *node.publishers)}
         return node.get_name(), params, topics

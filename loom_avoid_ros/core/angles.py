@@ -24,10 +24,11 @@ def wrap_angle(angle: ArrayLike) -> np.ndarray | float:
         The wrapped angle, float for a float input, array otherwise.
     """
     a = np.asarray(angle, dtype=float)
-    # (-pi, pi]: map via [-pi, pi) on the negated angle, so +pi stays +pi and -pi becomes +pi.
-    wrapped = -(np.mod(-a + math.pi, _TWO_PI) - math.pi)
-    # Angles already in range are returned unchanged (the shift above costs rounding bits).
-    wrapped = np.where((a > -math.pi) & (a <= math.pi), a, wrapped)
+    # Subtract the nearest multiple of 2 pi: exact for angles already in range (the multiple
+    # is 0) and several times cheaper than np.mod. The result lies in [-pi, pi] (up to one
+    # rounding); the lower end moves up by a turn, so -pi becomes +pi.
+    wrapped = a - _TWO_PI * np.rint(a * (1.0 / _TWO_PI))
+    wrapped = np.where(wrapped <= -math.pi, wrapped + _TWO_PI, wrapped)
     return float(wrapped) if wrapped.ndim == 0 else wrapped
 
 

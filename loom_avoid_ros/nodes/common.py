@@ -14,7 +14,7 @@ from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
                        qos_profile_sensor_data)
@@ -25,7 +25,8 @@ from ..core.errors import LoomAvoidError
 
 __all__ = ['TrackerSample', 'TRACKER_TYPES', 'tracker_from_msg', 'to_seconds', 'to_stamp',
            'sensor_qos', 'reliable_qos', 'latched_qos', 'describe', 'run_node',
-           'ThrottledCounter', 'spin_interruptibly']
+           'ThrottledCounter', 'spin_interruptibly', 'EXECUTORS', 'declare_executor',
+           'make_executor']
 
 TRACKER_TYPES = {
     'odometry': Odometry,
@@ -150,6 +151,39 @@ class ThrottledCounter:
         return sum(self.counts.values())
 
 
+EXECUTORS = ('single_threaded', 'events')
+"""Values of the ``executor`` parameter every executable declares (see :func:`run_node`)."""
+
+
+def declare_executor(node: Node) -> str:
+    """Declare the process-wide ``executor`` parameter on ``node``; return its value.
+
+    Raises:
+        LoomAvoidError: An unknown executor name.
+    """
+    kind = node.declare_parameter('executor', 'single_threaded', describe(
+        "executor of this process: single_threaded (rclpy's default) or events (rclpy's "
+        'experimental EventsExecutor: about twice the message throughput; always spun with a '
+        'timeout here, as it can hang in spin() without one)', read_only=True)).value
+    if kind not in EXECUTORS:
+        raise LoomAvoidError(f'parameter executor: {kind!r} is not one of '
+                             f'{", ".join(EXECUTORS)}')
+    return kind
+
+
+def make_executor(node: Node) -> Executor:
+    """The executor chosen by ``node``'s ``executor`` parameter, with ``node`` added."""
+    kind = (node.get_parameter('executor').value if node.has_parameter('executor')
+            else 'single_threaded')
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        executor = EventsExecutor(context=node.context)
+    else:
+        executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    return executor
+
+
 def spin_interruptibly(node: Node, period: float = 0.1) -> None:
     """Spin ``node`` like rclpy.spin, but wake every ``period`` s.
 
@@ -157,8 +191,7 @@ def spin_interruptibly(node: Node, period: float = 0.1) -> None:
     only when the executor's wait returns: a node without timers and without incoming data
     would otherwise never notice SIGINT or SIGTERM.
     """
-    executor = SingleThreadedExecutor(context=node.context)
-    executor.add_node(node)
+    executor = make_executor(node)
     try:
         while node.context.ok():
             executor.spin_once(timeout_sec=period)
@@ -195,6 +228,7 @@ def run_node(factory: Callable[[], Node], args: Iterable[str] | None = None,
     status = 0
     try:
         node = factory()
+        declare_executor(node)
         spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

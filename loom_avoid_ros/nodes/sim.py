@@ -29,7 +29,7 @@ from typing import Any
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, TwistStamped
 from nav_msgs.msg import Odometry
 import numpy as np
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import Executor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Range
@@ -41,7 +41,7 @@ from ..core.geometry import los_geometry
 from ..core.metrics import json_safe, summarize
 from ..core.scenario import load_scenario, resolve_scenario
 from ..core.unicycle import robot_step
-from .common import describe, latched_qos, run_node, to_stamp
+from .common import describe, latched_qos, make_executor, run_node, to_stamp
 
 __all__ = ['SimNode', 'main']
 
@@ -152,7 +152,7 @@ class SimNode(Node):
 
     # the loop ----------------------------------------------------------------------------
 
-    def _wait_for_peers(self, executor: SingleThreadedExecutor) -> bool:
+    def _wait_for_peers(self, executor: Executor) -> bool:
         deadline = time.monotonic() + self._startup_timeout
         pubs = (self._pub_robot, self._pub_obstacle, self._pub_odom)
         while time.monotonic() < deadline:
@@ -169,8 +169,7 @@ class SimNode(Node):
 
     def run(self) -> None:
         """Run the scenario to its end (the node's spin)."""
-        executor = SingleThreadedExecutor()
-        executor.add_node(self)
+        executor = make_executor(self)
         sc = self.scenario
         if not self._wait_for_peers(executor):
             self.exit_status = 1
