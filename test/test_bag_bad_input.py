@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-from loom_avoid_ros.bag.commands import main
+from loom_avoid_ros.cli import main
 from loom_avoid_ros.bag.read import open_bag
 from loom_avoid_ros.bag.record import BagWriter, qos_dict
 from loom_avoid_ros.bag.schema import jazzy_typestore
@@ -122,7 +122,7 @@ def test_bad_input_is_one_error_line_naming_the_file(make, command, tmp_path, ca
                          ids=['truncated', 'corrupt', 'unknown_type', 'without_topics'])
 def test_a_real_process_prints_no_traceback(make, tmp_path):
     path, what, named = make(tmp_path)
-    result = subprocess.run([sys.executable, '-m', 'loom_avoid_ros.bag', 'evaluate', str(path)],
+    result = subprocess.run([sys.executable, '-m', 'loom_avoid_ros', 'evaluate', str(path)],
                             capture_output=True, text=True, timeout=60)
     assert result.returncode == 2
     assert 'Traceback' not in result.stderr

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from loom_avoid_ros.bag.commands import main
+from loom_avoid_ros.cli import main
 from loom_avoid_ros.bag.data import RunData, run_parameters
 from loom_avoid_ros.bag.evaluate import compare_summaries, evaluate_run
 from loom_avoid_ros.bag.read import open_bag

@@ -7,7 +7,7 @@ import shutil
 import numpy as np
 import pytest
 
-from loom_avoid_ros.bag.commands import main
+from loom_avoid_ros.cli import main
 from loom_avoid_ros.bag.data import RunData, run_parameters
 from loom_avoid_ros.bag.plot import build_figures, engaged_intervals
 from loom_avoid_ros.bag.read import open_bag

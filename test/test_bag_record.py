@@ -331,7 +331,7 @@ def test_recorder_killed_with_sigkill_leaves_a_recoverable_bag(ros, tmp_path):
     from rosbags.rosbag2 import Reader
     from sensor_msgs.msg import Range
 
-    from loom_avoid_ros.bag.commands import main
+    from loom_avoid_ros.cli import main
     from loom_avoid_ros.nodes.common import latched_qos, to_stamp
 
     context, executor = ros

@@ -20,7 +20,7 @@ from conftest import spin_until
 
 ROOT = Path(__file__).resolve().parents[1]
 BAGS = ROOT / 'bags'
-CLI = [sys.executable, '-m', 'loom_avoid_ros.bag']
+CLI = [sys.executable, '-m', 'loom_avoid_ros']
 TOLERANCE = 1e-9  # [rad/s], [m/s]: same bytes in, same code -> the same doubles out
 
 pytestmark = pytest.mark.ros

@@ -80,7 +80,8 @@ def test_pose_inputs_estimate_velocity(ros):
                                obstacle_input_type='pose', velocity_time_constant=0.0)
     pubs['robot'].publish(pose(0.0, 0.0, 0.0, 0.0))
     pubs['obstacle'].publish(pose(0.0, 4.0, 0.0, math.pi))
-    spin_until(ex, lambda: node._robot is not None and node._obstacle is not None, 5)
+    spin_until(ex, lambda: node._pairer.latest('robot') is not None
+               and node._pairer.latest('obstacle') is not None, 5)
     assert len(out['frame']) == 0                       # no velocity yet: no frame
     send(ex, pubs, out, pose(0.1, 0.05, 0.0, 0.0), pose(0.1, 3.9, 0.0, math.pi), 1)
     # rho = 3.85, rho_dot = -(1.0 + 0.5) -> loom = -1.5 / 3.85
@@ -90,7 +91,7 @@ def test_pose_inputs_estimate_velocity(ros):
 def test_latest_pairing_extrapolates_the_obstacle(ros):
     node, pubs, out, ex = make(ros, pairing='latest', max_pair_age=0.1)
     pubs['obstacle'].publish(odometry(0.96, 3.0, 0.0, math.pi, 1.0))
-    spin_until(ex, lambda: node._obstacle is not None, 5)
+    spin_until(ex, lambda: node._pairer.latest('obstacle') is not None, 5)
     pubs['robot'].publish(odometry(1.0, 0.0, 0.0, 0.0, 0.0))
     spin_until(ex, lambda: len(out['frame']) >= 1, 5)
     # obstacle moved 0.04 s at 1 m/s toward the robot: rho = 2.96

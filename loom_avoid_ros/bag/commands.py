@@ -5,7 +5,7 @@ status; bad input raises :class:`~loom_avoid_ros.core.errors.BagError` (one ``er
 the caller). Only the standard library is imported at module level -- rclpy, rosbags, mcap and
 matplotlib are imported by the run functions -- so ``--help`` stays fast and ROS-free.
 
-``python -m loom_avoid_ros.bag <command>`` runs them on their own (:func:`main`).
+They are registered in :mod:`loom_avoid_ros.cli` (``python -m loom_avoid_ros <command>``).
 """
 
 from __future__ import annotations
@@ -14,12 +14,11 @@ import argparse
 import json
 import sys
 import time
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 __all__ = ['configure_replay', 'run_replay', 'configure_evaluate', 'run_evaluate',
-           'configure_plot', 'run_plot', 'configure_info', 'run_info', 'COMMANDS', 'main']
+           'configure_plot', 'run_plot', 'configure_info', 'run_info', 'COMMANDS']
 
 
 def _warn(text: str) -> None:
@@ -273,26 +272,3 @@ COMMANDS = {
              configure_info, run_info),
 }
 """name -> (help, configure, run), in the form cli.py registers its commands."""
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m loom_avoid_ros.bag <command> ...``: same error handling as the main CLI."""
-    from ..core.errors import LoomAvoidError
-
-    parser = argparse.ArgumentParser(prog='python -m loom_avoid_ros.bag',
-                                     description='rosbag2/MCAP tools of loom_avoid_ros.')
-    sub = parser.add_subparsers(dest='command', metavar='<command>', required=True)
-    for name, (text, configure, _) in COMMANDS.items():
-        configure(sub.add_parser(name, help=text, description=text))
-    args = parser.parse_args(argv)
-    try:
-        return COMMANDS[args.command][2](args)
-    except LoomAvoidError as exc:
-        print(f'error: {exc}', file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print('interrupted', file=sys.stderr)
-        return 130
-    except BrokenPipeError:
-        sys.stderr.close()
-        return 0

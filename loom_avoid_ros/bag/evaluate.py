@@ -34,7 +34,8 @@ import numpy as np
 from ..core.errors import BagError
 from ..core.geometry import los_geometry
 from ..core.metrics import SUMMARY_KEYS, summarize
-from ..core.perception import PerceptionModel, VelocityEstimator
+from ..core.pairing import PosePairer, PoseSample, Rejection
+from ..core.perception import PerceptionModel
 from ..core.simulate import ControlLoop, OdometryDifferentiator
 from .data import PoseSeries, RunData, RunParameters, seconds
 
@@ -73,78 +74,34 @@ class Evaluation:
     loop_time: float = 0.0
 
 
-@dataclass
-class _Sample:
-    ns: int
-    stamp: float
-    frame_id: str
-    x: float
-    y: float
-    yaw: float
-    vx: float | None
-    vy: float | None
-
-
 def _frames(robot: PoseSeries, obstacle: PoseSeries, params: RunParameters,
-            rejected: dict[str, int]) -> list[tuple[_Sample, _Sample]]:
-    """Pose pairs as the perception emulator forms them (its ``_on_pose``/``_try_frame``)."""
+            rejected: dict[str, int]) -> list[tuple[PoseSample, PoseSample]]:
+    """Pose pairs as the perception emulator forms them (the same :class:`PosePairer`)."""
     def reject(reason: str) -> None:
         rejected[reason] = rejected.get(reason, 0) + 1
 
     streams = {'robot': robot, 'obstacle': obstacle}
-    stamps = {k: s.t for k, s in streams.items()}
-    valid = {k: s.valid for k, s in streams.items()}
+    pairer = PosePairer(params.pairing, params.max_pair_age, params.velocity_time_constant)
     # Arrival order: by stamp; at equal stamps the obstacle first (the sim publishes it first,
     # and "latest" pairing then pairs equal stamps).
     events = sorted([(int(t), 0, i) for i, t in enumerate(obstacle.t_ns)]
                     + [(int(t), 1, i) for i, t in enumerate(robot.t_ns)])
-    latest: dict[str, _Sample | None] = {'robot': None, 'obstacle': None}
-    estimators = {k: VelocityEstimator(params.velocity_time_constant) for k in streams}
-    last_frame = -math.inf
-    out: list[tuple[_Sample, _Sample]] = []
-    for ns, kind, i in events:
+    out: list[tuple[PoseSample, PoseSample]] = []
+    for _, kind, i in events:
         which = 'robot' if kind else 'obstacle'
         series = streams[which]
-        if not valid[which][i]:
+        if not series.valid[i]:
             reject(f'{which}_invalid')
             continue
-        sample = _Sample(ns, float(stamps[which][i]), series.frame_ids[i], float(series.x[i]),
-                         float(series.y[i]), float(series.yaw[i]),
-                         float(series.vx[i]) if series.has_velocity else None,
-                         float(series.vy[i]) if series.has_velocity else None)
-        previous = latest[which]
-        if previous is not None and sample.stamp <= previous.stamp:
-            reject(f'{which}_stamp_not_increasing')
-            continue
-        if sample.vx is None:
-            v = estimators[which].update(sample.stamp, (sample.x, sample.y))
-            if v is None:
-                latest[which] = sample
-                continue
-            sample.vx, sample.vy = float(v[0]), float(v[1])
-        latest[which] = sample
-        r, o = latest['robot'], latest['obstacle']
-        if r is None or o is None or r.vx is None or o.vx is None:
-            continue
-        if params.pairing == 'exact':
-            if r.stamp != o.stamp:
-                continue
-        else:
-            if which != 'robot':
-                continue
-            age = r.stamp - o.stamp
-            if abs(age) > params.max_pair_age:
-                reject('pair_too_old')
-                continue
-            o = _Sample(r.ns, r.stamp, o.frame_id, o.x + o.vx * age, o.y + o.vy * age, o.yaw,
-                        o.vx, o.vy)
-        if r.frame_id != o.frame_id:
-            reject('frame_mismatch')
-            continue
-        if r.stamp <= last_frame:
-            continue
-        last_frame = r.stamp
-        out.append((r, o))
+        sample = PoseSample(float(series.t[i]), series.frame_ids[i], float(series.x[i]),
+                            float(series.y[i]), float(series.yaw[i]),
+                            float(series.vx[i]) if series.has_velocity else None,
+                            float(series.vy[i]) if series.has_velocity else None)
+        result = pairer.add(which, sample)
+        if isinstance(result, Rejection):
+            reject(result.reason)
+        elif result is not None:
+            out.append(result)
     return out
 
 
@@ -208,7 +165,7 @@ def evaluate_run(run: RunData, params: RunParameters) -> Evaluation:
     frame_meas: list[tuple[float, float, float, float] | None] = []
     measurements = 0
     for k, (r, o) in enumerate(frames):
-        frame_ns[k] = r.ns
+        frame_ns[k] = round(r.stamp * 1e9)
         newest = None
         for m in camera.observe(r.stamp, (r.x, r.y), (r.vx, r.vy), r.yaw, (o.x, o.y),
                                 (o.vx, o.vy)):

@@ -35,8 +35,9 @@ from std_msgs.msg import Float64
 
 from ..core.angles import wrap_angle
 from ..core.errors import LoomAvoidError
-from ..core.perception import PerceptionConfig, PerceptionModel, Reason, VelocityEstimator
-from .common import (TRACKER_TYPES, ThrottledCounter, TrackerSample, describe, latched_qos,
+from ..core.pairing import PAIRINGS, PosePairer, PoseSample, Rejection
+from ..core.perception import PerceptionConfig, PerceptionModel, Reason
+from .common import (TRACKER_TYPES, ThrottledCounter, describe, latched_qos,
                      reliable_qos, run_node, sensor_qos, to_stamp, tracker_from_msg)
 
 __all__ = ['PerceptionEmulator', 'main']
@@ -101,17 +102,14 @@ class PerceptionEmulator(Node):
                 ('robot_input_type', self._robot_type, TRACKER_TYPES),
                 ('obstacle_input_type', self._obstacle_type, TRACKER_TYPES),
                 ('tracker_qos', qos_name, ('sensor_data', 'reliable')),
-                ('pairing', self._pairing, ('latest', 'exact')),
+                ('pairing', self._pairing, PAIRINGS),
                 ('los_frame', self._los_frame, ('world', 'body'))):
             if value not in allowed:
                 raise LoomAvoidError(f'parameter {name}: {value!r} is not one of '
                                      f'{", ".join(allowed)}')
         self._model = PerceptionModel(PerceptionConfig(**camera), seed=seed)
         self._rejects = ThrottledCounter(self)
-        self._robot: TrackerSample | None = None
-        self._obstacle: TrackerSample | None = None
-        self._last_frame = -math.inf
-        self._velocity = {'robot': VelocityEstimator(tau), 'obstacle': VelocityEstimator(tau)}
+        self._pairer = PosePairer(self._pairing, self._max_pair_age, tau)
         self.frames = 0
         self.published = 0
         self.outcomes: dict[str, int] = {}
@@ -132,63 +130,21 @@ class PerceptionEmulator(Node):
 
     def _on_pose(self, which: str, msg) -> None:
         try:
-            sample = tracker_from_msg(msg)
+            tracked = tracker_from_msg(msg)
         except LoomAvoidError as exc:
             self._rejects.reject(f'{which}_invalid', str(exc))
             return
-        previous = self._robot if which == 'robot' else self._obstacle
-        if previous is not None and sample.stamp <= previous.stamp:
-            self._rejects.reject(f'{which}_stamp_not_increasing',
-                                 f'{sample.stamp:.9f} after {previous.stamp:.9f}')
-            return
-        if sample.vx is None:
-            v = self._velocity[which].update(sample.stamp, (sample.x, sample.y))
-            if v is None:
-                if which == 'robot':
-                    self._robot = sample
-                else:
-                    self._obstacle = sample
-                return  # first pose of a pose-only stream: no velocity yet
-            sample = TrackerSample(sample.stamp, sample.frame_id, sample.x, sample.y,
-                                   sample.yaw, float(v[0]), float(v[1]),
-                                   math.hypot(v[0], v[1]))
-        if which == 'robot':
-            self._robot = sample
-        else:
-            self._obstacle = sample
-        self._try_frame(which)
-
-    def _try_frame(self, trigger: str) -> None:
-        robot, obstacle = self._robot, self._obstacle
-        if robot is None or obstacle is None or robot.vx is None or obstacle.vx is None:
-            return
-        if self._pairing == 'exact':
-            if robot.stamp != obstacle.stamp:
-                return
-        else:
-            if trigger != 'robot':
-                return
-            age = robot.stamp - obstacle.stamp
-            if abs(age) > self._max_pair_age:
-                self._rejects.reject('pair_too_old', f'obstacle pose {age:.3f} s from robot pose')
-                return
-            # extrapolate the obstacle to the robot's stamp (constant velocity over <= age)
-            obstacle = TrackerSample(
-                robot.stamp, obstacle.frame_id, obstacle.x + obstacle.vx * age,
-                obstacle.y + obstacle.vy * age, obstacle.yaw, obstacle.vx, obstacle.vy,
-                obstacle.speed)
-        if robot.frame_id != obstacle.frame_id:
-            self._rejects.reject('frame_mismatch', f'robot in {robot.frame_id!r}, obstacle in '
-                                                   f'{obstacle.frame_id!r}')
-            return
-        if robot.stamp <= self._last_frame:
-            return
-        self._last_frame = robot.stamp
-        self._frame(robot, obstacle)
+        result = self._pairer.add(which, PoseSample(tracked.stamp, tracked.frame_id, tracked.x,
+                                                    tracked.y, tracked.yaw, tracked.vx,
+                                                    tracked.vy))
+        if isinstance(result, Rejection):
+            self._rejects.reject(result.reason, result.detail)
+        elif result is not None:
+            self._frame(*result)
 
     # output ------------------------------------------------------------------------------
 
-    def _frame(self, robot: TrackerSample, obstacle: TrackerSample) -> None:
+    def _frame(self, robot: PoseSample, obstacle: PoseSample) -> None:
         self.frames += 1
         released = self._model.observe(robot.stamp, (robot.x, robot.y), (robot.vx, robot.vy),
                                        robot.yaw, (obstacle.x, obstacle.y),
