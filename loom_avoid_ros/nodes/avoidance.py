@@ -38,6 +38,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, PointStamped, Twist, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import TimeReference
@@ -567,11 +568,17 @@ class AvoidanceNode(Node):
         markers = [los, heading, radius, label]
         self._pub_markers.publish(MarkerArray(markers=markers))
 
-    def on_shutdown(self) -> None:
-        """Publish a final zero command before the node goes away."""
+    def on_shutdown(self, ack_timeout: float = 0.5) -> None:
+        """Publish a final zero command and wait (bounded) until subscribers acknowledge it.
+
+        Without the wait the process could exit before DDS delivered the message.
+        """
         now = self._now()
         self._publish(now, {'v': 0.0, 'omega': 0.0, 'u_ca': 0.0, 'u_tr': 0.0,
                             'engaged': False, 'mode': -1}, 'shut down: zero command sent')
+        if not self._pub_cmd.wait_for_all_acked(Duration(seconds=ack_timeout)):
+            self.get_logger().warn(f'final zero command not acknowledged within '
+                                   f'{ack_timeout:g} s')
 
     @property
     def rejected(self) -> dict[str, int]:
