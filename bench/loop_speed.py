@@ -92,8 +92,10 @@ def latency(work, rate=200.0, seconds=10.0):
             period, start = 1.0 / rate, time.perf_counter()
             t0 = time.time()
             for k in range(int(rate * seconds)):
-                while time.perf_counter() < start + k * period:
-                    rclpy.spin_once(node, timeout_sec=0.0)
+                # sleep in the executor until this instant is due (no busy wait: the nodes
+                # under test share the two cores with this driver)
+                while (wait := start + k * period - time.perf_counter()) > 0:
+                    rclpy.spin_once(node, timeout_sec=wait)
                 stamp_s = t0 + k * period
                 st = to_stamp(stamp_s)
                 key = (st.sec, st.nanosec)

@@ -1,5 +1,7 @@
 """A bare rclpy relay, the DDS floor for bench/loop_speed.py: copies a stamp from hop to hop.
 
+It runs on the same executor as the nodes it is compared with (the EventsExecutor).
+
 Usage: relay_node.py first|second
   first:  robot/pose (Odometry) -> relay/a (Vector3Stamped, same stamp)
   second: relay/a + odom -> cmd_vel (TwistStamped, same stamp), when both have that stamp
@@ -46,8 +48,13 @@ def main():
 
         node.create_subscription(Vector3Stamped, 'relay/a', lambda m: on_any(m, 'a'), qos)
         node.create_subscription(Odometry, 'odom', lambda m: on_any(m, 'odom'), qos)
+    # the same executor as the nodes under test (launcher.node_parameters: events)
+    from rclpy.experimental import EventsExecutor
+    executor = EventsExecutor()
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -60,6 +60,9 @@ class PosePairer:
 
     Samples without a velocity get one from :class:`VelocityEstimator` (the first sample of
     such a stream only primes it). A sample whose stamp does not increase is rejected.
+    ``exact`` pairing keeps the last ``backlog`` unpaired samples of each stream, so a pair
+    still forms when the two streams' messages of one instant arrive interleaved with the
+    next instant's.
 
     Args:
         pairing: One of :data:`PAIRINGS`.
@@ -71,7 +74,7 @@ class PosePairer:
     """
 
     def __init__(self, pairing: str = 'latest', max_pair_age: float = 0.1,
-                 velocity_time_constant: float = 0.1) -> None:
+                 velocity_time_constant: float = 0.1, backlog: int = 64) -> None:
         if pairing not in PAIRINGS:
             raise ParameterError('pairing', f'{pairing!r} is not one of {", ".join(PAIRINGS)}')
         if not (math.isfinite(max_pair_age) and max_pair_age >= 0.0):
@@ -81,6 +84,8 @@ class PosePairer:
         self._latest: dict[str, PoseSample | None] = {'robot': None, 'obstacle': None}
         self._velocity = {k: VelocityEstimator(velocity_time_constant) for k in self._latest}
         self._last_frame = -math.inf
+        self._backlog = backlog
+        self._unpaired: dict[str, dict[float, PoseSample]] = {'robot': {}, 'obstacle': {}}
 
     def latest(self, which: str) -> PoseSample | None:
         """The newest accepted sample of ``which`` (``robot`` or ``obstacle``)."""
@@ -98,13 +103,26 @@ class PosePairer:
             if v is not None:
                 sample = replace(sample, vx=float(v[0]), vy=float(v[1]))
         self._latest[which] = sample
-        robot, obstacle = self._latest['robot'], self._latest['obstacle']
-        if robot is None or obstacle is None or robot.vx is None or obstacle.vx is None:
-            return None
         if self.pairing == 'exact':
-            if robot.stamp != obstacle.stamp:
+            if sample.vx is None:
                 return None
+            other = 'obstacle' if which == 'robot' else 'robot'
+            match = self._unpaired[other].pop(sample.stamp, None)
+            if match is None:
+                pending = self._unpaired[which]
+                pending[sample.stamp] = sample
+                while len(pending) > self._backlog:
+                    pending.pop(next(iter(pending)))
+                return None
+            # the instant is complete: older unpaired samples can never pair any more
+            for stream in self._unpaired.values():
+                for stamp in [t for t in stream if t < sample.stamp]:
+                    del stream[stamp]
+            robot, obstacle = (sample, match) if which == 'robot' else (match, sample)
         else:
+            robot, obstacle = self._latest['robot'], self._latest['obstacle']
+            if robot is None or obstacle is None or robot.vx is None or obstacle.vx is None:
+                return None
             if which != 'robot':
                 return None
             age = robot.stamp - obstacle.stamp
