@@ -3,7 +3,8 @@
 Usage: .venv/bin/python bench/loop_speed.py [--rtf-only | --latency-only] [--duration S]
 
 1. Real-time factor of the lockstep loop (sim + perception_emulator + avoidance processes) on
-   a 30 s version of the paper's Scenario 1 at 50 Hz (target >= 20x).
+   a 30 s version of the paper's Scenario 1 at 50 Hz (target >= 20x), with each executor;
+   bench/lockstep_floor.py gives the ceiling (three bare hops per step).
 2. Added latency from tracker pose in to cmd_vel out with 200 Hz input: this process publishes
    robot/obstacle tracker Odometry and the robot odometry (one stamp per instant) and times the
    command carrying that stamp; side by side, the same hops through two bare rclpy relays (the
@@ -29,15 +30,15 @@ from loom_avoid_ros.launcher import ProcessGroup, node_parameters, write_params_
 HERE = Path(__file__).resolve().parent
 
 
-def real_time_factor(duration, work):
+def real_time_factor(duration, work, executor):
     source = builtin_scenarios()['paper_scenario_1']
     data = yaml.safe_load(source.read_text())
     data.update(name='paper_scenario_1_long', duration=duration)
     data['trajectory']['t_end'] = duration
     path = work / 'long.yaml'
     path.write_text(yaml.safe_dump(data))
-    summary = run_loop(str(path), work / 'rtf')
-    print(f'lockstep loop, {duration:g} s at 50 Hz: {summary["steps"]} steps in '
+    summary = run_loop(str(path), work / 'rtf', executor=executor)
+    print(f'lockstep loop ({executor}), {duration:g} s at 50 Hz: {summary["steps"]} steps in '
           f'{summary["sim_duration"] / summary["real_time_factor"]:.2f} s wall -> '
           f'{summary["real_time_factor"]:.1f}x real time (target >= 20x); '
           f'{summary["wall_time"]:.2f} s including start-up; missed deadlines '
@@ -157,7 +158,8 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         if not args.latency_only:
-            real_time_factor(args.duration, work)
+            for executor in ('single_threaded', 'events'):
+                real_time_factor(args.duration, work, executor)
         if not args.rtf_only:
             latency(work)
 

@@ -23,7 +23,7 @@ SUMMARY_FILE = 'summary.json'
 
 def run_loop(scenario_name: str, out_dir: Path, *, record: bool = False,
              trace: bool = False, env: dict[str, str] | None = None,
-             timeout: float | None = None) -> dict[str, Any]:
+             timeout: float | None = None, executor: str = 'events') -> dict[str, Any]:
     """Run the ROS loop for a scenario; return the summary (also written to ``out_dir``).
 
     Args:
@@ -33,6 +33,7 @@ def run_loop(scenario_name: str, out_dir: Path, *, record: bool = False,
         trace: Also write the sim's per-step record to ``out_dir/trace.npz``.
         env: Environment of the node processes (default: this process's).
         timeout: Wall-clock limit of the whole run [s] (default: generous for the scenario).
+        executor: rclpy executor of the nodes (``events`` or ``single_threaded``).
 
     Raises:
         LoomAvoidError: A node failed to start, died, or the run timed out.
@@ -44,7 +45,7 @@ def run_loop(scenario_name: str, out_dir: Path, *, record: bool = False,
     summary_path.unlink(missing_ok=True)
     params = node_parameters(scenario, path.resolve(), summary_path=str(summary_path),
                              trace_path=str(out_dir / 'trace.npz') if trace else '',
-                             expected_subscribers=2 if record else 1)
+                             expected_subscribers=2 if record else 1, executor=executor)
     params_file = write_params_file(out_dir / 'params.yaml', params)
     ros_args = ['--ros-args', '--params-file', str(params_file)]
     start = time.perf_counter()
