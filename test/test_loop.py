@@ -90,3 +90,58 @@ def test_avoidance_process_subscribes_to_no_obstacle_or_ground_truth_topic(ros, 
         '/perception', '/perception/frame', '/odom', '/estop', '/clock'}, topics
     assert topics['/odom'] == ['nav_msgs/msg/Odometry']
     assert not processes_mentioning(str(params))
+
+
+def start_demo(out):
+    import subprocess
+    import sys
+    return subprocess.Popen([sys.executable, '-m', 'loom_avoid_ros', 'demo', '--scenario',
+                             'paper_scenario_1', '--out', str(out)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def wait_for(condition, timeout):
+    import time
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            pytest.fail(f'not within {timeout} s: {condition}')
+        time.sleep(0.05)  # polling /proc with a deadline; no ROS discovery involved
+
+
+def node_pids(out):
+    return [p for p in processes_mentioning(str(out / 'params.yaml'))]
+
+
+def test_ctrl_c_stops_every_process_the_demo_started(tmp_path):
+    import signal
+    demo = start_demo(tmp_path)
+    try:
+        wait_for(lambda: len(node_pids(tmp_path)) >= 3, 60)
+        demo.send_signal(signal.SIGINT)
+        _, err = demo.communicate(timeout=30)
+    finally:
+        demo.kill()
+    assert demo.returncode == 130, err
+    assert 'interrupted' in err and 'Traceback' not in err
+    wait_for(lambda: not node_pids(tmp_path), 10)
+
+
+def test_a_node_dying_stops_the_demo_with_one_error_line(tmp_path):
+    import os
+    import signal
+    demo = start_demo(tmp_path)
+    try:
+        def avoidance_pid():
+            pids = [p for p in node_pids(tmp_path)
+                    if b'nodes.avoidance' in Path(f'/proc/{p}/cmdline').read_bytes()]
+            return pids[0] if pids else None
+
+        wait_for(lambda: avoidance_pid() is not None and (tmp_path / 'sim.log').exists(), 60)
+        os.kill(avoidance_pid(), signal.SIGKILL)
+        _, err = demo.communicate(timeout=60)
+    finally:
+        demo.kill()
+    assert demo.returncode == 2, err
+    assert err.startswith('error: avoidance exited early') and 'Traceback' not in err, err
+    wait_for(lambda: not node_pids(tmp_path), 10)

@@ -89,3 +89,20 @@ def test_from_mapping_rejects_unknown_keys_and_names_the_source():
     with pytest.raises(ParameterError, match=r'tau_safe.*my\.yaml'):
         AvoidanceParams.from_mapping({'tau_safe': -1.0}, 'my.yaml')
     assert AvoidanceParams.from_mapping(PAPER_PARAMS.as_dict()) == PAPER_PARAMS
+
+
+def test_config_holds_the_papers_experiment_parameters():
+    from pathlib import Path
+
+    from loom_avoid_ros.core import ControllerConfig, TrackingGains
+    from loom_avoid_ros.core.config import load_law
+
+    path = Path(__file__).resolve().parents[1] / 'config' / 'jackal.yaml'
+    law, controller, tracking, _ = load_law(path)
+    assert law == PAPER_PARAMS
+    assert (law.beta, law.omega, law.k, law.r, law.tau_safe) == (6.3, 1.75, 1.0, 0.5, 0.5)
+    assert (law.v_o_max, law.psi_dot_o_max, law.u_tr_max) == (2.0, 0.5, 1.0)
+    assert (law.v_r_min, law.v_r_max, law.a_r_max) == (0.2, 0.5, 3.5)
+    assert tracking == TrackingGains(k_heading=3.0, k_speed=1.5)
+    assert controller == ControllerConfig()            # the measured defaults, 4 rad/s limit
+    assert controller.turn_rate_limit == 4.0
