@@ -85,10 +85,13 @@
     speed_policy: max
     perception_timeout: 0.3         # [s] engaged and no perception -> stop
     odometry_timeout: 0.3           # [s] platform/odom/filtered is 50 Hz
+    accel_time_constant: 0.1        # [s] low-pass of d(speed)/dt from wheel odometry (noisy)
+    accel_min_dt: 0.005             # [s] bunched odometry messages are not differentiated
+    max_future_stamp: 0.5           # [s] inputs stamped further ahead of the clock: rejected
     # --- path following
     k_heading: 3.0
     k_speed: 1.5
-    # --- the mission: a nav_msgs/Path on mission/path (latched; in the odometry's frame,
+    # --- the mission: a nav_msgs/Path on mission/path (in the odometry's frame,
     # here odom), followed at trajectory.speed. Until one arrives the node commands zero.
     trajectory:
       type: path

@@ -130,3 +130,22 @@ def test_trajectories():
         WaypointTrajectory(((0, 0),), speed=1.0)
     with pytest.raises(ParameterError, match='t_end'):
         PolynomialTrajectory((0.0,), (0.0,), t_end=-1.0)
+
+
+def test_odometry_differentiator_guards_and_filters():
+    from loom_avoid_ros.core import OdometryDifferentiator
+    raw = OdometryDifferentiator()
+    assert raw.update(0.0, 0.3) == 0.0
+    assert raw.update(0.02, 0.32) == pytest.approx(1.0)
+    assert raw.update(0.021, 0.40) == pytest.approx(1.0)     # 1 ms later: skipped, no spike
+    assert raw.update(0.04, 0.34) == pytest.approx(1.0)
+    smooth = OdometryDifferentiator(time_constant=0.1)
+    rng = np.random.default_rng(0)
+    noisy = [smooth.update(0.02 * k, 0.3 + 0.005 * rng.standard_normal()) for k in range(500)]
+    unfiltered = OdometryDifferentiator()
+    rng = np.random.default_rng(0)
+    spiky = [unfiltered.update(0.02 * k, 0.3 + 0.005 * rng.standard_normal())
+             for k in range(500)]
+    assert np.std(noisy[50:]) < 0.3 * np.std(spiky[50:])
+    with pytest.raises(ParameterError, match='time_constant'):
+        OdometryDifferentiator(time_constant=-1.0)

@@ -32,22 +32,18 @@ def processes_mentioning(text):
 
 
 def loop_and_core(name, tmp_path):
-    out = tmp_path / name
-    summary = run_loop(name, out, trace=True)
+    path = SHIPPED.get(name) or Path(name)
+    out = tmp_path / path.stem
+    summary = run_loop(str(path), out, trace=True)
     assert not processes_mentioning(str(out)), 'a node outlived the run'
     trace = np.load(out / 'trace.npz')
-    core = simulate(load_scenario(SHIPPED[name]))
+    core = simulate(load_scenario(path))
     return summary, trace, core
 
 
-@pytest.mark.parametrize('name', ['paper_scenario_1', 'paper_scenario_2'])
-def test_loop_is_safe_and_matches_the_pure_core_simulation(name, tmp_path, record_property):
-    summary, trace, core = loop_and_core(name, tmp_path)
-    for key in ('rho_min', 'tau_min', 'engaged_time', 'real_time_factor', 'missed_deadlines'):
-        record_property(key, summary[key])
-    assert summary['missed_deadlines'] == 0 and summary['debug_complete']
-    assert not summary['collided'] and not summary['entered_anti_target']
+def assert_same_run(summary, trace, core):
     c = core.columns
+    assert summary['missed_deadlines'] == 0 and summary['debug_complete']
     assert summary['steps'] == len(c['t'])
     # same engagement at every step, same commands, same trajectory
     np.testing.assert_array_equal(trace['debug_engaged'].astype(bool), c['engaged'])
@@ -57,6 +53,29 @@ def test_loop_is_safe_and_matches_the_pure_core_simulation(name, tmp_path, recor
     assert summary['rho_min'] == pytest.approx(core.summary['rho_min'], abs=1e-6)
     assert summary['engaged_time'] == pytest.approx(core.summary['engaged_time'], abs=1e-9)
     assert summary['engagements'] == core.summary['engagements']
+
+
+@pytest.mark.parametrize('name', ['paper_scenario_1', 'paper_scenario_2'])
+def test_loop_is_safe_and_matches_the_pure_core_simulation(name, tmp_path, record_property):
+    summary, trace, core = loop_and_core(name, tmp_path)
+    for key in ('rho_min', 'tau_min', 'engaged_time', 'real_time_factor', 'missed_deadlines'):
+        record_property(key, summary[key])
+    assert not summary['collided'] and not summary['entered_anti_target']
+    assert_same_run(summary, trace, core)
+
+
+COUNTEREXAMPLE = Path(__file__).resolve().parents[1] / 'config' / 'counterexamples' / \
+    'cx_node_headon_s89314090.yaml'
+
+
+@pytest.mark.parametrize('name', ['crossing_left', str(COUNTEREXAMPLE)],
+                         ids=['crossing_left', 'counterexample'])
+def test_loop_matches_the_core_when_engaged_from_step_zero(name, tmp_path):
+    # both start engaged: step 0's measurement (stamped 0 s) must reach the controller
+    summary, trace, core = loop_and_core(name, tmp_path)
+    assert core.columns['engaged'][0]
+    assert_same_run(summary, trace, core)
+    assert summary['collided'] == core.summary['collided']
 
 
 def test_two_runs_give_identical_commands(tmp_path):

@@ -260,3 +260,86 @@ def test_waits_with_zero_command_until_odometry(ros):
     wait_state(rig, 'waiting for odometry')
     assert to_seconds(rig.cmd.last.header.stamp) == pytest.approx(0.02)
     assert np.isfinite(twist(rig.tick())).all()
+
+
+# input edge cases, fed straight into the callbacks --------------------------------------------
+
+def perception_msg(t, x, y, z, frame='map'):
+    msg = Vector3Stamped()
+    msg.header.stamp = to_stamp(t)
+    msg.header.frame_id = frame
+    msg.vector.x, msg.vector.y, msg.vector.z = x, y, z
+    return msg
+
+
+def frame_msg(t, released=None):
+    from sensor_msgs.msg import TimeReference
+    from builtin_interfaces.msg import Time
+    msg = TimeReference()
+    msg.header.stamp = to_stamp(t)
+    msg.time_ref = to_stamp(released) if released is not None else Time(sec=-1)
+    return msg
+
+
+def bare_node(ros, **params):
+    context, _ = ros
+    return AvoidanceNode(context=context, parameter_overrides=[
+        Parameter(k, value=v) for k, v in {**LINE, 'diagnostics_period': 0.0,
+                                            **params}.items()])
+
+
+def test_perception_before_any_odometry_is_rejected_not_guessed(ros):
+    node = bare_node(ros, use_sim_time=True)
+    node._on_perception(perception_msg(0.0, 0.0, 0.0, -0.9, frame='totally_wrong'))
+    node.control_step(0.02)
+    assert node.rejected == {'perception_before_odometry': 1}
+    node._on_odom(odometry(0.02, 0, 0, 0, 0.3))
+    node._on_perception(perception_msg(0.02, 0.0, 0.0, -0.9, frame='totally_wrong'))
+    node.control_step(0.04)
+    assert node.rejected['perception_frame'] == 1 and not node.last_command['engaged']
+    node.destroy_node()
+
+
+def test_future_stamps_are_rejected_so_they_cannot_latch(ros):
+    node = bare_node(ros, max_future_stamp=0.5)       # node clock: wall time
+    now = node._now()
+    node._on_odom(odometry(now, 0, 0, 0, 0.3))
+    node._on_perception(perception_msg(now + 1000.0, 0.0, 0.0, -0.9))
+    node._on_odom(odometry(now + 1000.0, 0, 0, 0, 0.3))
+    assert node.rejected == {'perception_stamp_in_future': 1, 'odometry_stamp_in_future': 1}
+    node._on_perception(perception_msg(now, 0.0, 0.0, -0.9))
+    node.control_step(now + 0.01)
+    assert node.last_command['engaged']                # the good message still counts
+    node.destroy_node()
+
+
+def test_body_frame_bearing_uses_the_heading_at_its_stamp(ros):
+    node = bare_node(ros, use_sim_time=True)
+    node._on_odom(odometry(1.00, 0, 0, 0.0, 0.3))
+    node._on_odom(odometry(1.02, 0, 0, 0.1, 0.3))
+    node._on_odom(odometry(1.04, 0, 0, 0.2, 0.3))
+    node._on_perception(perception_msg(1.01, 0.3, 0.0, -0.5, frame='base_link'))
+    node.control_step(1.04)
+    # heading at 1.01 s is 0.05 rad (not the newest 0.2): lambda = 0.3 + 0.05
+    assert float(node._loop.state.los) == pytest.approx(0.35)
+    node.destroy_node()
+
+
+def test_lockstep_uses_a_measurement_stamped_zero_and_survives_a_rejected_one(ros):
+    node = bare_node(ros, use_sim_time=True, lockstep=True)
+    # step 0 at t = 0: the frame released the measurement stamped 0 (not "nothing")
+    node._on_odom(odometry(0.0, 0, 0, 0, 0.3))
+    node._on_perception(perception_msg(0.0, 0.0, 0.0, -0.5))
+    node._on_frame(frame_msg(0.0, released=0.0))
+    assert node.commands == 1 and node.last_command['engaged']
+    # step 1: the released measurement is rejected (non-finite); the step must still run
+    node._on_odom(odometry(0.02, 0.01, 0, 0, 0.3))
+    node._on_frame(frame_msg(0.02, released=0.02))
+    assert node.commands == 1                          # waits for the announced measurement
+    node._on_perception(perception_msg(0.02, float('nan'), 0.0, -0.5))
+    assert node.commands == 2 and node.rejected == {'perception_non_finite': 1}
+    # step 2: nothing released
+    node._on_odom(odometry(0.04, 0.02, 0, 0, 0.3))
+    node._on_frame(frame_msg(0.04))
+    assert node.commands == 3
+    node.destroy_node()

@@ -45,7 +45,7 @@ def send(executor, pubs, out, robot, obstacle, expect_frames):
     spin_until(executor, lambda: len(out['frame']) >= expect_frames
                and out['frame'].last.header.stamp == robot.header.stamp, 5)
     want = out['frame'].last.time_ref
-    if want.sec or want.nanosec:
+    if want.sec >= 0:
         spin_until(executor, lambda: len(out['perception'])
                    and out['perception'].last.header.stamp == want, 5)
 

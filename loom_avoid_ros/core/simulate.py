@@ -7,6 +7,7 @@ its own odometry), and the robot and the obstacle advance by dt with the command
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -14,6 +15,7 @@ import numpy as np
 
 from .controller import (ControlInputs, ControllerConfig, ControllerState, controller_step,
                          initial_state)
+from .errors import ParameterError
 from .geometry import los_geometry
 from .metrics import summarize
 from .obstacles import ObstacleState
@@ -41,22 +43,44 @@ class SimResult:
 
 
 class OdometryDifferentiator:
-    """Robot acceleration from successive odometry speeds, as the avoidance node computes it."""
+    """Robot acceleration from successive odometry speeds, as the avoidance node computes it.
 
-    def __init__(self) -> None:
+    The law weighs a_r by up to gamma^2/(beta r) ~ 12.6 (rad/s) per (m/s^2), so a raw
+    difference of noisy speeds is dangerous: samples closer than ``min_dt`` are skipped (two
+    odometry messages 1 ms apart would otherwise give a spike) and ``time_constant`` adds a
+    first-order low-pass. The defaults (no low-pass) are exact for the simulator's noise-free
+    odometry; a robot's wheel odometry wants a time constant (config/jackal.yaml: 0.1 s).
+
+    Args:
+        time_constant: Low-pass time constant [s]; 0 is the raw difference.
+        min_dt: Smallest time between the two speeds of a difference [s].
+    """
+
+    def __init__(self, time_constant: float = 0.0, min_dt: float = 0.005) -> None:
+        for name, value in (('time_constant', time_constant), ('min_dt', min_dt)):
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ParameterError(name, f'must be finite and >= 0 s, got {value!r}')
+        self.time_constant = time_constant
+        self.min_dt = min_dt
         self._last: tuple[float, float] | None = None
         self.accel = 0.0
 
     def update(self, t: float, speed: float) -> float:
         """Acceleration [m/s^2] at ``t`` [s].
 
-        0 for the first sample; unchanged for a stamp that does not increase (a repeated
-        odometry message).
+        0 for the first sample; unchanged for a sample less than ``min_dt`` after the last
+        one used (a repeated or bunched odometry message).
         """
         if self._last is None:
             self._last = (t, speed)
-        elif t > self._last[0]:
-            self.accel = (speed - self._last[1]) / (t - self._last[0])
+        elif t - self._last[0] >= max(self.min_dt, 1e-12):
+            dt = t - self._last[0]
+            raw = (speed - self._last[1]) / dt
+            if self.time_constant > 0.0:
+                gain = 1.0 - math.exp(-dt / self.time_constant)
+                self.accel += gain * (raw - self.accel)
+            else:
+                self.accel = raw
             self._last = (t, speed)
         return self.accel
 

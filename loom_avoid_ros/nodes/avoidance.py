@@ -32,7 +32,7 @@ from __future__ import annotations
 
 from collections import deque
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, PointStamped, Twist, TwistStamped, Vector3Stamped
@@ -115,6 +115,17 @@ class AvoidanceNode(Node):
         self._los_length = p('marker_los_length', 2.0, describe(
             'drawn length of the LOS ray [m] (the node does not know the range)', low=0.1,
             high=100.0, read_only=True)).value
+        self._max_future = p('max_future_stamp', 0.5, describe(
+            'inputs stamped more than this ahead of the node clock are rejected [s] (clock '
+            'skew; a future stamp would never turn stale)', low=0.0, high=3600.0,
+            read_only=True)).value
+        self._accel_tau = p('accel_time_constant', 0.0, describe(
+            'low-pass time constant of the acceleration differentiated from odometry speeds '
+            '[s]; 0: raw difference (noise-free simulation); noisy wheel odometry wants ~0.1',
+            low=0.0, high=10.0, read_only=True)).value
+        self._accel_min_dt = p('accel_min_dt', 0.005, describe(
+            'odometry samples closer than this are not differentiated [s]', low=0.0,
+            high=1.0, read_only=True)).value
         self._trajectory = self._declare_trajectory()
         if self._cmd_type not in ('twist_stamped', 'twist'):
             raise LoomAvoidError(f'parameter cmd_vel_type: {self._cmd_type!r} is not '
@@ -138,17 +149,18 @@ class AvoidanceNode(Node):
         self.dt = 1.0 / rate
         self._loop = ControlLoop(params=params, controller=controller, tracking=tracking,
                                  trajectory=self._trajectory, dt=self.dt)
-        self._odometry = OdometryDifferentiator()
+        self._odometry = OdometryDifferentiator(self._accel_tau, self._accel_min_dt)
         self._rejects = ThrottledCounter(self)
         self._odom: TrackerSample | None = None
         self._odom_frames: tuple[str, str] = ('', '')
-        self._pending: tuple[float, float, float, float] | None = None
+        self._pending: _Perception | None = None
         # lockstep: inputs buffered by stamp, so frames can be processed in order even when
         # the next instant's messages arrive before this one's are complete
         self._lock_odom: dict[int, tuple[TrackerSample, float]] = {}
         self._lock_frames: deque[tuple[int, int]] = deque()
-        self._lock_measurements: deque[tuple[int, tuple[float, float, float, float]]] = deque()
-        self._latest_measurement_ns = -1
+        self._lock_measurements: deque[tuple[int, _Perception]] = deque()
+        self._latest_received_ns = -1
+        self._yaws: deque[tuple[float, float]] = deque(maxlen=256)  # (stamp, heading)
         self._mission_origin: float | None = None
         self._estop = False
         self._enabled = True
@@ -293,8 +305,13 @@ class AvoidanceNode(Node):
             self._rejects.reject('odometry_stamp_backwards',
                                  f'{sample.stamp:.9f} after {self._odom.stamp:.9f}')
             return
+        if self._from_future(sample.stamp):
+            self._rejects.reject('odometry_stamp_in_future', f'{sample.stamp:.9f} s is more '
+                                 f'than {self._max_future:g} s ahead of the node clock')
+            return
         accel = self._odometry.update(sample.stamp, sample.speed)
         self._odom = sample
+        self._yaws.append((sample.stamp, sample.yaw))
         self._odom_frames = (msg.header.frame_id, msg.child_frame_id)
         if self._mission_origin is None:
             self._mission_origin = sample.stamp
@@ -304,41 +321,67 @@ class AvoidanceNode(Node):
 
     def _on_perception(self, msg: Vector3Stamped) -> None:
         self.received['perception'] += 1
+        stamp_ns = _ns(msg.header.stamp)
+        # lockstep: a frame waits for the measurement it released, accepted or not
+        self._latest_received_ns = max(self._latest_received_ns, stamp_ns)
         v = msg.vector
         stamp = to_seconds(msg.header.stamp)
         if not (math.isfinite(v.x) and math.isfinite(v.y) and math.isfinite(v.z)):
             self._rejects.reject('perception_non_finite', f'({v.x}, {v.y}, {v.z})')
-            return
-        if v.z > 0.0:
+        elif v.z > 0.0:
             self._rejects.reject('perception_positive_loom', f'loom {v.z} > 0 (loom <= 0 by '
                                                             'definition)')
-            return
-        if stamp < self._last_measurement_stamp:
+        elif stamp < self._last_measurement_stamp:
             self._rejects.reject('perception_stamp_backwards',
                                  f'{stamp:.9f} after {self._last_measurement_stamp:.9f}')
-            return
-        los = v.x
-        world, body = self._odom_frames
-        frame = msg.header.frame_id
-        if frame == body and body:
-            if self._odom is None:
-                self._rejects.reject('perception_before_odometry', 'body-frame bearing needs '
-                                                                   'the heading')
-                return
-            los = float(wrap_angle(v.x + self._odom.yaw))
-        elif self._odom is not None and frame != world:
-            self._rejects.reject('perception_frame', f'frame {frame!r} is neither the '
-                                                     f'odometry frame {world!r} nor {body!r}')
-            return
-        measurement = (stamp, v.z, los, v.y)
-        self._last_measurement_stamp = stamp
-        self._perception_events.add(self._now() if not self._lockstep else stamp)
-        if self._lockstep:
-            self._latest_measurement_ns = _ns(msg.header.stamp)
-            self._lock_measurements.append((self._latest_measurement_ns, measurement))
-            self._try_lockstep()
+        elif self._from_future(stamp):
+            self._rejects.reject('perception_stamp_in_future', f'{stamp:.9f} s is more than '
+                                 f'{self._max_future:g} s ahead of the node clock')
         else:
-            self._pending = measurement
+            raw = _Perception(stamp, v.z, v.x, v.y, msg.header.frame_id)
+            self._last_measurement_stamp = stamp
+            self._perception_events.add(self._now() if not self._lockstep else stamp)
+            if self._lockstep:
+                self._lock_measurements.append((stamp_ns, raw))
+            else:
+                self._pending = raw
+        if self._lockstep:
+            self._try_lockstep()
+
+    def _from_future(self, stamp: float) -> bool:
+        """A stamp too far ahead of the clock would never turn stale.
+
+        Not checked in lockstep (time comes from the stamps) or before a sim clock has
+        started (the node clock then reads 0).
+        """
+        now = self._now()
+        return not self._lockstep and now > 0.0 and stamp > now + self._max_future
+
+    def _measurement(self, raw: _Perception | None, odom: TrackerSample | None
+                     ) -> tuple[float, float, float, float] | None:
+        """(stamp, loom, world-frame LOS angle, LOS rate) of a received measurement, or None.
+
+        The LOS angle must be in the odometry's frame (header.frame_id) or be a bearing in its
+        child frame; a bearing is turned into the odometry frame with the heading at the
+        measurement's stamp (interpolated), so the robot's own turn during the transport delay
+        is not mistaken for the obstacle's motion.
+        """
+        if raw is None:
+            return None
+        if odom is None:
+            self._rejects.reject('perception_before_odometry',
+                                 'the LOS angle cannot be related to the heading yet')
+            return None
+        world, body = self._odom_frames
+        if raw.frame_id == world:
+            los = raw.los
+        elif raw.frame_id == body and body:
+            los = float(wrap_angle(raw.los + _yaw_at(self._yaws, raw.stamp)))
+        else:
+            self._rejects.reject('perception_frame', f'frame {raw.frame_id!r} is neither the '
+                                                     f'odometry frame {world!r} nor {body!r}')
+            return None
+        return raw.stamp, raw.loom, los, raw.los_rate
 
     def _on_frame(self, msg: TimeReference) -> None:
         self.received['frame'] += 1
@@ -394,12 +437,12 @@ class AvoidanceNode(Node):
                     self._rejects.reject('lockstep_frame_without_odometry', f'{frame_ns} ns')
                     continue
                 return
-            if ref_ns and self._latest_measurement_ns < ref_ns:
+            if ref_ns >= 0 and self._latest_received_ns < ref_ns:
                 return  # the measurement this frame released is still in flight
             self._lock_frames.popleft()
             measurement = None
             while self._lock_measurements and (
-                    ref_ns and self._lock_measurements[0][0] <= ref_ns):
+                    ref_ns >= 0 and self._lock_measurements[0][0] <= ref_ns):
                 measurement = self._lock_measurements.popleft()[1]
             odom, accel = self._lock_odom.pop(frame_ns)
             for ns in [ns for ns in self._lock_odom if ns < frame_ns]:
@@ -407,8 +450,9 @@ class AvoidanceNode(Node):
             self._control(odom.stamp, odom, accel, measurement)
 
     def _control(self, now: float, odom: TrackerSample | None, accel: float,
-                 measurement: tuple[float, float, float, float] | None) -> None:
+                 raw: _Perception | None) -> None:
         trajectory = self._loop.trajectory
+        measurement = self._measurement(raw, odom)
         if odom is None or trajectory is None or isinstance(trajectory, str):
             why = 'waiting for odometry' if odom is None else 'no mission trajectory'
             self._publish(now, {'v': 0.0, 'omega': 0.0, 'u_ca': 0.0, 'u_tr': 0.0,
@@ -584,6 +628,33 @@ class AvoidanceNode(Node):
     def rejected(self) -> dict[str, int]:
         """Rejected inputs by reason."""
         return dict(self._rejects.counts)
+
+
+class _Perception(NamedTuple):
+    """A received measurement before its LOS angle is related to the odometry frame."""
+
+    stamp: float
+    loom: float
+    los: float
+    los_rate: float
+    frame_id: str
+
+
+def _yaw_at(history: deque[tuple[float, float]], t: float) -> float:
+    """Heading at ``t`` [s], interpolated (through the wrap) in an (stamp, yaw) history."""
+    newest_stamp, newest = history[-1]
+    if t >= newest_stamp:
+        return newest
+    later = history[-1]
+    for earlier in reversed(history):
+        if earlier[0] <= t:
+            span = later[0] - earlier[0]
+            if span <= 0.0:
+                return earlier[1]
+            turn = float(wrap_angle(later[1] - earlier[1]))
+            return float(wrap_angle(earlier[1] + turn * (t - earlier[0]) / span))
+        later = earlier
+    return history[0][1]
 
 
 def _ns(stamp: Any) -> int:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 import signal
 import sys
+import threading
+import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
@@ -14,6 +16,7 @@ from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
@@ -26,7 +29,7 @@ from ..core.errors import LoomAvoidError
 __all__ = ['TrackerSample', 'TRACKER_TYPES', 'tracker_from_msg', 'to_seconds', 'to_stamp',
            'sensor_qos', 'reliable_qos', 'latched_qos', 'describe', 'run_node',
            'ThrottledCounter', 'spin_interruptibly', 'EXECUTORS', 'declare_executor',
-           'make_executor']
+           'make_executor', 'stop_requested', 'check_stop']
 
 TRACKER_TYPES = {
     'odometry': Odometry,
@@ -131,19 +134,26 @@ def describe(description: str, *, low: float | None = None, high: float | None =
 
 
 class ThrottledCounter:
-    """Counts rejected inputs by reason and logs each reason at most every ``period`` seconds."""
+    """Counts rejected inputs by reason and logs each reason at most every ``period`` seconds.
+
+    The throttle is kept here per reason: rclpy's own ``throttle_duration_sec`` is per call
+    site, and every reason goes through the one call below.
+    """
 
     def __init__(self, node: Node, period: float = 5.0) -> None:
         self._node = node
         self._period = period
+        self._logged: dict[str, float] = {}
         self.counts: dict[str, int] = {}
 
     def reject(self, reason: str, detail: str = '') -> None:
-        """Count one rejected input and log it, throttled per reason."""
+        """Count one rejected input and log it, throttled per reason (wall clock)."""
         self.counts[reason] = self.counts.get(reason, 0) + 1
-        self._node.get_logger().warn(
-            f'rejected input ({reason}): {detail} [{self.counts[reason]} so far]',
-            throttle_duration_sec=self._period, skip_first=False)
+        now = time.monotonic()
+        if now - self._logged.get(reason, -math.inf) >= self._period:
+            self._logged[reason] = now
+            self._node.get_logger().warn(
+                f'rejected input ({reason}): {detail} [{self.counts[reason]} so far]')
 
     @property
     def total(self) -> int:
@@ -184,17 +194,31 @@ def make_executor(node: Node) -> Executor:
     return executor
 
 
-def spin_interruptibly(node: Node, period: float = 0.1) -> None:
-    """Spin ``node`` like rclpy.spin, but wake every ``period`` s.
+_STOP = threading.Event()
 
-    With rclpy's signal handlers replaced (see :func:`run_node`), Python runs a signal handler
-    only when the executor's wait returns: a node without timers and without incoming data
-    would otherwise never notice SIGINT or SIGTERM.
+
+def stop_requested() -> bool:
+    """Whether SIGINT or SIGTERM arrived (see :func:`run_node`)."""
+    return _STOP.is_set()
+
+
+def check_stop() -> None:
+    """Raise KeyboardInterrupt, in plain Python code, once a stop has been requested."""
+    if _STOP.is_set():
+        raise KeyboardInterrupt
+
+
+def spin_interruptibly(node: Node, period: float = 0.1) -> None:
+    """Spin ``node`` like rclpy.spin, waking every ``period`` s to check for a stop request.
+
+    The signal handler of :func:`run_node` only sets a flag: raising from it could land inside
+    rclpy's C++ message conversion and turn into an unrelated RuntimeError.
     """
     executor = make_executor(node)
     try:
         while node.context.ok():
             executor.spin_once(timeout_sec=period)
+            check_stop()
     finally:
         executor.remove_node(node)
 
@@ -203,9 +227,10 @@ def run_node(factory: Callable[[], Node], args: Iterable[str] | None = None,
              spin: Callable[[Node], None] = spin_interruptibly) -> int:
     """The Jazzy ``main`` idiom: init, spin, catch interrupts, destroy, try_shutdown.
 
-    rclpy's own signal handlers are replaced so that SIGINT and SIGTERM raise
-    KeyboardInterrupt while the context is still valid: a node's ``on_shutdown()`` (if any)
-    can then still publish (e.g. a final zero velocity) before it is destroyed.
+    rclpy's own signal handlers are replaced: SIGINT and SIGTERM set a flag that the spin loop
+    turns into KeyboardInterrupt while the context is still valid, so a node's
+    ``on_shutdown()`` (if any) can still publish (e.g. a final zero velocity) before it is
+    destroyed. A custom ``spin`` must call :func:`check_stop` between its waits.
 
     Args:
         factory: Creates the node (after rclpy.init).
@@ -220,7 +245,7 @@ def run_node(factory: Callable[[], Node], args: Iterable[str] | None = None,
                signal_handler_options=SignalHandlerOptions.NO)
 
     def interrupt(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt
+        _STOP.set()
 
     signal.signal(signal.SIGINT, interrupt)
     signal.signal(signal.SIGTERM, interrupt)
@@ -232,8 +257,9 @@ def run_node(factory: Callable[[], Node], args: Iterable[str] | None = None,
         spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except LoomAvoidError as exc:  # bad parameters at start-up: one clear line, exit 1
-        rclpy.logging.get_logger('loom_avoid_ros').fatal(str(exc))
+    except (LoomAvoidError, ParameterException) as exc:
+        # bad parameters at start-up (ours, or rclpy's range/type checks): one line, exit 1
+        rclpy.logging.get_logger('loom_avoid_ros').fatal(f'{type(exc).__name__}: {exc}')
         status = 1
     finally:
         if node is not None:

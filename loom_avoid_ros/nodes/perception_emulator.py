@@ -18,8 +18,9 @@ Publications:
         one topic each, for plotting.
     perception/frame (sensor_msgs/TimeReference): one per processed pose pair, measurement or
         not: header.stamp = the pair's time, time_ref = stamp of the newest measurement
-        released by this frame (zero if none), source = the frame's outcome (``detected``,
-        ``invalid_input``, ``out_of_range``, ``out_of_fov``, ``dropout``, or ``delayed``).
+        released by this frame (time_ref.sec = -1 if none), source = the frame's outcome
+        (``detected``, ``invalid_input``, ``out_of_range``, ``out_of_fov``, ``dropout``, or
+        ``delayed``).
         Lockstep simulation uses it to know a frame is complete; it carries no geometry.
 """
 
@@ -178,7 +179,8 @@ class PerceptionEmulator(Node):
         frame = TimeReference()
         frame.header.stamp = to_stamp(robot.stamp)
         frame.header.frame_id = robot.frame_id
-        frame.time_ref = to_stamp(newest) if newest is not None else Time()
+        # sec = -1: nothing released (0 is a valid sim time)
+        frame.time_ref = to_stamp(newest) if newest is not None else Time(sec=-1)
         frame.source = outcome
         self._pub_frame.publish(frame)
 

@@ -42,7 +42,7 @@ from ..bag.record import (DEFAULT_CHUNK_SIZE, DEFAULT_FLUSH_PERIOD, LOOP_TOPICS,
                           qos_dict, run_custom_data)
 from ..bag.schema import jazzy_typestore, message_class, message_definition
 from ..core.errors import BagError, LoomAvoidError
-from .common import describe, run_node
+from .common import check_stop, describe, run_node
 
 __all__ = ['RecorderNode', 'main']
 
@@ -266,6 +266,7 @@ def _spin(node: RecorderNode) -> None:
     try:
         while node.context.ok():
             executor.spin_once(timeout_sec=0.1)
+            check_stop()
     except KeyboardInterrupt:
         pass
     finally:

@@ -41,7 +41,7 @@ from ..core.geometry import los_geometry
 from ..core.metrics import json_safe, summarize
 from ..core.scenario import load_scenario, resolve_scenario
 from ..core.unicycle import robot_step
-from .common import describe, latched_qos, make_executor, run_node, to_stamp
+from .common import check_stop, describe, latched_qos, make_executor, run_node, to_stamp
 
 __all__ = ['SimNode', 'main']
 
@@ -160,6 +160,7 @@ class SimNode(Node):
                     and self.count_publishers('cmd_vel') >= 1):
                 return True
             executor.spin_once(timeout_sec=0.05)
+            check_stop()
         self.get_logger().error(
             f'peers not up after {self._startup_timeout:g} s: robot/pose has '
             f'{self._pub_robot.get_subscription_count()} subscriber(s), odom '
@@ -199,6 +200,7 @@ class SimNode(Node):
                         f'[{self.missed_deadlines} missed]')
                     break
                 executor.spin_once(timeout_sec=min(remaining, 0.1))
+                check_stop()
             command = self._commands.pop(t_ns, command)
             rows.append((t_ns * 1e-9, robot.x, robot.y, robot.yaw, robot.v, obstacle.x,
                          obstacle.y, truth.rho, truth.rho_dot, *command))
@@ -210,6 +212,7 @@ class SimNode(Node):
         deadline = time.monotonic() + self._deadline
         while len(self._debug['engaged']) < sc.steps and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
+            check_stop()
         self._finish(names, rows, wall, dt)
 
     def _finish(self, names, rows, wall: float, dt: float) -> None:
