@@ -395,13 +395,14 @@ rosbag2_bagfile_information:
   custom_data:
     loom_avoid_ros.version: 0.1.0
     loom_avoid_ros.params: "sim:\n  ros__parameters:\n    scenario: /work/main/config/scenarios/paper_scenario_1.yaml\n\
-      \    expected_subscribers: 2\n    summary_path: /tmp/tmp.UrUsNt3CoL/paper_scenario_1/summary.json\n\
-      \    trace_path: ''\nperception_emulator:\n  ros__parameters:\n    use_sim_time:\
-      \ true\n    lockstep: true\n    pairing: exact\n    tracker_qos: reliable\n\
-      \    seed: 1\n    los_noise_std: 0.0\n    los_rate_noise_std: 0.0\n    loom_noise_std:\
-      \ 0.0\n    delay: 0.0\n    dropout: 0.0\n    max_range: 0.0\n    fov: 6.283185307179586\n\
-      \    camera_yaw: 0.0\navoidance:\n  ros__parameters:\n    use_sim_time: true\n\
-      \    lockstep: true\n    control_rate: 50.0\n    allow_unproven_gains: false\n\
+      \    expected_subscribers: 2\n    summary_path: /tmp/tmp.VN2EvL9gRW/paper_scenario_1/summary.json\n\
+      \    trace_path: ''\n    executor: events\nperception_emulator:\n  ros__parameters:\n\
+      \    use_sim_time: true\n    lockstep: true\n    pairing: exact\n    executor:\
+      \ events\n    tracker_qos: reliable\n    seed: 1\n    los_noise_std: 0.0\n \
+      \   los_rate_noise_std: 0.0\n    loom_noise_std: 0.0\n    delay: 0.0\n    dropout:\
+      \ 0.0\n    max_range: 0.0\n    fov: 6.283185307179586\n    camera_yaw: 0.0\n\
+      avoidance:\n  ros__parameters:\n    use_sim_time: true\n    lockstep: true\n\
+      \    control_rate: 50.0\n    executor: events\n    allow_unproven_gains: false\n\
       \    r: 0.5\n    tau_safe: 0.5\n    beta: 6.3\n    omega: 1.75\n    k: 1.0\n\
       \    v_r_min: 0.2\n    v_r_max: 0.5\n    v_o_max: 2.0\n    psi_dot_o_max: 0.5\n\
       \    a_r_max: 3.5\n    a_o_max: 0.0\n    u_tr_max: 1.0\n    engagement: hysteresis\n\
