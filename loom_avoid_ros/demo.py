@@ -7,6 +7,7 @@ writes ``DIR/summary.json`` (and the nodes' logs and params file) next to the ba
 from __future__ import annotations
 
 import json
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -47,6 +48,13 @@ def run_loop(scenario_name: str, out_dir: Path, *, record: bool = False,
                              trace_path=str(out_dir / 'trace.npz') if trace else '',
                              expected_subscribers=2 if record else 1, executor=executor)
     params_file = write_params_file(out_dir / 'params.yaml', params)
+    violations = scenario.params.violations()
+    if violations:
+        # a simulation may study unproven gains; the avoidance node then runs with
+        # allow_unproven_gains and warns too -- say it here as well, where the user looks
+        print(f"warning: {scenario.source}: the gains violate the theorem's sufficient "
+              'conditions; running anyway (allow_unproven_gains):\n  '
+              + '\n  '.join(violations), file=sys.stderr)
     ros_args = ['--ros-args', '--params-file', str(params_file)]
     start = time.perf_counter()
     limit = timeout if timeout is not None else 60.0 + 0.05 * scenario.steps

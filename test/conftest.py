@@ -1,7 +1,8 @@
 """Test session setup: an isolated DDS domain on localhost, and helpers for ROS tests.
 
 Every pytest session picks its own ROS_DOMAIN_ID (unless the caller set one) before rclpy is
-imported, and restricts discovery to this host, so concurrent runs never see each other.
+imported, at random in 1-101, and restricts discovery to this host: two concurrent runs share
+a domain with probability about 1 %.
 """
 
 import os

@@ -255,8 +255,11 @@ def test_recorder_node_records_raw_messages_with_offered_qos_and_stamps(ros, tmp
             pubs['u'].publish(Float64(data=float(k)))
             executor.spin_once(timeout_sec=0.005)
         pubs['s'].publish(String(data='done'))
+        # the reliable topics are in the recorder's queue once it acknowledged them
+        from rclpy.duration import Duration
+        assert pubs['odom'].wait_for_all_acked(Duration(seconds=10))
+        assert pubs['s'].wait_for_all_acked(Duration(seconds=10))
         t0 = time.monotonic()
-        time.sleep(0.5)  # let the last messages reach the recorder's queue before the stop
         status = recorder.stop(grace=10.0)
         stop_time = time.monotonic() - t0
     finally:
@@ -277,7 +280,11 @@ def test_recorder_node_records_raw_messages_with_offered_qos_and_stamps(ros, tmp
     assert [deserialize_message(d, Odometry) for d in datas] == sent
     assert list(times) == [2_000_000_000 + 20_000_000 * k for k in range(40)]
     # headerless: node clock (wall time here, no use_sim_time), in publication order
-    assert [m.data for m in bag.decode('/avoidance/u_ca')] == [float(k) for k in range(40)]
+    # best effort: in publication order; on loopback all of them normally arrive, but the
+    # QoS promises none, so only order and a clear majority are asserted
+    got = [m.data for m in bag.decode('/avoidance/u_ca')]
+    assert got == sorted(set(got)) and set(got) <= {float(k) for k in range(40)}
+    assert len(got) >= 30, got
     assert abs(bag.raw('/avoidance/u_ca')[0][0] * 1e-9 - time.time()) < 120
     assert [m.data for m in bag.decode('/avoidance/state')] == ['done']
     assert bag.custom_data[PARAMS_KEY] == params.read_text()

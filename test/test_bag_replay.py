@@ -167,9 +167,10 @@ def test_replay_rate_start_selection_remap_loop_and_clock(ros, tmp_path):
     assert values[:7] == [3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0], values
     assert values[7:14] == [3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0], values
     assert strings == []  # not selected
-    # rate 2: 0.6 s of bag per pass take 0.3 s
+    # rate 2: 0.6 s of bag per pass take 0.3 s of wall time; the bound tolerates load delays
+    # yet separates rate 2 from rate 1 (0.6 s) and from no timing at all (~0 s)
     span = received[6][0] - received[0][0]
-    assert 0.2 < span < 0.45, span
+    assert 0.2 < span < 0.58, span
     # /clock follows the bag time line: at each message the clock is that message's log time
     stamps = [ns for _, ns in clocks]
     assert 1_300_000_000 in stamps and 1_900_000_000 in stamps

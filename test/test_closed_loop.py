@@ -72,3 +72,24 @@ def test_the_paper_law_as_printed_is_unsafe_without_a_principled_engagement():
     scenario = load_scenario(SHIPPED['paper_scenario_1'])
     late = simulate(scenario, controller=scenario.controller.replace(engagement='conflict'))
     assert late.summary['collided']
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    'known limit: with a camera field of view under 360 deg, fleeing turns the obstacle out of '
+    'view; perception goes stale while engaged and the fail-safe stops the robot in front of '
+    'it. Paper Scenario 1: fov 270 deg rho_min 0.463 m (281 stale-perception stop steps), 180 '
+    'deg 0.066 m, 120 deg 0.052 m; 360 deg 2.065 m. The shipped configurations see all around '
+    '(trackers); a real narrow-FOV camera needs a gimbal or a different out-of-view rule.'))
+def test_known_limit_narrow_field_of_view():
+    import math
+    scenario = load_scenario(SHIPPED['paper_scenario_1'])
+    narrow = scenario.with_changes(perception={'fov': math.radians(180.0)})
+    summary = simulate(narrow).summary
+    assert not summary['collided'], summary
+
+
+def test_tracking_authority_above_the_turn_rate_limit_is_refused(tmp_path):
+    from loom_avoid_ros.core import ScenarioError
+    scenario = load_scenario(SHIPPED['paper_scenario_1'])
+    with pytest.raises(ScenarioError, match='u_tr_max.*exceeds turn_rate_limit'):
+        scenario.with_changes(params={'u_tr_max': 2.0}, controller={'turn_rate_limit': 1.5})

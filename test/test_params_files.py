@@ -261,7 +261,8 @@ def test_jackal_frames_body_bearing_with_wheel_odometry(ros):
     try:
         spin_until(executor, lambda: received and avoidance._pending is not None
                    and avoidance._pending[0] in received, 15)
-        stamp, _, los_used, _ = avoidance._pending
+        # the measurement as the next control step will see it (related to the odometry)
+        stamp, _, los_used, _ = avoidance._measurement(avoidance._pending, avoidance._odom)
         msg = received[stamp]
         assert msg.header.frame_id == 'base_link'
         ox, oy = _obstacle_xy(stamp)

@@ -9,7 +9,7 @@ from typing import Any
 
 import yaml
 
-from .controller import ControllerConfig
+from .controller import ControllerConfig, check_limits
 from .errors import ParameterError
 from .params import AvoidanceParams
 from .tracking import TrackingGains
@@ -100,6 +100,10 @@ def split_parameters(values: Mapping[str, Any], source: str = '<parameters>'
             raise ParameterError(exc.field, f'{exc.reason} (in {source})') from None
         except TypeError as exc:
             raise ParameterError('', f'{source}: {exc}') from None
+    try:
+        check_limits(built[0], built[1])
+    except ParameterError as exc:
+        raise ParameterError(exc.field, f'{exc.reason} (in {source})') from None
     return built[0], built[1], built[2], rest
 
 

@@ -29,7 +29,7 @@ from .errors import ParameterError
 from .law import _magnitude
 from .params import AvoidanceParams
 
-__all__ = ['Engagement', 'SideRule', 'SpeedPolicy', 'Mode', 'ControllerConfig',
+__all__ = ['Engagement', 'SideRule', 'SpeedPolicy', 'Mode', 'ControllerConfig', 'check_limits',
            'ControllerState', 'ControlInputs', 'ControlOutput', 'initial_state',
            'controller_step']
 
@@ -132,6 +132,19 @@ class ControllerConfig:
     def replace(self, **changes: object) -> ControllerConfig:
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)
+
+
+def check_limits(params: AvoidanceParams, config: ControllerConfig) -> None:
+    """Cross-check the law's assumptions against the robot's turn-rate limit.
+
+    Raises:
+        ParameterError: u_tr,max exceeds the turn-rate limit: the tracking command alone
+            could not be followed, and "the command is exactly the tracking command" would
+            then command more than the robot does.
+    """
+    if params.u_tr_max > config.turn_rate_limit:
+        raise ParameterError('u_tr_max', f'{params.u_tr_max:g} rad/s exceeds turn_rate_limit '
+                                         f'{config.turn_rate_limit:g} rad/s')
 
 
 @dataclass(frozen=True)

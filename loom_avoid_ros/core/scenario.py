@@ -16,7 +16,7 @@ from typing import Any
 
 import yaml
 
-from .controller import ControllerConfig
+from .controller import ControllerConfig, check_limits
 from .errors import ParameterError, ScenarioError
 from .obstacles import (BoundedRandom, ConstantVelocity, ObstacleModel, ObstacleState, Pursuit,
                         WaypointFollower, ZigZag)
@@ -276,6 +276,10 @@ def scenario_from_mapping(data: Any, source: str = '<mapping>') -> Scenario:
                                  strings=('engagement', 'side_rule', 'speed_policy'))
     tracking = _dataclass_from(top.child('tracking', {}), TrackingGains)
     top.finish()
+    try:
+        check_limits(params, controller)
+    except ParameterError as exc:
+        raise ScenarioError(source, f'params.{exc.field}', exc.reason) from None
     return Scenario(name, description, duration, control_rate, seed, robot_start, limits,
                     trajectory, obstacle_start, obstacle, perception, params, controller,
                     tracking, source, copy.deepcopy(dict(data)))

@@ -2,7 +2,8 @@
 
 The tracking controller is the exogenous mission controller of the paper: u_tr = -3 sin(psi_e),
 V_r = 1.5 D cos(psi_e), saturated to |u_tr| <= u_tr,max, V_r in [V_r,min, V_r,max] and
-|dV_r/dt| <= a_r,max, the same bounds the theorem assumes (taken from AvoidanceParams).
+|dV_r/dt| <= a_r,max, the same bounds the theorem assumes (taken from AvoidanceParams); see
+:func:`tracking_command` for the one exception (starting below V_r,min).
 """
 
 from __future__ import annotations
@@ -152,6 +153,11 @@ def tracking_command(gains: TrackingGains, params: AvoidanceParams, *, x: ArrayL
                      y: ArrayLike, heading: ArrayLike, target: ArrayLike, v_prev: ArrayLike,
                      dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Path-following command of eq. ``tracking_controller``, saturated as in the paper.
+
+    The speed slews from ``v_prev`` by at most a_r,max dt, then is clipped into
+    [V_r,min, V_r,max]: the theorem assumes V_r >= V_r,min at all times, so a robot starting
+    from rest (or resuming after a stop) is commanded V_r,min at once -- the one step where
+    |dV/dt| exceeds a_r,max; the robot's own acceleration limit smooths it.
 
     Args:
         gains: Controller gains.

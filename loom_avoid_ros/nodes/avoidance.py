@@ -8,24 +8,28 @@ Subscriptions:
         the acceleration comes from successive speeds. On a Jackal remap to
         platform/odom/filtered.
     estop (std_msgs/Bool): true forces zero velocity.
-    mission/path (nav_msgs/Path): the mission when ``trajectory.type`` is ``path``.
+    mission/path (nav_msgs/Path, reliable, volatile): the mission when ``trajectory.type`` is
+        ``path`` (the newest path replaces the mission).
     perception/frame (sensor_msgs/TimeReference): only with ``lockstep`` (simulation).
 
 Publications:
     cmd_vel (geometry_msgs/TwistStamped, or Twist with ``cmd_vel_type: twist``):
         linear.x = V_r [m/s], angular.z = u [rad/s], every control period, stamped with the
         node clock (the Jazzy diff_drive_controller drops commands older than 0.5 s).
-    avoidance/u_ca, avoidance/u_tr (std_msgs/Float64) [rad/s]; avoidance/engaged
-        (std_msgs/Bool); avoidance/target (geometry_msgs/PointStamped): the virtual target
-        of the mission; avoidance/state (std_msgs/String, latched): mode and why.
+    ~/u_ca, ~/u_tr (std_msgs/Float64) [rad/s]; ~/engaged (std_msgs/Bool); ~/target
+        (geometry_msgs/PointStamped): the virtual target of the mission; ~/state
+        (std_msgs/String, latched): mode and why. (``~`` is the node's name: avoidance/...)
     /diagnostics (diagnostic_msgs/DiagnosticArray, every ``diagnostics_period``):
         perception age and rate, control mode, saturation share and loop jitter, the
         theorem's conditions for the active gains, odometry age, rejected inputs.
-    avoidance/markers (visualization_msgs/MarkerArray, ``marker_rate``): LOS ray (a bearing:
+    ~/markers (visualization_msgs/MarkerArray, ``marker_rate``): LOS ray (a bearing:
         its length is not a range), heading, safety radius r and the mode, for RViz/Foxglove.
 
 Service:
-    avoidance/enable (std_srvs/SetBool): false -> tracking only.
+    ~/enable (std_srvs/SetBool): false -> tracking only.
+
+Parameters are declared with descriptors (``ros2 param describe``). engage_ttc must stay below
+release_ttc: change both with one ``set_parameters_atomically`` call when moving the band.
 """
 
 from __future__ import annotations
@@ -186,20 +190,25 @@ class AvoidanceNode(Node):
         if lock:
             self.create_subscription(TimeReference, 'perception/frame', self._on_frame, qos_in)
         if isinstance(self._trajectory, str):  # 'path': mission arrives on a topic
-            self.create_subscription(Path, 'mission/path', self._on_path, latched_qos(1))
+            # volatile: matches latched and volatile (e.g. Nav2 /plan) publishers alike
+            self.create_subscription(Path, 'mission/path', self._on_path, reliable_qos(1))
         out = latched_qos(100) if lock else reliable_qos(10)
         cmd_type = TwistStamped if self._cmd_type == 'twist_stamped' else Twist
         self._pub_cmd = self.create_publisher(cmd_type, 'cmd_vel', out)
-        self._pub_uca = self.create_publisher(Float64, 'avoidance/u_ca', out)
-        self._pub_utr = self.create_publisher(Float64, 'avoidance/u_tr', out)
-        self._pub_engaged = self.create_publisher(Bool, 'avoidance/engaged', out)
-        self._pub_target = self.create_publisher(PointStamped, 'avoidance/target', out)
-        self._pub_state = self.create_publisher(String, 'avoidance/state', latched_qos(1))
+        self._pub_uca = self.create_publisher(Float64, '~/u_ca', out)
+        self._pub_utr = self.create_publisher(Float64, '~/u_tr', out)
+        self._pub_engaged = self.create_publisher(Bool, '~/engaged', out)
+        self._pub_target = self.create_publisher(PointStamped, '~/target', out)
+        self._pub_state = self.create_publisher(String, '~/state', latched_qos(1))
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self._pub_markers = self.create_publisher(MarkerArray, 'avoidance/markers', 10)
-        self.create_service(SetBool, 'avoidance/enable', self._on_enable)
+        self._pub_markers = self.create_publisher(MarkerArray, '~/markers', 10)
+        self.create_service(SetBool, '~/enable', self._on_enable)
         if not lock:
             self.create_timer(self.dt, self._on_timer)
+        else:
+            self.get_logger().info(
+                'lockstep: one command per odometry + perception frame; inputs are '
+                "transient-local (only transient-local publishers match, as the sim's)")
         if self._diag_period > 0:
             self.create_timer(self._diag_period, self._publish_diagnostics)
         self._publish_state('waiting for odometry')
