@@ -58,13 +58,20 @@ def truncated(tmp):
 
 
 def corrupt(tmp):
+    from mcap.reader import make_reader
+
     bag = tmp / 'corrupt'
     shutil.copytree(BAG, bag)
-    data = bytearray((bag / 'bag_0.mcap').read_bytes())
-    middle = len(data) // 3
-    data[middle:middle + 64] = bytes(64)  # inside a zstd chunk
-    (bag / 'bag_0.mcap').write_bytes(bytes(data))
-    return bag, 'corrupt', bag / 'bag_0.mcap'
+    path = bag / 'bag_0.mcap'
+    with open(path, 'rb') as f:
+        chunks = make_reader(f).get_summary().chunk_indexes
+    # the middle of the second chunk's compressed records, wherever the writer put it
+    chunk = chunks[1]
+    middle = chunk.chunk_start_offset + chunk.chunk_length // 2
+    data = bytearray(path.read_bytes())
+    data[middle:middle + 64] = bytes(64)
+    path.write_bytes(bytes(data))
+    return bag, 'corrupt', path
 
 
 def not_mcap(tmp):
