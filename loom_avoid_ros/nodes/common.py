@@ -25,6 +25,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from ..core.angles import yaw_from_quaternion
 from ..core.errors import LoomAvoidError
+from ..core.pairing import PoseSample
 
 __all__ = ['TrackerSample', 'TRACKER_TYPES', 'tracker_from_msg', 'to_seconds', 'to_stamp',
            'sensor_qos', 'reliable_qos', 'latched_qos', 'describe', 'run_node',
@@ -70,27 +71,13 @@ def latched_qos(depth: int = 1) -> QoSProfile:
 
 
 @dataclass(frozen=True)
-class TrackerSample:
-    """A tracker pose converted at the edge (world frame, SI units).
+class TrackerSample(PoseSample):
+    """A tracker pose converted at the edge: a core :class:`PoseSample` plus the forward speed.
 
     Attributes:
-        stamp: Header stamp [s].
-        frame_id: World frame of the pose.
-        x: Position x [m].
-        y: Position y [m].
-        yaw: Heading [rad].
-        vx: World-frame velocity x [m/s], None when the message has no twist.
-        vy: World-frame velocity y [m/s], None when the message has no twist.
         speed: Forward speed [m/s] (Odometry twist.linear.x), None without twist.
     """
 
-    stamp: float
-    frame_id: str
-    x: float
-    y: float
-    yaw: float
-    vx: float | None = None
-    vy: float | None = None
     speed: float | None = None
 
 

@@ -135,9 +135,7 @@ class PerceptionEmulator(Node):
         except LoomAvoidError as exc:
             self._rejects.reject(f'{which}_invalid', str(exc))
             return
-        result = self._pairer.add(which, PoseSample(tracked.stamp, tracked.frame_id, tracked.x,
-                                                    tracked.y, tracked.yaw, tracked.vx,
-                                                    tracked.vy))
+        result = self._pairer.add(which, tracked)
         if isinstance(result, Rejection):
             self._rejects.reject(result.reason, result.detail)
         elif result is not None:
