@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 from .errors import ParameterError
 
-__all__ = ['EventWindow', 'LoopStats', 'Level', 'grade']
+__all__ = ['EventWindow', 'LoopStats', 'Level']
 
 
 class EventWindow:
@@ -82,10 +82,3 @@ class Level:
     WARN = 1
     ERROR = 2
     STALE = 3
-
-
-def grade(value: float, warn: float, error: float) -> int:
-    """OK below ``warn``, WARN below ``error``, else ERROR (nan is ERROR)."""
-    if not math.isfinite(value) or value >= error:
-        return Level.ERROR
-    return Level.WARN if value >= warn else Level.OK

@@ -59,7 +59,8 @@ from ..core.params import AvoidanceParams
 from ..core.simulate import ControlLoop, OdometryDifferentiator
 from ..core.tracking import PolynomialTrajectory, TrackingGains, Trajectory, WaypointTrajectory
 from .common import (ThrottledCounter, TrackerSample, describe, latched_qos, reliable_qos,
-                     run_node, sensor_qos, to_seconds, to_stamp, tracker_from_msg)
+                     require_choice, run_node, sensor_qos, to_nanoseconds, to_seconds, to_stamp,
+                     tracker_from_msg)
 
 __all__ = ['AvoidanceNode', 'main', 'LAW_PARAMETERS']
 
@@ -131,12 +132,8 @@ class AvoidanceNode(Node):
             'odometry samples closer than this are not differentiated [s]', low=0.0,
             high=1.0, read_only=True)).value
         self._trajectory = self._declare_trajectory()
-        if self._cmd_type not in ('twist_stamped', 'twist'):
-            raise LoomAvoidError(f'parameter cmd_vel_type: {self._cmd_type!r} is not '
-                                 'twist_stamped or twist')
-        if input_qos not in ('sensor_data', 'reliable'):
-            raise LoomAvoidError(f'parameter input_qos: {input_qos!r} is not sensor_data or '
-                                 'reliable')
+        require_choice('cmd_vel_type', self._cmd_type, ('twist_stamped', 'twist'))
+        require_choice('input_qos', input_qos, ('sensor_data', 'reliable'))
 
         params, controller, tracking = self._law_from(self._current_law())
         violations = params.violations()
@@ -325,12 +322,12 @@ class AvoidanceNode(Node):
         if self._mission_origin is None:
             self._mission_origin = sample.stamp
         if self._lockstep:
-            self._lock_odom[_ns(msg.header.stamp)] = (sample, accel)
+            self._lock_odom[to_nanoseconds(msg.header.stamp)] = (sample, accel)
             self._try_lockstep()
 
     def _on_perception(self, msg: Vector3Stamped) -> None:
         self.received['perception'] += 1
-        stamp_ns = _ns(msg.header.stamp)
+        stamp_ns = to_nanoseconds(msg.header.stamp)
         # lockstep: a frame waits for the measurement it released, accepted or not
         self._latest_received_ns = max(self._latest_received_ns, stamp_ns)
         v = msg.vector
@@ -394,7 +391,7 @@ class AvoidanceNode(Node):
 
     def _on_frame(self, msg: TimeReference) -> None:
         self.received['frame'] += 1
-        self._lock_frames.append((_ns(msg.header.stamp), _ns(msg.time_ref)))
+        self._lock_frames.append((to_nanoseconds(msg.header.stamp), to_nanoseconds(msg.time_ref)))
         self._try_lockstep()
 
     def _on_estop(self, msg: Bool) -> None:
@@ -664,11 +661,6 @@ def _yaw_at(history: deque[tuple[float, float]], t: float) -> float:
             return float(wrap_angle(earlier[1] + turn * (t - earlier[0]) / span))
         later = earlier
     return history[0][1]
-
-
-def _ns(stamp: Any) -> int:
-    """builtin_interfaces/Time as integer nanoseconds (exact, for matching stamps)."""
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 _MODE_TEXT = {

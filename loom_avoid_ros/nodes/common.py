@@ -28,6 +28,7 @@ from ..core.errors import LoomAvoidError
 from ..core.pairing import PoseSample
 
 __all__ = ['TrackerSample', 'TRACKER_TYPES', 'tracker_from_msg', 'to_seconds', 'to_stamp',
+           'to_nanoseconds', 'require_choice',
            'sensor_qos', 'reliable_qos', 'latched_qos', 'describe', 'run_node',
            'ThrottledCounter', 'spin_interruptibly', 'EXECUTORS', 'declare_executor',
            'make_executor', 'stop_requested', 'check_stop']
@@ -43,6 +44,26 @@ TRACKER_TYPES = {
 def to_seconds(stamp: Time) -> float:
     """builtin_interfaces/Time to seconds."""
     return stamp.sec + stamp.nanosec * 1e-9
+
+
+def to_nanoseconds(stamp: Any) -> int:
+    """A builtin_interfaces/Time (or any object with sec, nanosec) as integer nanoseconds.
+
+    Exact, unlike :func:`to_seconds`: use it to match stamps.
+    """
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def require_choice(name: str, value: str, allowed: Iterable[str]) -> str:
+    """Return ``value`` if it is one of ``allowed``.
+
+    Raises:
+        LoomAvoidError: It is not; the message names the parameter and the choices.
+    """
+    allowed = tuple(allowed)
+    if value not in allowed:
+        raise LoomAvoidError(f'parameter {name}: {value!r} is not one of {", ".join(allowed)}')
+    return value
 
 
 def to_stamp(seconds: float) -> Time:
@@ -162,10 +183,7 @@ def declare_executor(node: Node) -> str:
         "executor of this process: single_threaded (rclpy's default) or events (rclpy's "
         'experimental EventsExecutor: about twice the message throughput; always spun with a '
         'timeout here, as it can hang in spin() without one)', read_only=True)).value
-    if kind not in EXECUTORS:
-        raise LoomAvoidError(f'parameter executor: {kind!r} is not one of '
-                             f'{", ".join(EXECUTORS)}')
-    return kind
+    return require_choice('executor', kind, EXECUTORS)
 
 
 def make_executor(node: Node) -> Executor:

@@ -39,7 +39,8 @@ from ..core.errors import LoomAvoidError
 from ..core.pairing import PAIRINGS, PosePairer, PoseSample, Rejection
 from ..core.perception import PerceptionConfig, PerceptionModel, Reason
 from .common import (TRACKER_TYPES, ThrottledCounter, describe, latched_qos,
-                     reliable_qos, run_node, sensor_qos, to_stamp, tracker_from_msg)
+                     reliable_qos, require_choice, run_node, sensor_qos, to_stamp,
+                     tracker_from_msg)
 
 __all__ = ['PerceptionEmulator', 'main']
 
@@ -105,9 +106,7 @@ class PerceptionEmulator(Node):
                 ('tracker_qos', qos_name, ('sensor_data', 'reliable')),
                 ('pairing', self._pairing, PAIRINGS),
                 ('los_frame', self._los_frame, ('world', 'body'))):
-            if value not in allowed:
-                raise LoomAvoidError(f'parameter {name}: {value!r} is not one of '
-                                     f'{", ".join(allowed)}')
+            require_choice(name, value, allowed)
         self._model = PerceptionModel(PerceptionConfig(**camera), seed=seed)
         self._rejects = ThrottledCounter(self)
         self._pairer = PosePairer(self._pairing, self._max_pair_age, tau)

@@ -42,7 +42,7 @@ from ..bag.record import (DEFAULT_CHUNK_SIZE, DEFAULT_FLUSH_PERIOD, LOOP_TOPICS,
                           qos_dict, run_custom_data)
 from ..bag.schema import jazzy_typestore, message_class, message_definition
 from ..core.errors import BagError, LoomAvoidError
-from .common import check_stop, describe, run_node
+from .common import check_stop, describe, run_node, to_nanoseconds
 
 __all__ = ['RecorderNode', 'main']
 
@@ -203,7 +203,7 @@ class RecorderNode(Node):
                 msg = None  # recorded as it came, at the node clock
             if msg is not None:
                 stamp = msg.header.stamp if entry.stamp_field == 'header' else msg.clock
-                ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+                ns = to_nanoseconds(stamp)
                 if ns > 0 or self._sim_time:  # t = 0 is a real time in simulation
                     return ns
         return max(self.get_clock().now().nanoseconds, 0)

@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, TwistStamped
+from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.executors import Executor
@@ -36,12 +36,12 @@ from sensor_msgs.msg import Range
 from std_msgs.msg import Bool, Float64
 
 from ..core.angles import quaternion_from_yaw
-from ..core.errors import LoomAvoidError
 from ..core.geometry import los_geometry
 from ..core.metrics import json_safe, summarize
 from ..core.scenario import load_scenario, resolve_scenario
 from ..core.unicycle import robot_step
-from .common import check_stop, describe, latched_qos, make_executor, run_node, to_stamp
+from .common import (TRACKER_TYPES, check_stop, describe, latched_qos, make_executor,
+                     require_choice, run_node, to_nanoseconds, to_stamp)
 
 __all__ = ['SimNode', 'main']
 
@@ -72,15 +72,12 @@ class SimNode(Node):
             'write the run summary (JSON) here; empty: do not', read_only=True)).value
         self._trace_path = p('trace_path', '', describe(
             'write the per-step record (.npz) here; empty: do not', read_only=True)).value
-        types = {'odometry': Odometry, 'pose': PoseStamped,
-                 'pose_with_covariance': PoseWithCovarianceStamped}
-        if self._tracker not in types:
-            raise LoomAvoidError(f'parameter tracker_type: {self._tracker!r} is not one of '
-                                 f'{", ".join(types)}')
+        require_choice('tracker_type', self._tracker, TRACKER_TYPES)
         qos = latched_qos(100)
         self._pub_clock = self.create_publisher(Clock, '/clock', 10)
-        self._pub_robot = self.create_publisher(types[self._tracker], 'robot/pose', qos)
-        self._pub_obstacle = self.create_publisher(types[self._tracker], 'obstacle/pose', qos)
+        tracker_type = TRACKER_TYPES[self._tracker]
+        self._pub_robot = self.create_publisher(tracker_type, 'robot/pose', qos)
+        self._pub_obstacle = self.create_publisher(tracker_type, 'obstacle/pose', qos)
         self._pub_odom = self.create_publisher(Odometry, 'odom', qos)
         self._pub_range = self.create_publisher(Range, 'ground_truth/range', qos)
         self._pub_collision = self.create_publisher(Bool, 'ground_truth/collision', qos)
@@ -95,26 +92,22 @@ class SimNode(Node):
         self.exit_status = 0
 
     def _on_cmd(self, msg: TwistStamped) -> None:
-        ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
-        self._commands[ns] = (msg.twist.linear.x, msg.twist.angular.z)
+        twist = msg.twist
+        self._commands[to_nanoseconds(msg.header.stamp)] = (twist.linear.x, twist.angular.z)
 
     # publishing one state ----------------------------------------------------------------
 
     def _tracker_msg(self, stamp, frame: str, x: float, y: float, yaw: float, speed: float,
-                     turn_rate: float):
+                     turn_rate: float, kind: str | None = None):
+        """A pose message of ``kind`` (default: the tracker type) in the world frame."""
+        kind = kind or self._tracker
         qx, qy, qz, qw = quaternion_from_yaw(yaw)
-        if self._tracker == 'odometry':
-            msg = Odometry()
+        msg = TRACKER_TYPES[kind]()
+        pose = msg.pose if kind == 'pose' else msg.pose.pose
+        if kind == 'odometry':
             msg.child_frame_id = frame
-            pose = msg.pose.pose
             msg.twist.twist.linear.x = float(speed)
             msg.twist.twist.angular.z = float(turn_rate)
-        elif self._tracker == 'pose':
-            msg = PoseStamped()
-            pose = msg.pose
-        else:
-            msg = PoseWithCovarianceStamped()
-            pose = msg.pose.pose
         msg.header.stamp = stamp
         msg.header.frame_id = self._world
         pose.position.x, pose.position.y = float(x), float(y)
@@ -127,19 +120,12 @@ class SimNode(Node):
         self._pub_obstacle.publish(self._tracker_msg(
             stamp, 'obstacle', obstacle.x, obstacle.y, obstacle.heading, obstacle.speed,
             obstacle.turn_rate))
-        self._pub_robot.publish(self._tracker_msg(stamp, 'base_link', robot.x, robot.y,
-                                                  robot.yaw, robot.v, robot.w))
-        odom = Odometry()
-        odom.header.stamp = stamp
-        odom.header.frame_id = self._world
-        odom.child_frame_id = 'base_link'
-        qx, qy, qz, qw = quaternion_from_yaw(float(robot.yaw))
-        odom.pose.pose.position.x, odom.pose.pose.position.y = float(robot.x), float(robot.y)
-        o = odom.pose.pose.orientation
-        o.x, o.y, o.z, o.w = qx, qy, qz, qw
-        odom.twist.twist.linear.x = float(robot.v)
-        odom.twist.twist.angular.z = float(robot.w)
-        self._pub_odom.publish(odom)
+        tracker = self._tracker_msg(stamp, 'base_link', robot.x, robot.y, robot.yaw, robot.v,
+                                    robot.w)
+        self._pub_robot.publish(tracker)
+        # the robot's own odometry is the same Odometry an odometry-type tracker gives
+        self._pub_odom.publish(tracker if self._tracker == 'odometry' else self._tracker_msg(
+            stamp, 'base_link', robot.x, robot.y, robot.yaw, robot.v, robot.w, 'odometry'))
         rng = Range()
         rng.header.stamp = stamp
         rng.header.frame_id = 'base_link'
