@@ -33,15 +33,13 @@ import numpy as np
 
 from ..core.errors import BagError
 from ..core.geometry import los_geometry
-from ..core.metrics import SUMMARY_KEYS, summarize
+from ..core.metrics import SUMMARY_KEYS, saturated_commands, summarize
 from ..core.pairing import PosePairer, PoseSample, Rejection
 from ..core.perception import PerceptionModel
 from ..core.simulate import ControlLoop, OdometryDifferentiator
 from .data import PoseSeries, RunData, RunParameters, seconds
 
 __all__ = ['Evaluation', 'evaluate_run', 'compare_summaries']
-
-_SATURATION_EPS = 1e-12  # the sim's test: |w_cmd| >= turn_rate_limit - 1e-12 while engaged
 
 
 @dataclass
@@ -133,9 +131,8 @@ def _truth(robot: PoseSeries, obstacle: PoseSeries, step_ns: np.ndarray
 
 
 def _metrics(params: RunParameters, t: np.ndarray, rho: np.ndarray, rho_dot: np.ndarray,
-             u_ca: np.ndarray, engaged: np.ndarray, omega: np.ndarray,
+             u_ca: np.ndarray, engaged: np.ndarray, saturated: np.ndarray,
              error: np.ndarray) -> dict[str, Any]:
-    saturated = engaged & (np.abs(omega) >= params.controller.turn_rate_limit - _SATURATION_EPS)
     return summarize(params.law, t=t, rho=rho, rho_dot=rho_dot, u_ca=u_ca, engaged=engaged,
                      saturated=saturated, tracking_error=error, dt=params.dt)
 
@@ -245,12 +242,12 @@ def evaluate_run(run: RunData, params: RunParameters) -> Evaluation:
     rho, rho_dot, rx, ry = _truth(robot, obstacle, step_ns)
     error = (np.hypot(out['target_x'] - rx, out['target_y'] - ry) if params.trajectory
              is not None else np.zeros(n))
-    summary = _metrics(params, t_steps, rho, rho_dot, out['u_ca'], engaged, out['omega'], error)
+    saturated = saturated_commands(out['omega'], engaged, params.controller.turn_rate_limit)
+    summary = _metrics(params, t_steps, rho, rho_dot, out['u_ca'], engaged, saturated, error)
     loop_time = time.perf_counter() - start
     columns = {'t': t_steps, 't_ns': step_ns, **out, 'engaged': engaged, 'mode': mode,
                'rho': rho, 'rho_dot': rho_dot, 'robot_x': rx, 'robot_y': ry,
-               'saturated': engaged & (np.abs(out['omega'])
-                                       >= params.controller.turn_rate_limit - _SATURATION_EPS)}
+               'saturated': saturated}
     recorded, agreement = None, None
     if has_cmd:
         recorded, agreement = _against_recorded(run, params, columns)
@@ -305,8 +302,9 @@ def _against_recorded(run: RunData, params: RunParameters, columns: dict[str, np
         odom_t0 = run.poses('odom').t[0]
         target = params.trajectory.position(t - odom_t0)
         error = np.hypot(target[:, 0] - rx, target[:, 1] - ry)
-    recorded = _metrics(params, t, rho, rho_dot, debug['u_ca'][k], debug['engaged'][k],
-                        cmd['omega'][k], error)
+    engaged = debug['engaged'][k]
+    saturated = saturated_commands(cmd['omega'][k], engaged, params.controller.turn_rate_limit)
+    recorded = _metrics(params, t, rho, rho_dot, debug['u_ca'][k], engaged, saturated, error)
     return recorded, agreement
 
 

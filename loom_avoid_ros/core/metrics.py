@@ -11,7 +11,8 @@ from numpy.typing import ArrayLike
 
 from .params import AvoidanceParams
 
-__all__ = ['SUMMARY_KEYS', 'summarize', 'format_summary', 'format_table', 'json_safe']
+__all__ = ['SUMMARY_KEYS', 'summarize', 'saturated_commands', 'format_summary', 'format_table',
+           'json_safe']
 
 SUMMARY_KEYS = ('rho_min', 'tau_min', 'entered_anti_target', 'collided', 'max_abs_u_ca',
                 'engaged_time', 'engagements', 'saturated_fraction', 'max_tracking_error',
@@ -70,6 +71,18 @@ def summarize(params: AvoidanceParams, *, t: ArrayLike, rho: ArrayLike, rho_dot:
         'max_tracking_error': float(np.max(tracking_error)) if np.size(tracking_error) else 0.0,
         'sim_duration': float(t[-1] - t[0] + dt) if t.size else 0.0,
     }
+
+
+def saturated_commands(omega: ArrayLike, engaged: ArrayLike,
+                       turn_rate_limit: float) -> np.ndarray:
+    """Steps whose turn-rate command sits on the limit while engaged.
+
+    For records that hold the commands but not the controller's own flag (the sim's trace, a
+    bag): the controller clips |u_tr + u_ca| to the limit exactly, so |omega| reaches it only
+    when saturated (the 1e-12 absorbs a round trip through a message).
+    """
+    return np.asarray(engaged, dtype=bool) & (np.abs(np.asarray(omega, dtype=float))
+                                              >= turn_rate_limit - 1e-12)
 
 
 def json_safe(summary: Mapping[str, Any]) -> dict[str, Any]:

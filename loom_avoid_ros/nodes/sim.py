@@ -37,7 +37,7 @@ from std_msgs.msg import Bool, Float64
 
 from ..core.angles import quaternion_from_yaw
 from ..core.geometry import los_geometry
-from ..core.metrics import json_safe, summarize
+from ..core.metrics import json_safe, saturated_commands, summarize
 from ..core.scenario import load_scenario, resolve_scenario
 from ..core.unicycle import robot_step
 from .common import (TRACKER_TYPES, check_stop, describe, latched_qos, make_executor,
@@ -213,8 +213,7 @@ class SimNode(Node):
             target = sc.trajectory.position(cols['t'])
             error = np.hypot(target[:, 0] - cols['robot_x'], target[:, 1] - cols['robot_y'])
         engaged = debug['engaged'].astype(bool) if complete else np.zeros(n, dtype=bool)
-        # the command is saturated exactly when it sits on the turn-rate limit while engaged
-        saturated = engaged & (np.abs(cols['w_cmd']) >= sc.controller.turn_rate_limit - 1e-12)
+        saturated = saturated_commands(cols['w_cmd'], engaged, sc.controller.turn_rate_limit)
         summary = summarize(sc.params, t=cols['t'], rho=cols['rho'], rho_dot=cols['rho_dot'],
                             u_ca=debug['u_ca'] if complete else np.zeros(n), engaged=engaged,
                             saturated=saturated, tracking_error=error, dt=dt)
