@@ -704,6 +704,24 @@ def representative(cxs: Sequence[Mapping[str, Any]], v_r_max: float = math.inf
 _COLOURS = {'none': '#7f7f7f', 'paper': '#d62728', 'node': '#1f77b4', 'reference': '#2ca02c'}
 
 
+def _family_panels(plt: Any, n: int) -> tuple[Any, Any]:
+    """A figure with one panel per family, three to a row, sharing the y axis."""
+    cols = min(3, n)
+    rows = math.ceil(n / cols)
+    return plt.subplots(rows, cols, figsize=(4.2 * cols, 3.3 * rows), squeeze=False,
+                        sharey=True)
+
+
+def _finish_panels(fig: Any, axes: Any, n: int, ylabel: str) -> None:
+    """Hide the unused panels, label the rows, put the legend in the first panel."""
+    for ax in axes.flat[n:]:
+        ax.set_visible(False)
+    for ax in axes[:, 0]:
+        ax.set_ylabel(ylabel)
+    axes.flat[0].legend(fontsize=7, loc='upper left')
+    fig.tight_layout()
+
+
 def _binned_rate(x: np.ndarray, hit: np.ndarray, edges: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray]:
     import numpy as np
@@ -771,10 +789,7 @@ def plot_campaign(doc: Mapping[str, Any], folder: Path, prefix: str = '') -> dic
     for key, name_png, label in (('collided', 'collision_vs_speed', 'collision rate'),
                                  ('entered_anti_target', 'anti_target_vs_speed',
                                   'rate of entering T')):
-        cols = min(3, len(runs))
-        rows = math.ceil(len(runs) / cols)
-        fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.3 * rows), squeeze=False,
-                                 sharey=True)
+        fig, axes = _family_panels(plt, len(runs))
         for ax, run in zip(axes.flat, runs):
             for name in names:
                 centres, rate = _binned_rate(run['swept']['speed'],
@@ -783,12 +798,7 @@ def plot_campaign(doc: Mapping[str, Any], folder: Path, prefix: str = '') -> dic
                         label=CONTROLLER_TITLES[name])
             speed_axes(ax)
             ax.set_title(f'{run["family"]} (n = {len(run["seeds"])})', fontsize=10)
-        for ax in axes.flat[len(runs):]:
-            ax.set_visible(False)
-        for ax in axes[:, 0]:
-            ax.set_ylabel(label)
-        axes.flat[0].legend(fontsize=7, loc='upper left')
-        fig.tight_layout()
+        _finish_panels(fig, axes, len(runs), label)
         save(fig, name_png)
 
     angled = [r for r in runs if ANGLE_RANGES[r['family']][0] != ANGLE_RANGES[r['family']][1]]
@@ -811,10 +821,7 @@ def plot_campaign(doc: Mapping[str, Any], folder: Path, prefix: str = '') -> dic
         fig.tight_layout()
         save(fig, 'collision_vs_angle')
 
-    cols = min(3, len(runs))
-    rows = math.ceil(len(runs) / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.3 * rows), squeeze=False,
-                             sharey=True)
+    fig, axes = _family_panels(plt, len(runs))
     for ax, run in zip(axes.flat, runs):
         for name in names:
             rho = np.sort(np.maximum(run['results'][name]['rho_min'], 1e-4))
@@ -826,12 +833,7 @@ def plot_campaign(doc: Mapping[str, Any], folder: Path, prefix: str = '') -> dic
         ax.set_xlabel('rho_min [m] (dotted: r)')
         ax.set_title(f'{run["family"]}', fontsize=10)
         ax.grid(alpha=0.3)
-    for ax in axes.flat[len(runs):]:
-        ax.set_visible(False)
-    for ax in axes[:, 0]:
-        ax.set_ylabel('fraction of encounters <= x')
-    axes.flat[0].legend(fontsize=7, loc='upper left')
-    fig.tight_layout()
+    _finish_panels(fig, axes, len(runs), 'fraction of encounters <= x')
     save(fig, 'rho_min')
     return out
 
