@@ -10,6 +10,8 @@ SIGTERM if this process dies (PR_SET_PDEATHSIG).
 from __future__ import annotations
 
 import ctypes
+import dataclasses
+import enum
 import math
 import os
 import signal
@@ -61,32 +63,25 @@ def node_parameters(scenario: Scenario, scenario_file: str | Path, *,
     machines; ``bench/loop_speed.py``); ``executor='single_threaded'`` is the conservative
     choice.
     """
-    cam = scenario.perception
-    law = {**scenario.params.as_dict()}
-    ctl = scenario.controller
-    controller = {
-        'engagement': ctl.engagement.value, 'engage_ttc': ctl.engage_ttc,
-        'release_ttc': ctl.release_ttc, 'release_hold': ctl.release_hold,
-        'side_rule': ctl.side_rule.value, 'side_fade': ctl.side_fade,
-        'speed_policy': ctl.speed_policy.value, 'turn_rate_limit': ctl.turn_rate_limit,
-        'perception_timeout': ctl.perception_timeout, 'odometry_timeout': ctl.odometry_timeout,
-    }
+    # Every field of the scenario's camera, law, controller and tracker, under the same names
+    # as the nodes' parameters (a field added to a dataclass reaches the nodes by itself).
+    camera = dataclasses.asdict(scenario.perception)
+    if math.isinf(camera['max_range']):
+        camera['max_range'] = 0.0  # the emulator's "unlimited"
+    controller = {k: (v.value if isinstance(v, enum.Enum) else v)
+                  for k, v in dataclasses.asdict(scenario.controller).items()}
     return {
         'sim': {'scenario': str(scenario_file), 'expected_subscribers': expected_subscribers,
                 'summary_path': summary_path, 'trace_path': trace_path, 'executor': executor},
         'perception_emulator': {
             'use_sim_time': True, 'lockstep': True, 'pairing': 'exact', 'executor': executor,
-            'tracker_qos': 'reliable', 'seed': scenario.seed,
-            'los_noise_std': cam.los_noise_std, 'los_rate_noise_std': cam.los_rate_noise_std,
-            'loom_noise_std': cam.loom_noise_std, 'delay': cam.delay, 'dropout': cam.dropout,
-            'max_range': 0.0 if math.isinf(cam.max_range) else cam.max_range,
-            'fov': cam.fov, 'camera_yaw': cam.camera_yaw},
+            'tracker_qos': 'reliable', 'seed': scenario.seed, **camera},
         'avoidance': {
             'use_sim_time': True, 'lockstep': True, 'control_rate': scenario.control_rate,
             'executor': executor,
             'allow_unproven_gains': bool(scenario.params.violations()),
-            **law, **controller, 'k_heading': scenario.tracking.k_heading,
-            'k_speed': scenario.tracking.k_speed,
+            **scenario.params.as_dict(), **controller,
+            **dataclasses.asdict(scenario.tracking),
             'trajectory': _trajectory_parameters(scenario)},
     }
 
