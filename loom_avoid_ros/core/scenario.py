@@ -16,6 +16,7 @@ from typing import Any
 
 import yaml
 
+from .camera import CameraConfig, camera_config_from_mapping
 from .controller import ControllerConfig, check_limits
 from .errors import ParameterError, ScenarioError
 from .obstacles import (BoundedRandom, ConstantVelocity, ObstacleModel, ObstacleState, Pursuit,
@@ -121,6 +122,7 @@ class Scenario:
         tracking: Tracking-controller gains.
         source: File it came from (or ``<mapping>``).
         raw: The normalised mapping (what :func:`dump_scenario` writes).
+        camera: The monocular camera of the ``camera:`` section (None: tracker perception).
     """
 
     name: str
@@ -139,6 +141,7 @@ class Scenario:
     tracking: TrackingGains
     source: str = dataclasses.field(default='<mapping>', compare=False)
     raw: Mapping[str, Any] = dataclasses.field(default_factory=dict, repr=False, compare=False)
+    camera: CameraConfig | None = None
 
     @property
     def dt(self) -> float:
@@ -275,6 +278,11 @@ def scenario_from_mapping(data: Any, source: str = '<mapping>') -> Scenario:
     controller = _dataclass_from(top.child('controller', {}), ControllerConfig,
                                  strings=('engagement', 'side_rule', 'speed_policy'))
     tracking = _dataclass_from(top.child('tracking', {}), TrackingGains)
+    camera_section = top.get('camera', dict, None)
+    try:
+        camera = None if camera_section is None else camera_config_from_mapping(camera_section)
+    except ParameterError as exc:
+        raise ScenarioError(source, exc.field, exc.reason) from None
     top.finish()
     try:
         check_limits(params, controller)
@@ -282,7 +290,7 @@ def scenario_from_mapping(data: Any, source: str = '<mapping>') -> Scenario:
         raise ScenarioError(source, f'params.{exc.field}', exc.reason) from None
     return Scenario(name, description, duration, control_rate, seed, robot_start, limits,
                     trajectory, obstacle_start, obstacle, perception, params, controller,
-                    tracking, source, copy.deepcopy(dict(data)))
+                    tracking, source, copy.deepcopy(dict(data)), camera)
 
 
 def load_scenario(path: str | Path) -> Scenario:

@@ -150,19 +150,22 @@ class ControlLoop:
 
 
 def simulate(scenario: Scenario, *, avoidance: bool = True,
-             controller: ControllerConfig | None = None) -> SimResult:
+             controller: ControllerConfig | None = None, perception: Any = None) -> SimResult:
     """Run a scenario in closed loop with the pure core.
 
     Args:
         scenario: The scenario (its seed fixes every random stream).
         avoidance: False runs the tracking controller alone (the "no avoidance" baseline).
         controller: Override of the scenario's controller tuning.
+        perception: Perception source with PerceptionModel's ``observe`` (e.g. a
+            :class:`~.camera_estimation.CameraPerception`); default: the scenario's emulator.
 
     Returns:
         The per-step record and its summary (see :func:`~.metrics.summarize`).
     """
     dt, n = scenario.dt, scenario.steps
-    camera = PerceptionModel(scenario.perception, seed=scenario.seed)
+    camera = perception if perception is not None else PerceptionModel(scenario.perception,
+                                                                       seed=scenario.seed)
     loop = ControlLoop(scenario, controller=controller, v_prev=float(scenario.robot_start.v))
     odometry = OdometryDifferentiator()
     robot: UnicycleState = scenario.robot_start
