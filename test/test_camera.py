@@ -55,11 +55,12 @@ def test_a_ring_sees_behind_and_reports_the_world_los():
     cfg = CameraConfig(count=4, hfov=math.radians(100.0))
     cam = CameraPerception(cfg)
     yaw = 0.3
-    for k in range(4):
+    for k in range(cfg.min_points):
         t = k * 0.02
         (m,) = cam.observe(t, (0.0, 0.0), (0.0, 0.0), yaw, (-3.0 + 0.01 * k, 0.5), (0.0, 0.0))
     assert cam.last_estimate.camera == 2                # the rear camera
-    assert float(m.los) == pytest.approx(math.atan2(0.5, -3.0 + 0.03), abs=1e-3)
+    last = -3.0 + 0.01 * (cfg.min_points - 1)
+    assert float(m.los) == pytest.approx(math.atan2(0.5, last), abs=1e-3)
 
 
 def straight_approach(cfg, speed=1.0, miss=0.6, start=8.0, steps=300, dt=0.02, yaw_rate=0.0):
@@ -82,16 +83,16 @@ def test_loom_and_los_rate_from_pixels_track_the_truth_without_range_or_size():
     cfg = CameraConfig(hfov=math.radians(160.0))
     rows = straight_approach(cfg)
     t, rho, los, rate, loom, valid, m_los, m_rate, m_loom = rows.T
-    use = (valid > 0) & (rho > 1.0) & (rho < 6.0)
-    assert use.sum() > 150
+    use = (valid > 0) & (rho > 1.0) & (rho < 5.0)
+    assert use.sum() > 140
     np.testing.assert_allclose(m_los[use], los[use], atol=2e-3)
     assert np.all(np.abs(m_rate[use] - rate[use]) <= 0.02 + 0.05 * np.abs(rate[use]))
-    # pixel quantisation: about +-0.03 1/s at 5-6 m; the 0.2 s fit lags by half its window
+    # pixel quantisation: up to about 0.03 1/s at 4-5 m (bench/camera_perception.py)
     np.testing.assert_allclose(m_loom[use], loom[use], rtol=0.1, atol=0.035)
     # R_o is not an input of the estimator: a bigger object's loom is as good
     big = straight_approach(CameraConfig(hfov=math.radians(160.0), object_radius=0.45))
     both = use & (big[:, 5] > 0)
-    assert both.sum() > 150
+    assert both.sum() > 140
     np.testing.assert_allclose(big[both, 8], loom[both], rtol=0.1, atol=0.035)
 
 

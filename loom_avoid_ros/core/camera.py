@@ -85,9 +85,9 @@ class CameraConfig:
     threshold_sigma: float = 5.0
     min_contrast: float = 12.0
     min_pixels: int = 2
-    window: float = 0.2
-    fit_order: int = 1
-    min_points: int = 3
+    window: float = 0.4
+    fit_order: int = 2
+    min_points: int = 10
     max_gap: float = 0.3
     coast_time: float = 2.0
     coast_mode: str = 'predict'
