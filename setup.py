@@ -33,6 +33,7 @@ setup(
             f'avoidance = {PACKAGE}.nodes.avoidance:main',
             f'sim = {PACKAGE}.nodes.sim:main',
             f'recorder = {PACKAGE}.nodes.recorder:main',
+            f'camera_perception = {PACKAGE}.nodes.camera_perception:main',
         ],
     },
 )

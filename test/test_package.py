@@ -77,7 +77,7 @@ def test_setup_files():
     assert (ROOT / 'resource' / 'loom_avoid_ros').is_file()
     assert 'Apache License' in (ROOT / 'LICENSE').read_text()
     setup = (ROOT / 'setup.py').read_text()
-    for exe in ('perception_emulator', 'avoidance', 'sim', 'recorder'):
+    for exe in ('perception_emulator', 'avoidance', 'sim', 'recorder', 'camera_perception'):
         module = re.search(rf"'{exe} = {{PACKAGE}}\.([\w.]+):main'", setup)
         assert module, exe
         assert (PACKAGE / (module.group(1).replace('.', '/') + '.py')).is_file(), exe

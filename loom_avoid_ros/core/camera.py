@@ -26,7 +26,7 @@ from .angles import wrap_angle
 from .errors import ParameterError
 
 __all__ = ['COAST_MODES', 'CameraConfig', 'Intrinsics', 'Detection', 'CameraRig',
-           'PixelGeometry', 'detect', 'camera_config_from_mapping']
+           'PixelGeometry', 'detect', 'detection_from_box', 'camera_config_from_mapping']
 
 
 COAST_MODES = ('hold', 'predict')
@@ -427,4 +427,33 @@ def detect(image: np.ndarray, pixels: PixelGeometry, config: CameraConfig,
                                                                               u0:u1 + 1].max())
     contrast = (level - bg) / bg
     return Detection(camera, bearing, elevation, total, contrast, count, (u0, v0, u1, v1),
+                     truncated)
+
+
+def detection_from_box(box: tuple[float, float, float, float], intrinsics: Intrinsics,
+                       camera: int = 0) -> Detection:
+    """A :class:`Detection` from an external detector's bounding box (u0, v0, u1, v1) [px].
+
+    The rays through the box's left and right edges (through the intrinsics) are the tangents
+    of the object's silhouette in the horizontal plane: the bearing is their mean and the
+    angular radius alpha half their angle -- exact for a sphere, whatever the perspective
+    stretch of its image. The size is reported as the solid angle of a cap of radius alpha
+    with contrast 1. A box touching the image's left or right border is flagged truncated.
+
+    Raises:
+        ParameterError: An empty or inverted box.
+    """
+    u0, v0, u1, v1 = (float(c) for c in box)
+    if not (u1 > u0 and v1 > v0):
+        raise ParameterError('box', f'empty or inverted box {box!r}')
+    k = intrinsics
+    left = math.atan(-(u0 - k.cx) / k.fx)
+    right = math.atan(-(u1 - k.cx) / k.fx)
+    alpha = 0.5 * (left - right)
+    bearing = 0.5 * (left + right)
+    elevation = -math.atan((0.5 * (v0 + v1) - k.cy) / k.fy)
+    omega = 2.0 * math.pi * (1.0 - math.cos(alpha))
+    truncated = u0 <= 0.5 or u1 >= k.width - 0.5
+    return Detection(camera, bearing, elevation, omega, 1.0,
+                     int((u1 - u0) * (v1 - v0)), (int(u0), int(v0), int(u1), int(v1)),
                      truncated)
