@@ -28,6 +28,14 @@ def _configure_simulate(p: argparse.ArgumentParser) -> None:
     p.add_argument('--no-avoidance', action='store_true',
                    help='run the tracking controller alone (baseline)')
     p.add_argument('--out', type=Path, help='write summary.json here')
+    _add_perception_argument(p)
+
+
+def _add_perception_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument('--perception', choices=('tracker', 'camera'), default=None,
+                   help='tracker: measurements from tracker poses (the emulator); camera: '
+                        'rendered images, detected and estimated without range (default: '
+                        'camera if the scenario has a camera: section, else tracker)')
 
 
 def _run_simulate(args: argparse.Namespace) -> int:
@@ -35,11 +43,15 @@ def _run_simulate(args: argparse.Namespace) -> int:
     from .core.scenario import load_scenario, resolve_scenario
     from .core.simulate import simulate
 
+    from .core.camera_estimation import perception_source
+
     scenario = load_scenario(resolve_scenario(args.scenario))
+    source, perception = perception_source(scenario, args.perception)
     start = time.perf_counter()
-    result = simulate(scenario, avoidance=not args.no_avoidance)
-    summary = dict(result.summary, wall_time=time.perf_counter() - start)
-    print(format_summary(summary, f'{scenario.name} (pure core'
+    result = simulate(scenario, avoidance=not args.no_avoidance, perception=perception)
+    summary = dict(result.summary, wall_time=time.perf_counter() - start,
+                   perception_source=source)
+    print(format_summary(summary, f'{scenario.name} (pure core, {source}'
                                   f'{", no avoidance" if args.no_avoidance else ""})'))
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)

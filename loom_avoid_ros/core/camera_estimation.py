@@ -30,11 +30,12 @@ import numpy as np
 
 from .angles import wrap_angle
 from .camera import CameraConfig, CameraRig, Detection, PixelGeometry, detect
+from .errors import ParameterError
 from .out_of_view import predict_scale_free
 from .perception import Measurement, Reason
 
 __all__ = ['Outcome', 'Estimate', 'WindowFit', 'CameraEstimator', 'CameraPerception',
-           'angular_radius']
+           'angular_radius', 'PERCEPTION_SOURCES', 'perception_source']
 
 
 class Outcome(str, enum.Enum):
@@ -290,3 +291,33 @@ class CameraPerception:
         return [Measurement(stamp=float(t), los=np.array(est.los) if ok else nan,
                             los_rate=np.array(est.los_rate) if ok else nan,
                             loom=np.array(est.loom) if ok else nan, reason=reason)]
+
+
+PERCEPTION_SOURCES = ('tracker', 'camera')
+"""Values of ``--perception``: the tracker-pose emulator or the monocular camera."""
+
+
+def perception_source(scenario: Any, kind: str | None = None) -> tuple[str, Any]:
+    """(name, perception source for :func:`~.simulate.simulate`) of a scenario.
+
+    Args:
+        scenario: The scenario.
+        kind: ``tracker``, ``camera``, or None: camera if the scenario has a ``camera:``
+            section, else tracker.
+
+    Returns:
+        ``('tracker', None)`` (simulate's default emulator) or ``('camera', a
+        CameraPerception)`` with the scenario's camera (default: one 120 deg camera) and seed.
+
+    Raises:
+        ParameterError: An unknown kind.
+    """
+    if kind is None:
+        kind = 'camera' if getattr(scenario, 'camera', None) is not None else 'tracker'
+    if kind not in PERCEPTION_SOURCES:
+        raise ParameterError('perception', f'{kind!r} is not one of '
+                                           f'{", ".join(PERCEPTION_SOURCES)}')
+    if kind == 'tracker':
+        return kind, None
+    config = scenario.camera if scenario.camera is not None else CameraConfig()
+    return kind, CameraPerception(config, seed=scenario.seed)
