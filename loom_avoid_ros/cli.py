@@ -68,16 +68,20 @@ def _configure_demo(p: argparse.ArgumentParser) -> None:
     p.add_argument('--out', type=Path, default=Path('demo_out'),
                    help='output folder: summary.json, bag, logs (default: %(default)s)')
     p.add_argument('--no-record', action='store_true', help='do not record a bag')
+    _add_perception_argument(p)
 
 
 def _run_demo(args: argparse.Namespace) -> int:
     from .core.metrics import format_summary
     from .demo import run_loop
 
-    summary = run_loop(args.scenario, args.out, record=not args.no_record)
+    summary = run_loop(args.scenario, args.out, record=not args.no_record,
+                       perception=args.perception)
     shown = {k: v for k, v in summary.items() if k not in ('exit_status', 'scenario')}
+    node = ('camera_perception' if summary.get('perception_source') == 'camera'
+            else 'perception_emulator')
     print(format_summary(shown, f'{summary["scenario"]}: ROS 2 loop over DDS '
-                                f'(sim, perception_emulator, avoidance)'))
+                                f'(sim, {node}, avoidance)'))
     print(f'wrote {args.out / "summary.json"}'
           + ('' if args.no_record else f' and the bag {args.out / "bag"}'))
     return 0 if not summary.get('missed_deadlines') else 3

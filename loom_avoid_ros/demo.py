@@ -24,7 +24,8 @@ SUMMARY_FILE = 'summary.json'
 
 def run_loop(scenario_name: str, out_dir: Path, *, record: bool = False,
              trace: bool = False, env: dict[str, str] | None = None,
-             timeout: float | None = None, executor: str = 'events') -> dict[str, Any]:
+             timeout: float | None = None, executor: str = 'events',
+             perception: str | None = None) -> dict[str, Any]:
     """Run the ROS loop for a scenario; return the summary (also written to ``out_dir``).
 
     Args:
@@ -35,6 +36,8 @@ def run_loop(scenario_name: str, out_dir: Path, *, record: bool = False,
         env: Environment of the node processes (default: this process's).
         timeout: Wall-clock limit of the whole run [s] (default: generous for the scenario).
         executor: rclpy executor of the nodes (``events`` or ``single_threaded``).
+        perception: ``tracker`` (perception_emulator) or ``camera`` (rendered images and
+            camera_perception); None: camera if the scenario has a ``camera:`` section.
 
     Raises:
         LoomAvoidError: A node failed to start, died, or the run timed out.
@@ -47,6 +50,11 @@ def run_loop(scenario_name: str, out_dir: Path, *, record: bool = False,
     params = node_parameters(scenario, path.resolve(), summary_path=str(summary_path),
                              trace_path=str(out_dir / 'trace.npz') if trace else '',
                              expected_subscribers=2 if record else 1, executor=executor)
+    from .camera_launch import PERCEPTION_NODES, camera_parameters, camera_topics
+    from .core.camera_estimation import perception_source
+    source = perception_source(scenario, perception)[0]
+    if source == 'camera':
+        params = camera_parameters(scenario, params, compressed=record)
     params_file = write_params_file(out_dir / 'params.yaml', params)
     violations = scenario.params.violations()
     if violations:
@@ -60,12 +68,14 @@ def run_loop(scenario_name: str, out_dir: Path, *, record: bool = False,
     limit = timeout if timeout is not None else 60.0 + 0.05 * scenario.steps
     with ProcessGroup() as group:
         if record:
-            from .bag.record import recorder_arguments
+            from .bag.record import LOOP_TOPICS, recorder_arguments
+            topics = None if source == 'tracker' else [*LOOP_TOPICS, *camera_topics(scenario)]
             group.start('recorder', 'recorder',
-                        recorder_arguments(out_dir / 'bag', params_file=params_file),
+                        recorder_arguments(out_dir / 'bag', params_file=params_file,
+                                           topics=topics),
                         out_dir / 'recorder.log', env)
-        group.start('perception_emulator', 'perception_emulator', ros_args,
-                    out_dir / 'perception_emulator.log', env)
+        node = PERCEPTION_NODES[source]
+        group.start(node, node, ros_args, out_dir / f'{node}.log', env)
         group.start('avoidance', 'avoidance', ros_args, out_dir / 'avoidance.log', env)
         group.start('sim', 'sim', ros_args, out_dir / 'sim.log', env)
         status = group.wait('sim', limit)

@@ -73,6 +73,11 @@ class SimNode(Node):
         self._trace_path = p('trace_path', '', describe(
             'write the per-step record (.npz) here; empty: do not', read_only=True)).value
         require_choice('tracker_type', self._tracker, TRACKER_TYPES)
+        perception = p('perception', '', describe(
+            'tracker | camera: render camera images (nodes/sim_camera.py); empty: camera if '
+            'the scenario has a camera: section', read_only=True)).value
+        self._camera = self._make_camera(perception, p('camera_compressed', False, describe(
+            'also publish PNG CompressedImage (for bags)', read_only=True)).value)
         qos = latched_qos(100)
         self._pub_clock = self.create_publisher(Clock, '/clock', 10)
         tracker_type = TRACKER_TYPES[self._tracker]
@@ -90,6 +95,17 @@ class SimNode(Node):
                                      qos)
         self.missed_deadlines = 0
         self.exit_status = 0
+
+    def _make_camera(self, perception: str, compressed: bool) -> Any:
+        """The simulated cameras, or None on the tracker path."""
+        from ..core.camera_estimation import perception_source
+        from .sim_camera import SimCamera
+        self.perception_source = perception_source(self.scenario, perception or None)[0]
+        if self.perception_source != 'camera':
+            return None
+        from ..core.camera import CameraConfig
+        return SimCamera(self, self.scenario.camera or CameraConfig(), self.scenario.seed,
+                         latched_qos(5), compressed)
 
     def _on_cmd(self, msg: TwistStamped) -> None:
         twist = msg.twist
@@ -135,14 +151,19 @@ class SimNode(Node):
         rng.range = float(rho)
         self._pub_range.publish(rng)
         self._pub_collision.publish(Bool(data=bool(rho <= self.scenario.params.r)))
+        if self._camera is not None:
+            self._camera.publish(stamp, robot, obstacle)
 
     # the loop ----------------------------------------------------------------------------
 
     def _wait_for_peers(self, executor: Executor) -> bool:
         deadline = time.monotonic() + self._startup_timeout
         pubs = (self._pub_robot, self._pub_obstacle, self._pub_odom)
+        if self._camera is not None:  # the poses are ground truth only; images are perceived
+            pubs = (self._pub_odom,)
         while time.monotonic() < deadline:
             if (all(pub.get_subscription_count() >= self._expected for pub in pubs)
+                    and (self._camera is None or self._camera.ready())
                     and self.count_publishers('cmd_vel') >= 1):
                 return True
             executor.spin_once(timeout_sec=0.05)
@@ -219,7 +240,7 @@ class SimNode(Node):
                             saturated=saturated, tracking_error=error, dt=dt)
         summary.update(wall_time=wall, real_time_factor=(n * dt / wall if wall > 0 else None),
                        missed_deadlines=self.missed_deadlines, steps=n,
-                       debug_complete=complete)
+                       debug_complete=complete, perception_source=self.perception_source)
         self.summary = summary
         self.get_logger().info(
             f'{sc.name}: {n} steps in {wall:.2f} s wall ({n * dt / max(wall, 1e-9):.1f}x real '

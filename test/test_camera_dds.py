@@ -1,0 +1,60 @@
+"""The camera loop over DDS (sim rendering, camera_perception, avoidance) equals the core."""
+
+import json
+
+import numpy as np
+import pytest
+
+from loom_avoid_ros.core import dump_scenario, load_scenario, simulate
+from loom_avoid_ros.core.camera_estimation import perception_source
+from loom_avoid_ros.core.scenario import builtin_scenarios
+from loom_avoid_ros.demo import run_loop
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+SHIPPED = builtin_scenarios()
+
+
+def assert_same_run(summary, trace, core):
+    c = core.columns
+    assert summary['missed_deadlines'] == 0 and summary['debug_complete']
+    assert summary['perception_source'] == 'camera'
+    np.testing.assert_array_equal(trace['debug_engaged'].astype(bool), c['engaged'])
+    np.testing.assert_allclose(trace['v_cmd'], c['v_cmd'], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(trace['w_cmd'], c['w_cmd'], rtol=0, atol=1e-9)
+    assert summary['rho_min'] == pytest.approx(core.summary['rho_min'], abs=1e-6)
+
+
+@pytest.mark.parametrize('name', ['paper_scenario_1', 'paper_scenario_2'])
+def test_camera_demo_is_safe_and_matches_the_core(name, tmp_path):
+    summary = run_loop(name, tmp_path, trace=True, perception='camera')
+    scenario = load_scenario(SHIPPED[name])
+    core = simulate(scenario, perception=perception_source(scenario, 'camera')[1])
+    assert not summary['collided'] and not summary['entered_anti_target']
+    assert_same_run(summary, np.load(tmp_path / 'trace.npz'), core)
+    assert json.loads((tmp_path / 'summary.json').read_text())['perception_source'] == 'camera'
+
+
+def test_a_noisy_ring_from_the_camera_section_matches_the_core(tmp_path):
+    scenario = load_scenario(SHIPPED['paper_scenario_2']).with_changes(
+        duration=8.0, camera={'count': 2, 'hfov_deg': 100, 'width': 320, 'height': 240,
+                              'noise_std': 3.0, 'blur_sigma': 0.7, 'exposure_jitter': 0.03})
+    path = dump_scenario(scenario, tmp_path / 'ring.yaml')
+    summary = run_loop(str(path), tmp_path / 'out', trace=True, record=True)  # auto: camera
+    core = simulate(scenario, perception=perception_source(scenario)[1])
+    assert_same_run(summary, np.load(tmp_path / 'out' / 'trace.npz'), core)
+    # the bag holds the PNG images; one decodes back to the image the core rendered
+    import zlib
+    from loom_avoid_ros.bag.read import open_bag
+    from loom_avoid_ros.core.camera import CameraRig
+    bag = open_bag(tmp_path / 'out' / 'bag')
+    pngs = bag.decode('/camera_1/image_raw/compressed')
+    # (the recorder is stopped when the sim exits: the last image may still be in flight)
+    assert len(pngs) >= scenario.steps - 2 and pngs[0].format == 'mono8; png compressed'
+    assert pngs[0].header.stamp.sec == 0 and pngs[0].header.stamp.nanosec == 0
+    data = bytes(pngs[0].data)
+    idat = data[data.index(b'IDAT') + 4:data.index(b'IEND') - 8]
+    raw = np.frombuffer(zlib.decompress(idat), np.uint8).reshape(240, 321)[:, 1:]
+    first = CameraRig(scenario.camera, scenario.seed).render_all(
+        scenario.robot_start.position_xy(), scenario.robot_start.yaw,
+        scenario.obstacle_start.position_xy())
+    np.testing.assert_array_equal(raw, first[1])
