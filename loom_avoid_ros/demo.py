@@ -55,6 +55,8 @@ def run_loop(scenario_name: str, out_dir: Path, *, record: bool = False,
     source = perception_source(scenario, perception)[0]
     if source == 'camera':
         params = camera_parameters(scenario, params, compressed=record)
+    else:
+        params['sim']['perception'] = 'tracker'  # even if the scenario has a camera: section
     params_file = write_params_file(out_dir / 'params.yaml', params)
     violations = scenario.params.violations()
     if violations:

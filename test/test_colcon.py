@@ -29,7 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = 'loom_avoid_ros'
 PYTHON = sys.executable  # the venv's interpreter (the ROS wheels need it, see NOTES.md)
 COLCON = Path(PYTHON).with_name('colcon')
-EXECUTABLES = ('perception_emulator', 'avoidance', 'sim', 'recorder')
+EXECUTABLES = ('perception_emulator', 'avoidance', 'sim', 'recorder', 'camera_perception')
 # everything a clone of the repository holds that the build or the package's tests read
 SOURCES = ('package.xml', 'setup.py', 'setup.cfg', 'pyproject.toml', 'requirements.txt',
            'README.md', 'LICENSE', 'resource', PACKAGE, 'config', 'launch', 'test', 'bags',
