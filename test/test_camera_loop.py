@@ -41,8 +41,8 @@ def test_an_all_round_ring_is_close_to_the_tracker_emulator(name):
 
 @pytest.mark.xfail(strict=True, reason=(
     'the stale-perception stop alone (coast_time 0) with a 120 deg camera stops the robot in '
-    'front of the obstacle: Scenario 1 rho_min 0.069 m (292 stop steps), Scenario 2 0.095 m; '
-    'the default out-of-view policy (predict 2 s, release 2 s) gives 1.31 m and 1.15 m'))
+    'front of the obstacle: Scenario 1 rho_min 0.070 m, Scenario 2 0.107 m; the default '
+    'out-of-view policy (predict 2 s, release 2 s) gives 1.31 m and 1.07 m'))
 @pytest.mark.parametrize('name', ['paper_scenario_1', 'paper_scenario_2'])
 def test_stopping_when_the_obstacle_leaves_the_view_collides(name):
     s = run(name, coast_time=0.0, release_time=0.0).summary
