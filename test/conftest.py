@@ -1,19 +1,106 @@
-"""Test session setup: an isolated DDS domain on localhost, and helpers for ROS tests.
+"""Test session setup: a DDS domain of its own on localhost, and helpers for ROS tests.
 
-Every pytest session picks its own ROS_DOMAIN_ID (unless the caller set one) before rclpy is
-imported, at random in 1-101, and restricts discovery to this host: two concurrent runs share
-a domain with probability about 1 %.
+Before anything initialises rclpy, every pytest session *claims* a ROS_DOMAIN_ID: it takes an
+exclusive ``flock`` on ``<tmp>/loom_avoid_ros-ros-domains/<id>.lock`` and keeps the file open
+until the session ends, so two sessions on one machine never share a domain, whatever their
+environment says. The caller's ROS_DOMAIN_ID is only a preference (taken when free); otherwise
+the lowest free domain after a random start in 1-101 is used. The chosen id is written into
+``os.environ``, so every node process a test starts inherits it. Discovery is forced to this
+host and every setting that could route the traffic elsewhere (static peers, a discovery
+server, a custom RMW or Fast DDS profile) is removed for the session.
 """
 
+import fcntl
 import os
 import random
+import tempfile
 import time
+from pathlib import Path
 
 import pytest
 
-os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
-os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-os.environ.pop('RMW_IMPLEMENTATION', None)
+DOMAIN_IDS = range(1, 102)
+"""Domains a session may claim (ROS 2 on Linux: 0-101 with the default port mapping)."""
+
+LOCK_DIR = Path(os.environ.get('LOOM_AVOID_DOMAIN_LOCK_DIR',
+                               Path(tempfile.gettempdir()) / 'loom_avoid_ros-ros-domains'))
+_NOT_OURS = ('ROS_STATIC_PEERS', 'ROS_DISCOVERY_SERVER', 'ROS_SUPER_CLIENT', 'ROS_LOCALHOST_ONLY',
+             'RMW_IMPLEMENTATION', 'FASTRTPS_DEFAULT_PROFILES_FILE',
+             'FASTDDS_DEFAULT_PROFILES_FILE', 'RMW_FASTRTPS_USE_QOS_FROM_XML')
+
+
+def claim_domain(lock_dir=LOCK_DIR, preferred=None, candidates=DOMAIN_IDS):
+    """Lock a free domain id; return (id, open lock file). The lock lasts while the file is open.
+
+    ``flock`` locks belong to the open file, so the kernel releases them when the session
+    ends however it ends (even SIGKILL): there are no stale claims to clean up.
+    """
+    lock_dir = Path(lock_dir)
+    lock_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        lock_dir.chmod(0o1777)  # shared by every user of the machine, as DDS domains are
+    except OSError:
+        pass
+    ids = list(candidates)
+    start = random.SystemRandom().randrange(len(ids))
+    order = ids[start:] + ids[:start]
+    if preferred in ids:
+        order.remove(preferred)
+        order.insert(0, preferred)
+    for domain in order:
+        path = lock_dir / f'{domain}.lock'
+        try:
+            handle = open(path, 'a+')  # noqa: SIM115 - kept open for the whole session
+        except OSError:
+            continue  # another user's file we may not open: treat the domain as taken
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.close()
+            continue
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f'pid {os.getpid()}\n')
+        handle.flush()
+        return domain, handle
+    raise RuntimeError(f'no free ROS_DOMAIN_ID in {ids[0]}-{ids[-1]} (locks in {lock_dir})')
+
+
+def _preferred():
+    try:
+        return int(os.environ.get('ROS_DOMAIN_ID', ''))
+    except ValueError:
+        return None
+
+
+_CLAIMED_BY = 'LOOM_AVOID_ROS_DOMAIN_CLAIMED_BY'  # pid of the process holding the claim
+if os.environ.get(_CLAIMED_BY) == str(os.getpid()):
+    # this module imported a second time in the same process: keep the first claim
+    DOMAIN_ID, _DOMAIN_LOCK = int(os.environ['ROS_DOMAIN_ID']), None
+else:
+    DOMAIN_ID, _DOMAIN_LOCK = claim_domain(preferred=_preferred())
+    os.set_inheritable(_DOMAIN_LOCK.fileno(), True)  # a forked child keeps the claim alive
+    os.environ[_CLAIMED_BY] = str(os.getpid())
+os.environ['ROS_DOMAIN_ID'] = str(DOMAIN_ID)
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+for _name in _NOT_OURS:
+    os.environ.pop(_name, None)
+
+
+def pytest_report_header(config):
+    return (f'ROS_DOMAIN_ID={DOMAIN_ID} (claimed: {LOCK_DIR}/{DOMAIN_ID}.lock), '
+            'ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST')
+
+
+SLOW_TIMEOUT = 900
+"""Per-test timeout [s] of tests marked slow (pyproject.toml sets the default for the rest)."""
+
+
+def pytest_collection_modifyitems(config, items):
+    # a hang fails the test instead of waiting for CI's limit; slow tests get more time
+    for item in items:
+        if item.get_closest_marker('slow') and not item.get_closest_marker('timeout'):
+            item.add_marker(pytest.mark.timeout(SLOW_TIMEOUT))
 
 
 def spin_until(executor, condition, timeout, step=0.02):

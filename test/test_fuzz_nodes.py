@@ -7,7 +7,7 @@ every command the avoidance node publishes is then also checked as received over
 import math
 
 from geometry_msgs.msg import TwistStamped, Vector3Stamped
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 import pytest
 from rclpy.node import Node
@@ -104,23 +104,69 @@ def test_every_fuzzed_command_also_arrives_clean_over_dds(avoidance):
 
 @pytest.fixture
 def emulator(ros):
+    """A factory of fresh emulators (hypothesis runs many examples on one fixture)."""
     context, executor = ros
-    node = PerceptionEmulator(context=context, parameter_overrides=[
-        Parameter('pairing', value='exact')])
-    published = []
-    node._pub.publish = published.append          # capture what would go out
-    yield node, published
-    node.destroy_node()
+    made = []
+
+    def make():
+        node = PerceptionEmulator(context=context, parameter_overrides=[
+            Parameter('pairing', value='exact')])
+        published = []
+        node._pub.publish = published.append          # capture what would go out
+        made.append(node)
+        return node, published
+
+    yield make
+    for node in made:
+        node.destroy_node()
+
+
+# A pose is either sane (finite, bounded, unit quaternion) or anything at all; the two poses of
+# one camera frame carry the same stamp (as 'exact' pairing needs), frames at increasing stamps.
+sane_pose = st.tuples(st.floats(-10.0, 10.0), st.floats(-10.0, 10.0),
+                      st.floats(-math.pi, math.pi), st.floats(-2.0, 2.0)).map(
+    lambda p: (p[0], p[1], math.sin(p[2] / 2.0), math.cos(p[2] / 2.0), p[3]))
+any_pose = st.tuples(anything, anything, anything, anything, anything)
+frames = st.lists(st.tuples(st.one_of(sane_pose, any_pose), st.one_of(sane_pose, any_pose),
+                            st.booleans()), min_size=1, max_size=30)
+
+
+def is_sane(pose):
+    x, y, qz, qw, speed = pose
+    return (all(math.isfinite(v) and abs(v) <= 10.0 for v in pose)
+            and abs(math.hypot(qz, qw) - 1.0) < 1e-9)
 
 
 @FUZZ
-@given(st.lists(st.tuples(st.sampled_from(['robot', 'obstacle']), stamps, anything, anything,
-                          anything, anything, anything), min_size=1, max_size=30))
+@given(frames)
 def test_emulator_never_crashes_and_publishes_only_finite_measurements(emulator, events):
-    node, published = emulator
-    for which, t, x, y, qz, qw, speed in events:
-        node._on_pose(which, odom_msg(t, x, y, qz, qw, speed))
+    node, published = emulator()
+    clean = 0   # frames of two sane poses at least 0.1 m apart: each must give a measurement
+    for k, (robot, obstacle, obstacle_first) in enumerate(events):
+        t = 0.02 * (k + 1)
+        order = [('obstacle', obstacle), ('robot', robot)]
+        for which, (x, y, qz, qw, speed) in (order if obstacle_first else order[::-1]):
+            node._on_pose(which, odom_msg(t, x, y, qz, qw, speed))
+        clean += (is_sane(robot) and is_sane(obstacle)
+                  and math.hypot(robot[0] - obstacle[0], robot[1] - obstacle[1]) >= 0.1)
+    # no noise, delay, dropout or range limit, all-round view: every clean frame is measured,
+    # and no frame gives more than one measurement
+    assert clean <= len(published) <= len(events), (clean, len(published), node.outcomes)
+    assert node.published == len(published)
+    event('measured' if published else 'nothing measured')
     for m in published:
         v = m.vector
         assert math.isfinite(v.x) and math.isfinite(v.y) and math.isfinite(v.z)
         assert v.z <= 0.0 and -math.pi < v.x <= math.pi
+        assert m.header.frame_id == 'map'
+
+
+def test_emulator_fuzz_frames_do_produce_measurements(emulator):
+    # the property above is not vacuous: sane frames are measured (one per frame)
+    node, published = emulator()
+    robot, obstacle = (0.0, 0.0, 0.0, 1.0, 0.3), (3.0, 1.0, 1.0, 0.0, 0.5)
+    for k in range(5):
+        for which, (x, y, qz, qw, speed) in (('robot', robot), ('obstacle', obstacle)):
+            node._on_pose(which, odom_msg(0.02 * (k + 1), x, y, qz, qw, speed))
+    assert len(published) == 5 and node.frames == 5
+    assert published[0].vector.x == pytest.approx(math.atan2(1.0, 3.0))
