@@ -103,6 +103,21 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(pytest.mark.timeout(SLOW_TIMEOUT))
 
 
+class KnownLimitError(AssertionError):
+    """A known limit reproduced: the property the law should have fails as documented.
+
+    Strict xfails of known limits use ``raises=KnownLimitError``: they first pin the limit with
+    plain asserts (its numbers), then call :func:`known_limit` on the property that fails. A
+    changed limit then fails the plain asserts, which is a real failure, not a silent XFAIL.
+    """
+
+
+def known_limit(holds, detail=''):
+    """Raise :class:`KnownLimitError` unless ``holds`` (the property the limit breaks)."""
+    if not holds:
+        raise KnownLimitError(detail)
+
+
 def spin_until(executor, condition, timeout, step=0.02):
     """Spin ``executor`` until ``condition()`` is true; fail the test after ``timeout`` s."""
     deadline = time.monotonic() + timeout

@@ -7,8 +7,11 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from conftest import KnownLimitError, known_limit
+from test_closed_loop import caught_fleeing
 from loom_avoid_ros import campaign
 from loom_avoid_ros.core import LoomAvoidError, load_scenario, simulate
 from loom_avoid_ros.core.batch import simulate_batch
@@ -159,7 +162,7 @@ def test_report_renders_from_saved_results(small, tmp_path):
 CX = Path(__file__).resolve().parents[1] / 'config' / 'counterexamples'
 
 
-@pytest.mark.xfail(strict=True, reason=(
+@pytest.mark.xfail(strict=True, raises=KnownLimitError, reason=(
     'known limit (report seed 1, encounter seed 600034329): an obstacle overtaking from '
     'straight behind at 1.31 m/s; the theorem applies (outside A, constant speed). The node '
     'controller engages at t = 0 but keeps the heading straight away from it (|psi - lambda| = '
@@ -167,16 +170,37 @@ CX = Path(__file__).resolve().parents[1] / 'config' / 'counterexamples'
     'm/s and is caught: rho_min 0.006 m, T entered at 2.90 s; the same with ideal actuators. '
     'The reference avoids it by turning aside.'))
 def test_node_controller_escapes_an_obstacle_overtaking_from_behind():
-    summary = simulate(load_scenario(CX / 'cx_node_overtaking_s600034329.yaml')).summary
-    assert not summary['entered_anti_target'], summary
+    result = simulate(load_scenario(CX / 'cx_node_overtaking_s600034329.yaml'))
+    summary, c = result.summary, result.columns
+    # the limit, pinned: inside the assumptions, engaged from the start, caught by 3 s
+    assert summary['theorem_applies'], summary['theorem_violations']
+    assert c['engaged'][0] and summary['rho_min'] < 0.01, summary
+    t_hit, rel = caught_fleeing(result)     # caught running straight away, |psi - lambda| = pi
+    assert 2.5 < t_hit < 3.2 and rel > 3.0, (t_hit, rel)
+    known_limit(not summary['entered_anti_target'], summary)
 
 
-@pytest.mark.xfail(strict=True, reason=(
+@pytest.mark.xfail(strict=True, raises=KnownLimitError, reason=(
     'known limit (report seed 1, encounter seed 312880956): the law as printed against a '
-    'pursuer at 0.28 m/s, slower than V_r,max = 0.5 m/s; the theorem applies. The paper leaves '
-    'the speed to the tracking law, which holds V_r,min = 0.2 m/s for 95 % of the run while '
-    'pushed off the path, so the slower pursuer catches the robot: rho_min 8e-6 m at 15.6 s. '
-    'With no avoidance at all the robot tracks at 0.4 m/s and stays out of T (rho_min 0.61 m).'))
+    'pursuer at 0.28 m/s, slower than V_r,max = 0.5 m/s but faster than V_r,min = 0.2 m/s. '
+    "It breaks none of the theorem's stated assumptions (Assumptions 1-4 over the whole run, "
+    'eqs. omega, kgain, track_bound, accel_bound, start outside A: test_paper_reading.py). The '
+    'paper leaves the speed to the tracking law, which holds V_r,min for 72 % of the run while '
+    'pushed off the path; fleeing straight away (|psi - lambda| ~ pi) the law has no authority '
+    'left and the robot enters A at 15.52 s closing slowly (loom -0.157 1/s, TTC 6.4 s), then '
+    'T at 15.56 s (rho_min 8e-6 m). It never is in the conflict region Omega_A as printed '
+    '(x1 <= -beta/gamma = -1.0 1/s), the only set on which the proof shows V-dot >= 0, and '
+    'that printed Omega_A does not enclose A (core/regions.py): a gap in the theorem, not an '
+    'assumption the encounter breaks. With no avoidance at all the robot tracks at 0.4 m/s '
+    'and stays out of T (rho_min 0.61 m).'))
 def test_law_as_printed_escapes_a_pursuer_slower_than_the_robot():
-    summary = simulate(load_scenario(CX / 'cx_paper_pursuit_s312880956.yaml')).summary
-    assert not summary['entered_anti_target'], summary
+    scenario = load_scenario(CX / 'cx_paper_pursuit_s312880956.yaml')
+    result = simulate(scenario)
+    summary, c = result.summary, result.columns
+    # the limit, pinned: inside the assumptions, held at V_r,min, caught; safe without the law
+    assert summary['theorem_applies'], summary['theorem_violations']
+    assert np.mean(np.abs(c['robot_v'] - scenario.params.v_r_min) < 1e-6) > 0.6
+    assert summary['rho_min'] < 1e-3, summary
+    alone = simulate(scenario, avoidance=False).summary
+    assert not alone['entered_anti_target'] and alone['rho_min'] > 0.5, alone
+    known_limit(not summary['entered_anti_target'], summary)

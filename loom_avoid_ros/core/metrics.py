@@ -9,10 +9,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .angles import wrap_angle
 from .params import AvoidanceParams
 
-__all__ = ['SUMMARY_KEYS', 'summarize', 'saturated_commands', 'format_summary', 'format_table',
-           'json_safe']
+__all__ = ['SUMMARY_KEYS', 'summarize', 'saturated_commands', 'theorem_assumptions',
+           'format_summary', 'format_table', 'json_safe']
 
 SUMMARY_KEYS = ('rho_min', 'tau_min', 'entered_anti_target', 'collided', 'max_abs_u_ca',
                 'engaged_time', 'engagements', 'saturated_fraction', 'max_tracking_error',
@@ -83,6 +84,70 @@ def saturated_commands(omega: ArrayLike, engaged: ArrayLike,
     """
     return np.asarray(engaged, dtype=bool) & (np.abs(np.asarray(omega, dtype=float))
                                               >= turn_rate_limit - 1e-12)
+
+
+ASSUMPTION_TOLERANCE = 1e-6
+"""Slack on the assumption bounds [SI], for finite differences of sampled states."""
+
+
+def theorem_assumptions(params: AvoidanceParams, columns: Mapping[str, ArrayLike],
+                        dt: float) -> dict[str, Any]:
+    """Whether the theorem's assumptions hold over a run, and which fail (for ``summary.json``).
+
+    Checked on the true states, every step: Assumption 1 (V_r in [V_r,min, V_r,max],
+    V_o <= V_o,max, |psi_dot_o| <= psi_dot_o,max), Assumption 4 (|a_r| <= a_r,max,
+    |a_o| <= a_o,max) and the theorem's start outside A (at step 0). The gains' own sufficient
+    conditions are :meth:`AvoidanceParams.violations`; they are listed here too.
+
+    Args:
+        params: The law's bounds.
+        columns: Per-step true states ``robot_x``, ``robot_y``, ``robot_yaw``, ``robot_v``,
+            ``obstacle_x``, ``obstacle_y``, ``obstacle_heading``, ``obstacle_speed``, ``rho``
+            and ``rho_dot`` (the obstacle's own speed and heading: finite differences of its
+            positions would report chord speeds that vary while it turns).
+        dt: Step [s].
+
+    Returns:
+        ``theorem_applies`` (bool) and ``theorem_violations`` (one string per failed
+        assumption, with the measured extreme).
+    """
+    from .regions import in_avoidance_set  # regions imports nothing from here: no cycle
+
+    c = {k: np.asarray(v, dtype=float) for k, v in columns.items()}
+    tol = ASSUMPTION_TOLERANCE
+    o_speed, o_heading = c['obstacle_speed'], c['obstacle_heading']
+    o_accel = np.abs(np.diff(o_speed)) / dt
+    o_turn = np.abs(np.asarray(wrap_angle(np.diff(o_heading)))) / dt
+    moving = (o_speed[1:] > 0.0) & (o_speed[:-1] > 0.0)  # a parked obstacle's heading may jump
+    o_turn = np.where(moving & np.isfinite(o_turn), o_turn, 0.0)
+    v = c['robot_v']
+    r_accel = np.abs(np.diff(v)) / dt
+    p = params
+    out: list[str] = []
+
+    def bound(name: str, values: np.ndarray, limit: float, unit: str, what: str) -> None:
+        peak = float(np.max(values)) if values.size else 0.0
+        if peak > limit + tol:
+            out.append(f'{what}: {name} reaches {peak:.4g} {unit} > {limit:g} {unit}')
+
+    if v.size and (v.min() < p.v_r_min - tol or v.max() > p.v_r_max + tol):
+        out.append(f'Assumption 1: robot speed spans [{v.min():.4g}, {v.max():.4g}] m/s, '
+                   f'outside [V_r,min, V_r,max] = [{p.v_r_min:g}, {p.v_r_max:g}] m/s')
+    bound('obstacle speed', o_speed, p.v_o_max, 'm/s', 'Assumption 1 (V_o,max)')
+    bound('obstacle turn rate', o_turn, p.psi_dot_o_max, 'rad/s', 'Assumption 1 (psi_dot_o,max)')
+    bound('robot acceleration', r_accel, p.a_r_max, 'm/s^2', 'Assumption 4 (a_r,max)')
+    bound('obstacle acceleration', o_accel, p.a_o_max, 'm/s^2', 'Assumption 4 (a_o,max)')
+    if c['rho'].size:
+        rho0, rho_dot0 = float(c['rho'][0]), float(c['rho_dot'][0])
+        los0 = math.atan2(c['obstacle_y'][0] - c['robot_y'][0],
+                          c['obstacle_x'][0] - c['robot_x'][0])
+        loom0 = min(rho_dot0 / rho0, 0.0) if rho0 > 0.0 else -math.inf
+        if bool(in_avoidance_set(p, rho=rho0, loom=loom0, heading=c['robot_yaw'][0],
+                                 los=los0, speed=v[0])):
+            out.append(f'Theorem: the run starts inside A (rho {rho0:.3g} m, loom '
+                       f'{loom0:.3g} 1/s)')
+    out += [f'Sufficient condition {text}' for text in p.violations()]
+    return {'theorem_applies': not out, 'theorem_violations': out}
 
 
 def json_safe(summary: Mapping[str, Any]) -> dict[str, Any]:

@@ -17,7 +17,7 @@ from .controller import (ControlInputs, ControllerConfig, ControllerState, contr
                          initial_state)
 from .errors import ParameterError
 from .geometry import los_geometry
-from .metrics import summarize
+from .metrics import summarize, theorem_assumptions
 from .obstacles import ObstacleState
 from .perception import PerceptionModel
 from .scenario import Scenario
@@ -207,4 +207,5 @@ def simulate(scenario: Scenario, *, avoidance: bool = True,
     summary = summarize(scenario.params, t=cols['t'], rho=cols['rho'], rho_dot=cols['rho_dot'],
                         u_ca=cols['u_ca'], engaged=cols['engaged'], saturated=cols['saturated'],
                         tracking_error=error, dt=dt)
+    summary.update(theorem_assumptions(scenario.params, cols, dt))
     return SimResult(scenario, cols, summary)

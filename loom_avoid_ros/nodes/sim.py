@@ -37,7 +37,7 @@ from std_msgs.msg import Bool, Float64
 
 from ..core.angles import quaternion_from_yaw
 from ..core.geometry import los_geometry
-from ..core.metrics import json_safe, saturated_commands, summarize
+from ..core.metrics import json_safe, saturated_commands, summarize, theorem_assumptions
 from ..core.scenario import load_scenario, resolve_scenario
 from ..core.unicycle import robot_step
 from .common import (TRACKER_TYPES, check_stop, describe, latched_qos, make_executor,
@@ -165,7 +165,7 @@ class SimNode(Node):
         dt = dt_ns * 1e-9
         robot, obstacle = sc.robot_start, sc.obstacle_start
         names = ('t', 'robot_x', 'robot_y', 'robot_yaw', 'robot_v', 'obstacle_x', 'obstacle_y',
-                 'rho', 'rho_dot', 'v_cmd', 'w_cmd')
+                 'rho', 'rho_dot', 'v_cmd', 'w_cmd', 'obstacle_heading', 'obstacle_speed')
         rows = []
         command = (0.0, 0.0)
         wall_start = time.perf_counter()
@@ -189,7 +189,8 @@ class SimNode(Node):
                 check_stop()
             command = self._commands.pop(t_ns, command)
             rows.append((t_ns * 1e-9, robot.x, robot.y, robot.yaw, robot.v, obstacle.x,
-                         obstacle.y, truth.rho, truth.rho_dot, *command))
+                         obstacle.y, truth.rho, truth.rho_dot, *command, obstacle.heading,
+                         obstacle.speed))
             next_obstacle = sc.obstacle.step(obstacle, t_ns * 1e-9, dt, robot.position_xy())
             robot = robot_step(robot, command[0], command[1], dt, sc.limits)
             obstacle = next_obstacle
@@ -217,6 +218,7 @@ class SimNode(Node):
         summary = summarize(sc.params, t=cols['t'], rho=cols['rho'], rho_dot=cols['rho_dot'],
                             u_ca=debug['u_ca'] if complete else np.zeros(n), engaged=engaged,
                             saturated=saturated, tracking_error=error, dt=dt)
+        summary.update(theorem_assumptions(sc.params, cols, dt))
         summary.update(wall_time=wall, real_time_factor=(n * dt / wall if wall > 0 else None),
                        missed_deadlines=self.missed_deadlines, steps=n,
                        debug_complete=complete)
