@@ -166,6 +166,8 @@ def format_summary(summary: Mapping[str, Any], title: str = '') -> str:
             text = str(value).lower() if value is not None else 'n/a'
         elif isinstance(value, float):
             text = 'inf' if math.isinf(value) else f'{value:.4g}'
+        elif isinstance(value, (list, tuple)):
+            text = '; '.join(str(v) for v in value) or 'none'
         else:
             text = str(value)
         lines.append(f'  {key:<{width}}  {text} {unit}'.rstrip())
