@@ -63,11 +63,25 @@
     a_o_max: 0.0                    # [m/s^2] obstacle maximum acceleration (eq. kgain: <= 0.0027)
     v_r_min: 0.2                    # [m/s] robot speed range V_r; J100 limit |v| <= 2.0 m/s
     v_r_max: 0.5
-    a_r_max: 3.5                    # [m/s^2] assumed bound; the J100 accelerates <= 2.0 m/s^2
+    # a_r,max bounds |dV_r/dt| both ways (the paper's assumption on the robot's acceleration);
+    # eq. accel_bound needs a_r,max < beta^2 omega / (gamma pi) = 3.514 m/s^2 with these gains.
+    # The J100 speeds up at <= 2.0 m/s^2 but BRAKES at up to 4.0 m/s^2 (diff_4wd.yaml:
+    # linear.x.max_deceleration -4.0), so the platform alone does not keep |dV_r/dt| <= 3.5.
+    # What keeps it there: this node slews its own speed command by a_r_max dt per period
+    # (tracking and flee speeds): the J100 passes a 3.5 m/s^2 slow-down and caps speed-up at 2.0.
+    # Not covered: a stop (perception/odometry timeout, e-stop), a twist_mux override or the
+    # controller's cmd_vel timeout brakes at up to 4.0 m/s^2 > 3.514 -- the theorem's
+    # acceleration assumption does not hold during those stops (from <= 0.5 m/s: >= 0.125 s).
+    # Simulate the platform's limiter with robot.limits.profile: jackal_j100 in a scenario.
+    a_r_max: 3.5                    # [m/s^2] assumed bound, below the 3.514 of eq. accel_bound
     u_tr_max: 1.0                   # [rad/s] tracking turn-rate authority
     allow_unproven_gains: false     # refuse gains that violate the theorem's conditions
-    # --- the robot: Clearpath j100 limits |v| <= 2.0 m/s, |w| <= 4.0 rad/s,
-    # linear accel 2.0 m/s^2, angular accel 4.0 rad/s^2, controller at 50 Hz.
+    # --- the robot: Clearpath j100 limits |v| <= 2.0 m/s, |w| <= 4.0 rad/s, linear accel
+    # 2.0 m/s^2, linear decel 4.0 m/s^2, angular accel/decel 4.0 rad/s^2, controller at 50 Hz.
+    # diff_4wd.yaml also sets preserve_turning_radius: true, but the Jazzy diff_drive_controller
+    # declares no such parameter (it is ignored): v and w are limited independently, so a
+    # saturated turn command keeps the speed (the scenario profile jackal_j100; a controller
+    # that does keep the radius is jackal_j100_coupled).
     turn_rate_limit: 4.0            # [rad/s] |u| saturation = the J100's |w| limit
     # --- commands: geometry_msgs/TwistStamped on cmd_vel (into twist_mux), 50 Hz, stamped
     # with the node clock (the Jazzy diff_drive_controller drops commands older than 0.5 s).

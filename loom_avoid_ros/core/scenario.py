@@ -23,7 +23,7 @@ from .obstacles import (BoundedRandom, ConstantVelocity, ObstacleModel, Obstacle
 from .params import AvoidanceParams
 from .perception import PerceptionConfig
 from .tracking import PolynomialTrajectory, TrackingGains, Trajectory, WaypointTrajectory
-from .unicycle import RobotLimits, UnicycleState
+from .unicycle import ROBOT_PROFILES, RobotLimits, UnicycleState
 
 __all__ = ['Scenario', 'load_scenario', 'scenario_from_mapping', 'dump_scenario',
            'SCENARIO_DIR', 'builtin_scenarios', 'resolve_scenario']
@@ -157,19 +157,30 @@ class Scenario:
         return scenario_from_mapping(data, self.source)
 
 
-def _dataclass_from(node: _Node, cls: type, *, strings: tuple[str, ...] = ()) -> Any:
+def _dataclass_from(node: _Node, cls: type, *, strings: tuple[str, ...] = (),
+                    bools: tuple[str, ...] = (), base: Any = None) -> Any:
     kwargs = {}
     for f in dataclasses.fields(cls):
         if not f.init or f.name not in node.data:
             continue
-        kind = str if f.name in strings else float
+        kind = str if f.name in strings else bool if f.name in bools else float
         kwargs[f.name] = node.get(f.name, kind)
     node.finish()
     try:
-        return cls(**kwargs)
+        return dataclasses.replace(base, **kwargs) if base is not None else cls(**kwargs)
     except ParameterError as exc:
         raise ScenarioError(node.source, node.key(exc.field) if exc.field else node.path,
                             exc.reason) from None
+
+
+def _limits(node: _Node) -> RobotLimits:
+    """``robot.limits``: an optional named ``profile`` (ROBOT_PROFILES), then field overrides."""
+    profile = node.get('profile', str, '')
+    if profile and profile not in ROBOT_PROFILES:
+        raise ScenarioError(node.source, node.key('profile'),
+                            f'expected one of {", ".join(ROBOT_PROFILES)}; got {profile!r}')
+    return _dataclass_from(node, RobotLimits, bools=('preserve_turning_radius',),
+                           base=ROBOT_PROFILES[profile] if profile else None)
 
 
 def _trajectory(node: _Node) -> Trajectory:
@@ -257,7 +268,7 @@ def scenario_from_mapping(data: Any, source: str = '<mapping>') -> Scenario:
     robot_start = UnicycleState(start.get('x', float), start.get('y', float),
                                 start.get('yaw', float), start.get('speed', float, 0.0), 0.0)
     start.finish()
-    limits = _dataclass_from(robot.child('limits', {}), RobotLimits)
+    limits = _limits(robot.child('limits', {}))
     robot.finish()
 
     trajectory = _trajectory(top.child('trajectory'))
