@@ -120,7 +120,7 @@ def test_writer_bag_reads_back_equal_with_rosbags_and_mcap(tmp_path):
         summary = reader.get_summary()
         assert summary.statistics.message_count == 101
         names = [m.name for m in reader.iter_metadata()]
-    assert names == [METADATA_RECORD, 'rosbag2']
+    assert names == [METADATA_RECORD, 'rosbag2', 'rosbag2']  # rosbag2's: at open and at close
     assert [(t, m.pose.pose.position.x, list(m.pose.covariance)) for t, m in decoded['/odom']] \
         == [(t, m.pose.pose.position.x, list(m.pose.covariance)) for t, m in sent['/odom']]
     assert [(t, m.data) for t, m in decoded['/u']] == sent['/u']
@@ -275,10 +275,13 @@ def test_recorder_node_records_raw_messages_with_offered_qos_and_stamps(ros, tmp
     assert (odom.offered_qos[0]['reliability'], odom.offered_qos[0]['durability']) == (
         'reliable', 'transient_local')
     assert bag.topics['/avoidance/u_ca'].offered_qos[0]['reliability'] == 'best_effort'
-    # the messages as published, and the header stamps as log times
+    # the messages as published; the header stamps as publish times, the receive times (node
+    # clock: wall time here) as log times, as rosbag2 writes them
     times, datas = bag.raw('/odom')
     assert [deserialize_message(d, Odometry) for d in datas] == sent
-    assert list(times) == [2_000_000_000 + 20_000_000 * k for k in range(40)]
+    assert list(bag.publish_times('/odom')) == [2_000_000_000 + 20_000_000 * k
+                                                 for k in range(40)]
+    assert abs(times[0] * 1e-9 - time.time()) < 120 and bag.backwards == 0
     # headerless: node clock (wall time here, no use_sim_time), in publication order
     # best effort: in publication order; on loopback all of them normally arrive, but the
     # QoS promises none, so only order and a clear majority are asserted

@@ -10,6 +10,8 @@ at the end of the file, and classifies what it finds:
   killed recorder leaves. Every complete chunk is recovered; a warning says so and what span
   of time is there, and the tools carry on (their output says it is partial);
 * truncated: metadata.yaml says the bag was closed, but the ``.mcap`` ends inside a record;
+  a metadata.yaml without its file list (``files``), as ``ros2 bag reindex`` of a killed
+  recording leaves it, says nothing of the kind: such a bag is read as not closed cleanly;
 * corrupt: a record does not parse or a chunk fails its CRC.
 
 Truncated and corrupt files are errors (:class:`~loom_avoid_ros.core.errors.BagError`, one line
@@ -75,6 +77,7 @@ class _Scan:
     schemas: dict[int, tuple[str, str, str]] = field(default_factory=dict)
     channels: dict[int, tuple[str, int, str, dict[str, str]]] = field(default_factory=dict)
     messages: list[tuple[int, int, bytes]] = field(default_factory=list)  # channel, t, data
+    publish: list[int] = field(default_factory=list)  # publish time [ns] of each message
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     complete: bool = False
     damage: str = ''        # '' | 'truncated' | 'corrupt'
@@ -110,6 +113,7 @@ def _scan(path: Path) -> _Scan:
                                             record.message_encoding, dict(record.metadata))
             elif isinstance(record, Message):
                 scan.messages.append((record.channel_id, record.log_time, record.data))
+                scan.publish.append(record.publish_time)
 
         try:
             for record in reader.records:
@@ -161,6 +165,15 @@ class Bag:
         problems: Human-readable warnings (not closed cleanly, recovered data, ...).
         start_ns: First log time [ns] (0 for an empty bag).
         end_ns: Last log time [ns].
+        storage_metadata: The bag information of the last ``rosbag2`` MCAP metadata record
+            (rosbag2 writes one at open and one at close; None if there is none).
+        backwards: Messages whose log time is earlier than the previous one's in file order
+            (0 in a bag rosbag2 or the recorder writes; a reader without the summary replays
+            those out of order).
+
+    Log time (:meth:`raw`, :meth:`messages`) is when the recorder received a message;
+    :meth:`publish_times` is its source stamp. The read tools pair stamped messages by their
+    header stamps (decoded), which neither of the two has to equal.
     """
 
     def __init__(self, path: Path, files: list[Path], metadata: dict[str, Any] | None,
@@ -173,6 +186,7 @@ class Bag:
         schemas: list[tuple[str, str, str]] = []
         topics: dict[str, dict[str, Any]] = {}
         per_topic: dict[str, tuple[list[int], list[bytes]]] = {}
+        publish: dict[str, list[int]] = {}
         order_topic: list[str] = []
         order_time: list[int] = []
         order_index: list[int] = []
@@ -185,17 +199,23 @@ class Bag:
                                      'hash': meta.get('topic_type_hash', '')}
                     schemas.append((name, schema_encoding, text))
                     per_topic[topic] = ([], [])
-            for channel, log_time, data in scan.messages:
+                    publish[topic] = []
+            for (channel, log_time, data), sent in zip(scan.messages, scan.publish):
                 info = scan.channels.get(channel)
                 if info is None:
                     continue  # a message before its channel: damaged, and counted below
                 times, datas = per_topic[info[0]]
+                publish[info[0]].append(sent)
                 order_topic.append(info[0])
                 order_time.append(log_time)
                 order_index.append(len(times))
                 times.append(log_time)
                 datas.append(data)
         self._raw = per_topic
+        self._publish = publish
+        self.storage_metadata = _storage_metadata(scans)
+        self.backwards = sum(int(np.count_nonzero(np.diff(np.asarray(
+            [t for _, t, _ in scan.messages], dtype=np.int64)) < 0)) for scan in scans)
         order = np.argsort(np.asarray(order_time, dtype=np.int64), kind='stable')
         self._order = [(order_topic[i], order_index[i]) for i in order]
         times_all = np.asarray(order_time, dtype=np.int64)
@@ -249,6 +269,14 @@ class Bag:
         """(log times [ns] as int64, serialised messages) of a topic, in file order."""
         times, datas = self._raw.get(absolute_topic(topic), ([], []))
         return np.asarray(times, dtype=np.int64), datas
+
+    def publish_times(self, topic: str) -> np.ndarray:
+        """Publish times [ns] (int64) of a topic's messages, in file order (see :meth:`raw`).
+
+        The recorder writes the message's header stamp (or Clock.clock) there, else its log
+        time; ``ros2 bag record`` writes the DDS source timestamp.
+        """
+        return np.asarray(self._publish.get(absolute_topic(topic), []), dtype=np.int64)
 
     def messages(self, topics: Iterable[str] | None = None, start_ns: int | None = None
                  ) -> Iterator[tuple[str, int, bytes]]:
@@ -353,7 +381,31 @@ def _custom_data(metadata: Mapping[str, Any] | None, scans: list[_Scan]) -> dict
     for scan in scans:
         if METADATA_RECORD in scan.metadata:
             return dict(scan.metadata[METADATA_RECORD])
+    stored = _storage_metadata(scans)
+    custom = (stored or {}).get('custom_data')
+    if isinstance(custom, Mapping):
+        return {str(k): str(v) for k, v in custom.items()}
     return {}
+
+
+def _storage_metadata(scans: list[_Scan]) -> dict[str, Any] | None:
+    """The last readable ``rosbag2`` record's bag information (what ``ros2 bag reindex`` uses)."""
+    from .record import ROSBAG2_RECORD
+
+    found = None
+    for scan in scans:
+        text = scan.metadata.get(ROSBAG2_RECORD, {}).get('serialized_metadata')
+        if not text:
+            continue
+        try:
+            data = yaml.load(text, Loader=_LOADER)  # noqa: S506 - a safe loader
+        except yaml.YAMLError:
+            continue
+        if isinstance(data, Mapping):
+            info = data.get('rosbag2_bagfile_information', data)
+            if isinstance(info, Mapping):
+                found = dict(info)
+    return found
 
 
 def _read_metadata(path: Path) -> dict[str, Any]:
@@ -367,12 +419,18 @@ def _read_metadata(path: Path) -> dict[str, Any]:
     if not isinstance(info, Mapping):
         raise BagError(f'{path}: not a rosbag2 metadata file (no rosbag2_bagfile_information)')
     storage = info.get('storage_identifier')
-    if storage != 'mcap':
+    if storage not in ('mcap', '', None):  # ros2 bag reindex can leave it empty
         raise BagError(f'{path}: storage {storage!r} is not supported, only MCAP bags '
                        '(ros2 bag record -s mcap; convert with ros2 bag convert)')
     files = info.get('relative_file_paths')
-    if not (isinstance(files, list) and files and all(isinstance(f, str) for f in files)):
-        raise BagError(f'{path}: relative_file_paths is missing or not a list of file names')
+    if files is None or files == []:
+        files = []  # no file list (ros2 bag reindex can leave it so): open_bag globs *.mcap
+    if not (isinstance(files, list) and all(isinstance(f, str) for f in files)):
+        raise BagError(f'{path}: relative_file_paths is not a list of file names')
+    if any(not f.endswith('.mcap') for f in files) and storage != 'mcap':
+        raise BagError(f'{path}: storage {storage!r} and files {", ".join(files)}: only MCAP '
+                       'bags are supported')
+    info['relative_file_paths'] = files
     if info.get('compression_mode') not in (None, ''):
         raise BagError(f'{path}: rosbag2 {info["compression_mode"]} compression is not '
                        'supported (MCAP chunk compression is)')
@@ -413,27 +471,39 @@ def open_bag(path: str | Path, *, recover: bool = False) -> Bag:
         files = [path]
     else:
         meta_path = path / 'metadata.yaml'
+        listed: list[str] = []
         if meta_path.is_file():
             metadata = _read_metadata(meta_path)
-            files = [path / f for f in metadata['relative_file_paths']]
+            listed = metadata['relative_file_paths']
+            files = [path / f for f in listed]
             missing = [f.name for f in files if not f.is_file()]
             if missing:
                 raise BagError(f'{path}: metadata.yaml lists {", ".join(missing)}, which is not '
                                'in the folder')
-        else:
+        if not listed:  # no metadata.yaml, or one that lists no files (ros2 bag reindex)
             files = sorted(path.glob('*.mcap'))
             if not files:
-                raise BagError(f'{path}: not a bag (no metadata.yaml and no .mcap file)')
+                raise BagError(f'{path}: ' + (
+                    'metadata.yaml lists no files and the folder has no .mcap file'
+                    if metadata is not None else 'not a bag (no metadata.yaml and no .mcap file)'))
     scans = [_scan(f) for f in files]
     problems: list[str] = []
+    # metadata.yaml without its file list: rebuilt by ros2 bag reindex (or by hand), which
+    # reads the .mcap files as they are -- a killed recording's stay without their summary
+    reindexed = metadata is not None and not (metadata['relative_file_paths']
+                                              and metadata.get('files'))
+    if reindexed:
+        problems.append(f'{path}: metadata.yaml lists no files (as ros2 bag reindex leaves '
+                        f'it); read {", ".join(f.name for f in files)}')
     for scan in scans:
         if not scan.damage:
             continue
         readable = _span([scan])
-        if scan.damage == 'truncated' and metadata is None and not path.is_file():
+        if scan.damage == 'truncated' and (metadata is None or reindexed) and not path.is_file():
             problems.append(
-                f'{scan.path}: not closed cleanly (no metadata.yaml, and the .mcap ends without '
-                f'its summary, as a killed recorder leaves it); recovered up to the last '
+                f'{scan.path}: not closed cleanly ('
+                f'{"a reindexed" if reindexed else "no"} metadata.yaml, and the .mcap ends '
+                f'without its summary, as a killed recorder leaves it); recovered up to the last '
                 f'complete chunk: {readable}')
         elif scan.damage == 'truncated' and path.is_file():
             problems.append(f'{scan.path}: not closed cleanly ({scan.detail}); recovered up to '

@@ -3,9 +3,15 @@
 :class:`BagWriter` writes what Jazzy's ``ros2 bag record -s mcap`` writes: a folder ``NAME/``
 with ``NAME_0.mcap`` (profile ``ros2``; per type a ``ros2msg`` schema; per topic a ``cdr``
 channel whose metadata holds ``offered_qos_profiles`` and ``topic_type_hash``; a ``rosbag2``
-metadata record with the serialised bag information) and, when it is closed, ``metadata.yaml``.
-Messages are written as the serialised bytes they arrived as (never re-serialised), with the log
-time the caller chose.
+metadata record with the serialised bag information, written when the bag opens and again when
+it closes, as rosbag2's MCAP plugin does) and, when it is closed, ``metadata.yaml``. Messages
+are written as the serialised bytes they arrived as (never re-serialised), with the log time
+(rosbag2: the receive time) and publish time (rosbag2: the source time stamp) the caller chose.
+
+The record at open holds the bag information known then -- no messages yet, but
+``custom_data`` and ``ros_distro`` -- so a killed recording still carries them: ``ros2 bag
+reindex`` rebuilds metadata.yaml from the last ``rosbag2`` record it finds, and the read tools
+fall back on it too.
 
 Crash safety: the MCAP writer keeps the chunk in progress in memory. :meth:`BagWriter.flush`
 (the recorder calls it every ``flush_period``) finishes that chunk and hands it to the OS, so
@@ -30,6 +36,7 @@ from ..core.errors import BagError
 from .schema import message_definition
 
 __all__ = ['LOOP_TOPICS', 'PARAMS_KEY', 'SCENARIO_KEY', 'VERSION_KEY', 'METADATA_RECORD',
+           'ROSBAG2_RECORD',
            'DEFAULT_CHUNK_SIZE', 'DEFAULT_FLUSH_PERIOD', 'BagWriter', 'qos_dict',
            'recorder_arguments', 'run_custom_data']
 
@@ -64,6 +71,8 @@ VERSION_KEY = 'loom_avoid_ros.version'
 """custom_data key: the package version that recorded the bag."""
 METADATA_RECORD = 'loom_avoid_ros'
 """Name of the MCAP metadata record that repeats the custom data at the start of the file."""
+ROSBAG2_RECORD = 'rosbag2'
+"""Name of rosbag2's MCAP metadata record (key ``serialized_metadata``: the bag information)."""
 
 DEFAULT_CHUNK_SIZE = 512 * 1024
 """Largest uncompressed chunk [bytes] before the writer finishes it."""
@@ -205,16 +214,21 @@ class BagWriter:
                             enable_crcs=True)
         self._mcap.start(profile='ros2', library=f'loom_avoid_ros {__version__} (mcap-python)')
         self.custom_data = {str(k): str(v) for k, v in (custom_data or {}).items()}
-        if self.custom_data:
-            self._mcap.add_metadata(METADATA_RECORD, self.custom_data)
         self._schemas: dict[str, int] = {}
         self._channels: dict[int, _Channel] = {}
         self._topics: dict[str, int] = {}
         self.start_ns: int | None = None
         self.end_ns: int | None = None
         self.message_count = 0
+        self.last_log_ns: int | None = None
+        self.backwards = 0
         self._unflushed = 0
         self.closed = False
+        if self.custom_data:
+            self._mcap.add_metadata(METADATA_RECORD, self.custom_data)
+        # rosbag2 writes its record at open too (mcap_storage): custom_data survives a kill
+        self._mcap.add_metadata(ROSBAG2_RECORD, {'serialized_metadata': _dump(
+            self.bag_information())})
         self.flush()
 
     # writing ---------------------------------------------------------------------------------
@@ -252,8 +266,20 @@ class BagWriter:
         self._topics[topic] = channel
         return channel
 
-    def write(self, channel: int, log_time_ns: int, data: bytes) -> None:
-        """Append one serialised message (the bytes as received) with its log time [ns]."""
+    def write(self, channel: int, log_time_ns: int, data: bytes,
+              publish_time_ns: int | None = None) -> None:
+        """Append one serialised message (the bytes as received).
+
+        Args:
+            channel: From :meth:`add_topic`.
+            log_time_ns: Log time [ns]; rosbag2 logs the receive time. Write in log-time
+                order: a reader without the summary (a killed bag, ``ros2 bag reindex``)
+                replays in file order. Earlier than the previous one is written as given and
+                counted in :attr:`backwards`.
+            data: The serialised message.
+            publish_time_ns: Publish time [ns] (rosbag2: the source time stamp); default:
+                the log time.
+        """
         if self.closed:
             raise BagError(f'{self.path}: bag is closed')
         info = self._channels.get(channel)
@@ -262,7 +288,11 @@ class BagWriter:
         log_time_ns = int(log_time_ns)
         if log_time_ns < 0:
             raise BagError(f'{self.path}: negative log time {log_time_ns} ns on {info.topic}')
-        self._mcap.add_message(channel, log_time_ns, bytes(data), log_time_ns, info.count)
+        publish = log_time_ns if publish_time_ns is None else max(int(publish_time_ns), 0)
+        if self.last_log_ns is not None and log_time_ns < self.last_log_ns:
+            self.backwards += 1
+        self.last_log_ns = log_time_ns
+        self._mcap.add_message(channel, log_time_ns, bytes(data), publish, info.count)
         info.count += 1
         self.message_count += 1
         self._unflushed += 1
@@ -320,7 +350,7 @@ class BagWriter:
         if self.closed:
             return self.path
         info = self.bag_information()
-        self._mcap.add_metadata('rosbag2', {'serialized_metadata': _dump(info)})
+        self._mcap.add_metadata(ROSBAG2_RECORD, {'serialized_metadata': _dump(info)})
         self._mcap.finish()
         self._stream.close()
         self.closed = True

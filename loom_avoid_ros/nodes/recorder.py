@@ -7,14 +7,24 @@ reliable if every publisher offers reliable, transient-local if every publisher 
 latched and late-joined history is recorded too), best effort / volatile otherwise, with a deep
 local queue (``queue_depth``). The offered profiles go into the bag.
 
-Messages are written as the bytes that arrived (``raw=True``: never re-serialised). Log time
-(``log_time``): ``header`` (default) takes the message's own stamp -- ``header.stamp``, or
-``clock`` for rosgraph_msgs/Clock -- and the node clock (sim time with ``use_sim_time``) for
-messages without one (and, on wall time, for a zero stamp, which then means "not stamped");
-``receive`` always takes the node clock. The node clock is read when the message is taken from
-the queue, so for headerless topics it runs ahead of the true time by the recorder's backlog
-(up to about 1 s at the start of a busy simulated run): the read tools align such topics by
-message index, not by log time.
+Messages are written as the bytes that arrived (``raw=True``: never re-serialised), in the
+order they are taken from the queues. Times, as ``ros2 bag record`` (Jazzy) writes them:
+
+* log time = the receive time: the node clock when the message is taken from its queue -- sim
+  time under ``use_sim_time``, as rosbag2's recorder does with ``use_sim_time`` -- never
+  earlier than the previous message's (the file is in log-time order, so a reader without
+  the summary, e.g. after ``ros2 bag reindex`` of a killed bag, replays in the right order);
+* publish time = the message's own source stamp: ``header.stamp``, or ``clock`` for
+  rosgraph_msgs/Clock; the log time for a message without one (and, on wall time, for a zero
+  stamp, which then means "not stamped"). rosbag2 takes the DDS source timestamp there (wall
+  clock); the header stamp is the same instant in the publisher's clock -- sim time in a
+  simulated run -- and is what the read tools pair messages by.
+
+``log_time: header`` restores the old layout (log time = the source stamp; messages then go
+back in time in file order whenever they arrive out of stamp order). In a lockstep run, the
+receive time lags or leads a message's stamp by the recorder's backlog (up to about 1 s at
+the start of a busy simulated run); the read tools pair stamped messages by their header
+stamps and headerless debug topics by message index, never by log time.
 
 SIGINT and SIGTERM stop discovery, drain what already arrived and close the bag (summary,
 footer, metadata.yaml). The chunk in progress is flushed every ``flush_period`` seconds (wall
@@ -94,9 +104,9 @@ class RecorderNode(Node):
             read_only=True)).value
         self._all = p('all_topics', False, describe('record every topic that appears',
                                                     read_only=True)).value
-        self._log_time = p('log_time', 'header', describe(
-            "log time: header (the message's stamp; node clock if it has none) | receive",
-            read_only=True)).value
+        self._log_time = p('log_time', 'receive', describe(
+            "log time: receive (the node clock, as rosbag2) | header (the message's stamp; "
+            'node clock if it has none)', read_only=True)).value
         params_file = p('params_file', '', describe(
             "the run's ROS params file, embedded in the bag (custom_data)",
             read_only=True)).value
@@ -133,6 +143,7 @@ class RecorderNode(Node):
         self._skipped: set[str] = set()
         self._store = jazzy_typestore()
         self._sim_time = bool(self.get_parameter('use_sim_time').value)
+        self._last_receive_ns = 0
         self.received = 0
         self.exit_status = 0
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -195,25 +206,35 @@ class RecorderNode(Node):
 
     # messages --------------------------------------------------------------------------------
 
-    def _log_time_ns(self, entry: _Recorded, raw: bytes) -> int:
-        if self._log_time == 'header' and entry.stamp_field is not None:
-            try:
-                msg = self._store.deserialize_cdr(raw, entry.msgtype)
-            except Exception:  # noqa: BLE001 - rosbags raises many types on malformed bytes
-                msg = None  # recorded as it came, at the node clock
-            if msg is not None:
-                stamp = msg.header.stamp if entry.stamp_field == 'header' else msg.clock
-                ns = to_nanoseconds(stamp)
-                if ns > 0 or self._sim_time:  # t = 0 is a real time in simulation
-                    return ns
-        return max(self.get_clock().now().nanoseconds, 0)
+    def _source_stamp_ns(self, entry: _Recorded, raw: bytes) -> int | None:
+        """The message's own stamp [ns] (header.stamp or Clock.clock), None if it has none."""
+        if entry.stamp_field is None:
+            return None
+        try:
+            msg = self._store.deserialize_cdr(raw, entry.msgtype)
+        except Exception:  # noqa: BLE001 - rosbags raises many types on malformed bytes
+            return None  # recorded as it came, at the node clock
+        stamp = msg.header.stamp if entry.stamp_field == 'header' else msg.clock
+        ns = to_nanoseconds(stamp)
+        return ns if ns > 0 or self._sim_time else None  # t = 0 is a real time in simulation
+
+    def _receive_ns(self) -> int:
+        """The node clock [ns], never below the previous receive time (log-time order)."""
+        now = max(self.get_clock().now().nanoseconds, self._last_receive_ns)
+        self._last_receive_ns = now
+        return now
 
     def _on_message(self, entry: _Recorded, raw: bytes) -> None:
         if self._writer.closed:
             return
         try:
-            log_time = self._log_time_ns(entry, raw)
-            self._writer.write(entry.channel, log_time, raw)
+            stamp = self._source_stamp_ns(entry, raw)
+            if self._log_time == 'header' and stamp is not None:
+                log_time = max(stamp, 0)
+            else:
+                log_time = self._receive_ns()
+            self._writer.write(entry.channel, log_time, raw,
+                               publish_time_ns=stamp if stamp is not None else log_time)
         except (BagError, OSError, ValueError) as exc:
             self.exit_status = 1
             self.get_logger().error(f'cannot write to {self._writer.path}: {exc}; stopping')
