@@ -27,10 +27,12 @@
 
 /**/perception_emulator:
   ros__parameters:
-    # Tracker input profile. Default: libsurvive_ros2 (config/trackers/libsurvive.yaml).
-    # Pass config/trackers/vive_ros2.yaml as a second params file for vive_ros2.
-    robot_input_type: pose_with_covariance
-    obstacle_input_type: pose_with_covariance
+    # Tracker input profile. Default: libsurvive_ros2 through a /tf -> PoseStamped relay
+    # (config/trackers/libsurvive.yaml; the driver publishes poses only on /tf). Pass
+    # config/trackers/vive_ros2.yaml as a second params file for vive_ros2. docs/trackers.md
+    # says what each driver publishes and what to run.
+    robot_input_type: pose
+    obstacle_input_type: pose
     tracker_qos: sensor_data        # best effort: receives from reliable and best-effort drivers
     pairing: latest                 # two independent streams: pair by nearest stamp
     max_pair_age: 0.05              # [s] largest robot/obstacle stamp difference of a pair

@@ -13,7 +13,7 @@ from pathlib import Path
 import subprocess
 import sys
 
-from geometry_msgs.msg import PoseWithCovarianceStamped, Vector3Stamped
+from geometry_msgs.msg import PoseStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
 import pytest
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
@@ -36,7 +36,7 @@ TRACKER_FILES = sorted((CONFIG / 'trackers').glob('*.yaml'))
 PARAMS_FILES = MAIN_FILES + TRACKER_FILES
 NODES = {'perception_emulator': PerceptionEmulator, 'avoidance': AvoidanceNode}
 NAMESPACE = 'j100_0001'
-TRACKER_TYPES = {'libsurvive': PoseWithCovarianceStamped, 'vive_ros2': Odometry}
+TRACKER_TYPES = {'libsurvive': PoseStamped, 'vive_ros2': Odometry}
 COMBOS = ([(f,) for f in PARAMS_FILES]
           + [(m, t) for m in MAIN_FILES for t in TRACKER_FILES])
 
@@ -227,17 +227,17 @@ def test_jackal_frames_body_bearing_with_wheel_odometry(ros):
         received[msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9] = msg
 
     probe.create_subscription(Vector3Stamped, 'perception', on_perception, 100)
-    pubs = {name: probe.create_publisher(PoseWithCovarianceStamped, f'{name}/pose', 10)
+    pubs = {name: probe.create_publisher(PoseStamped, f'{name}/pose', 10)
             for name in ('robot', 'obstacle')}
     odom_pub = probe.create_publisher(Odometry, 'odom', 10)
     step = [0]
 
     def pose(t, x, y, yaw):
-        msg = PoseWithCovarianceStamped()
+        msg = PoseStamped()
         msg.header.stamp.sec, msg.header.stamp.nanosec = int(t), round((t % 1) * 1e9)
         msg.header.frame_id = 'libsurvive_world'
-        msg.pose.pose.position.x, msg.pose.pose.position.y = x, y
-        o = msg.pose.pose.orientation
+        msg.pose.position.x, msg.pose.position.y = x, y
+        o = msg.pose.orientation
         o.x, o.y, o.z, o.w = quaternion_from_yaw(yaw)
         return msg
 
