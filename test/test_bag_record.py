@@ -198,16 +198,17 @@ def test_recorder_arguments_point_the_node_at_the_run():
 
 
 @pytest.mark.parametrize('name', ['paper_scenario_1', 'paper_scenario_2'])
-def test_committed_bags_log_stamped_messages_at_their_stamps(name):
+def test_committed_bags_publish_stamped_messages_at_their_stamps(name):
+    # publish time = the source stamp: true of the recorder's layout (log time = receive time)
+    # and of the older one (log time = publish time = the stamp) the committed bags may have
     bag = open_bag(BAGS / name)
     assert bag.closed_cleanly and not bag.problems
     for topic in ('/robot/pose', '/obstacle/pose', '/odom', '/perception', '/cmd_vel',
                   '/perception/frame', '/avoidance/target', '/ground_truth/range'):
-        times, _ = bag.raw(topic)
         stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in bag.decode(topic)]
-        assert list(times) == stamps, topic
-    clock, _ = bag.raw('/clock')
-    assert list(clock) == [m.clock.sec * 10**9 + m.clock.nanosec for m in bag.decode('/clock')]
+        assert list(bag.publish_times(topic)) == stamps, topic
+    assert list(bag.publish_times('/clock')) == [m.clock.sec * 10**9 + m.clock.nanosec
+                                                 for m in bag.decode('/clock')]
     assert {VERSION_KEY, PARAMS_KEY, SCENARIO_KEY} <= set(bag.custom_data)
     size = sum(f.stat().st_size for f in (BAGS / name).iterdir())
     assert size < 2_000_000

@@ -345,6 +345,13 @@ class Bag:
             lines.append(f'  {topic.name:<{width}}  {topic.count:6d}  {topic.msgtype}  [{q}]')
         if self.custom_data:
             lines.append('custom data: ' + ', '.join(sorted(self.custom_data)))
+        distro = (self.metadata or {}).get('ros_distro') or (
+            self.storage_metadata or {}).get('ros_distro')
+        if distro:
+            lines.append(f'ros distro: {distro}')
+        if self.backwards:
+            lines.append(f'log time goes back {self.backwards} times in file order (a reader '
+                         'without the summary replays those messages out of order)')
         return '\n'.join(lines)
 
 
