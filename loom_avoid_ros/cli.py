@@ -56,15 +56,22 @@ def _configure_demo(p: argparse.ArgumentParser) -> None:
     p.add_argument('--out', type=Path, default=Path('demo_out'),
                    help='output folder: summary.json, bag, logs (default: %(default)s)')
     p.add_argument('--no-record', action='store_true', help='do not record a bag')
+    p.add_argument('--realtime', type=float, nargs='?', const=1.0, metavar='K',
+                   help='run the sim in real time, K sim seconds per wall second (default '
+                        '1), with its live view on sim/markers (docs/sim.md); default: '
+                        'lockstep')
 
 
 def _run_demo(args: argparse.Namespace) -> int:
     from .core.metrics import format_summary
     from .demo import run_loop
 
-    summary = run_loop(args.scenario, args.out, record=not args.no_record)
-    shown = {k: v for k, v in summary.items() if k not in ('exit_status', 'scenario')}
-    print(format_summary(shown, f'{summary["scenario"]}: ROS 2 loop over DDS '
+    summary = run_loop(args.scenario, args.out, record=not args.no_record,
+                       rate_factor=args.realtime)
+    shown = {k: v for k, v in summary.items()
+             if k not in ('exit_status', 'scenario', 'commands', 'mode')}
+    how = 'lockstep' if args.realtime is None else f'real time x{args.realtime:g}'
+    print(format_summary(shown, f'{summary["scenario"]}: ROS 2 loop over DDS, {how} '
                                 f'(sim, perception_emulator, avoidance)'))
     print(f'wrote {args.out / "summary.json"}'
           + ('' if args.no_record else f' and the bag {args.out / "bag"}'))

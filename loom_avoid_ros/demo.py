@@ -2,11 +2,15 @@
 
 ``python -m loom_avoid_ros demo --scenario FILE --out DIR`` runs a scenario to its end and
 writes ``DIR/summary.json`` (and the nodes' logs and params file) next to the bag.
+``--realtime [K]`` runs the sim in real time (K times faster than the wall clock, default 1)
+with its live view (sim/markers, sim/path) for RViz or Foxglove, and the perception emulator
+and the avoidance node on their timers instead of in lockstep (docs/sim.md).
 """
 
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -17,14 +21,36 @@ from .core.metrics import json_safe
 from .core.scenario import load_scenario, resolve_scenario
 from .launcher import ProcessGroup, node_parameters, write_params_file
 
-__all__ = ['run_loop', 'SUMMARY_FILE']
+__all__ = ['run_loop', 'realtime_parameters', 'SUMMARY_FILE', 'VIEW_TOPICS']
 
 SUMMARY_FILE = 'summary.json'
+VIEW_TOPICS = ('sim/markers', 'sim/path')
+"""The sim's live-view topics (recorded too in a real-time demo)."""
+
+
+def realtime_parameters(params: dict[str, dict[str, Any]], rate_factor: float
+                        ) -> dict[str, dict[str, Any]]:
+    """Turn the lockstep parameters of :func:`~.launcher.node_parameters` into real time.
+
+    The sim runs ``mode: realtime`` at ``rate_factor``; perception_emulator and avoidance
+    leave lockstep (they run on their timers, on the sim's /clock). Changes ``params`` in
+    place and returns it.
+
+    Raises:
+        LoomAvoidError: ``rate_factor`` is not a positive finite number.
+    """
+    if not (math.isfinite(rate_factor) and 0.01 <= rate_factor <= 100.0):
+        raise LoomAvoidError(f'realtime rate factor must be in [0.01, 100], got {rate_factor}')
+    params['sim'].update(mode='realtime', rate_factor=float(rate_factor))
+    params['perception_emulator']['lockstep'] = False
+    params['avoidance']['lockstep'] = False
+    return params
 
 
 def run_loop(scenario_name: str, out_dir: Path, *, record: bool = False,
              trace: bool = False, env: dict[str, str] | None = None,
-             timeout: float | None = None, executor: str = 'events') -> dict[str, Any]:
+             timeout: float | None = None, executor: str = 'events',
+             rate_factor: float | None = None) -> dict[str, Any]:
     """Run the ROS loop for a scenario; return the summary (also written to ``out_dir``).
 
     Args:
@@ -35,6 +61,8 @@ def run_loop(scenario_name: str, out_dir: Path, *, record: bool = False,
         env: Environment of the node processes (default: this process's).
         timeout: Wall-clock limit of the whole run [s] (default: generous for the scenario).
         executor: rclpy executor of the nodes (``events`` or ``single_threaded``).
+        rate_factor: Run the sim in real time, this many sim seconds per wall second
+            (None: lockstep, the deterministic default).
 
     Raises:
         LoomAvoidError: A node failed to start, died, or the run timed out.
@@ -47,6 +75,8 @@ def run_loop(scenario_name: str, out_dir: Path, *, record: bool = False,
     params = node_parameters(scenario, path.resolve(), summary_path=str(summary_path),
                              trace_path=str(out_dir / 'trace.npz') if trace else '',
                              expected_subscribers=2 if record else 1, executor=executor)
+    if rate_factor is not None:
+        realtime_parameters(params, rate_factor)
     params_file = write_params_file(out_dir / 'params.yaml', params)
     violations = scenario.params.violations()
     if violations:
@@ -57,12 +87,16 @@ def run_loop(scenario_name: str, out_dir: Path, *, record: bool = False,
               + '\n  '.join(violations), file=sys.stderr)
     ros_args = ['--ros-args', '--params-file', str(params_file)]
     start = time.perf_counter()
-    limit = timeout if timeout is not None else 60.0 + 0.05 * scenario.steps
+    limit = timeout if timeout is not None else 60.0 + (
+        0.05 * scenario.steps if rate_factor is None
+        else 2.0 * scenario.duration / rate_factor)
     with ProcessGroup() as group:
         if record:
-            from .bag.record import recorder_arguments
+            from .bag.record import LOOP_TOPICS, recorder_arguments
+            topics = None if rate_factor is None else [*LOOP_TOPICS, *VIEW_TOPICS]
             group.start('recorder', 'recorder',
-                        recorder_arguments(out_dir / 'bag', params_file=params_file),
+                        recorder_arguments(out_dir / 'bag', params_file=params_file,
+                                           topics=topics),
                         out_dir / 'recorder.log', env)
         group.start('perception_emulator', 'perception_emulator', ros_args,
                     out_dir / 'perception_emulator.log', env)

@@ -1,10 +1,21 @@
-"""sim: lockstep kinematic simulator of robot and obstacle, owner of /clock.
+"""sim: kinematic simulator of robot and obstacle, owner of /clock; lockstep or real time.
 
-Each step n it publishes the state at t_n = n dt, waits (with a wall-clock deadline) for the
-command stamped t_n, then integrates the robot (unicycle within its limits) and the obstacle
-(the scenario's motion model) by dt. The loop runs as fast as the nodes answer, and the same
-scenario and seed give the same commands whatever the machine's load. A missed deadline is
-counted and logged; the last command is held for that step.
+``mode: lockstep`` (default, the tests' mode): each step n it publishes the state at
+t_n = n dt, waits (with a wall-clock deadline) for the command stamped t_n, then integrates the
+robot (unicycle within its limits) and the obstacle (the scenario's motion model) by dt. The
+loop runs as fast as the nodes answer, and the same scenario and seed give the same commands
+whatever the machine's load. A missed deadline is counted and logged; the last command is held
+for that step.
+
+``mode: realtime``: the sim integrates at the control rate on its own clock, ``rate_factor``
+times faster than the wall clock (1: watch a run; k > 1: a user's CI), and never waits for a
+command: it holds the latest one from any publisher on cmd_vel (Twist or TwistStamped, see
+``cmd_vel_type``) and drops it once older than ``cmd_timeout`` (0.5 s, the Jackal's
+diff_drive_controller), stopping the robot. A fresh command on ``teleop_topic`` overrides
+cmd_vel (as the Jackal's twist_mux lets the joystick override). /clock is published every step
+for use_sim_time nodes. If the machine cannot keep up, the steps run late: the summary reports
+``late_steps`` and ``max_lag`` and the achieved ``real_time_factor``, and a lag over
+``max_lag`` is dropped (the schedule restarts from now, counted in ``schedule_resets``).
 
 Publications (all stamped t_n):
     /clock (rosgraph_msgs/Clock)
@@ -12,10 +23,14 @@ Publications (all stamped t_n):
     odom (nav_msgs/Odometry): the robot's own odometry (world frame, child base_link).
     ground_truth/range (sensor_msgs/Range): true range [m]; ground_truth/collision
         (std_msgs/Bool): range <= r. For tests and bags only: no controller may use them.
+    sim/markers (visualization_msgs/MarkerArray, ``marker_rate``) and sim/path (nav_msgs/Path,
+        latched): the live view for RViz/Foxglove (:mod:`.sim_view`; on by default in real
+        time only, so a lockstep step does the same work as before).
 
 Subscriptions:
-    cmd_vel (geometry_msgs/TwistStamped); avoidance/u_ca, avoidance/u_tr (std_msgs/Float64)
-    and avoidance/engaged (std_msgs/Bool), to write the run's summary.
+    cmd_vel (lockstep: geometry_msgs/TwistStamped; realtime: ``cmd_vel_type``) and, in real
+    time, ``teleop_topic``; avoidance/u_ca, avoidance/u_tr (std_msgs/Float64) and
+    avoidance/engaged (std_msgs/Bool), to write the run's summary.
 """
 
 from __future__ import annotations
@@ -27,13 +42,14 @@ from pathlib import Path
 from typing import Any
 
 from geometry_msgs.msg import TwistStamped
-from nav_msgs.msg import Odometry
+from nav_msgs.msg import Odometry, Path as PathMsg
 import numpy as np
 from rclpy.executors import Executor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Range
 from std_msgs.msg import Bool, Float64
+from visualization_msgs.msg import MarkerArray
 
 from ..core.angles import quaternion_from_yaw
 from ..core.geometry import los_geometry
@@ -41,13 +57,18 @@ from ..core.metrics import json_safe, saturated_commands, summarize
 from ..core.scenario import load_scenario, resolve_scenario
 from ..core.unicycle import robot_step
 from .common import (TRACKER_TYPES, check_stop, describe, latched_qos, make_executor,
-                     require_choice, run_node, to_nanoseconds, to_stamp)
+                     reliable_qos, require_choice, run_node, sensor_qos, to_nanoseconds,
+                     to_stamp)
+from .sim_view import CMD_TYPES, CommandInput, ViewState, path_message, path_points, view_markers
 
-__all__ = ['SimNode', 'main']
+__all__ = ['SimNode', 'main', 'MODES']
+
+MODES = ('lockstep', 'realtime')
+"""Values of the ``mode`` parameter."""
 
 
 class SimNode(Node):
-    """Lockstep simulator; :meth:`run` drives the loop (it is the node's spin)."""
+    """Lockstep or real-time simulator; :meth:`run` drives the loop (it is the node's spin)."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('sim', **kwargs)
@@ -62,7 +83,8 @@ class SimNode(Node):
             'wall-clock time to wait for the other nodes [s]', low=0.1, high=3600.0,
             read_only=True)).value
         self._expected = p('expected_subscribers', 1, describe(
-            'subscriptions each state topic needs before step 0 (2 with a recorder)', low=1,
+            'subscriptions each state topic needs before step 0 (2 with a recorder; realtime '
+            'may take 0: start without waiting for a subscriber)', low=0,
             high=100, integer=True, read_only=True)).value
         self._tracker = p('tracker_type', 'odometry', describe(
             'tracker message type: odometry | pose | pose_with_covariance',
@@ -72,7 +94,35 @@ class SimNode(Node):
             'write the run summary (JSON) here; empty: do not', read_only=True)).value
         self._trace_path = p('trace_path', '', describe(
             'write the per-step record (.npz) here; empty: do not', read_only=True)).value
+        self.mode = p('mode', 'lockstep', describe(
+            'lockstep (wait for the command stamped t_n: deterministic, the tests) or realtime '
+            '(own clock, hold the latest command of any publisher)', read_only=True)).value
+        realtime = self.mode == 'realtime'
+        self._rate_factor = p('rate_factor', 1.0, describe(
+            'realtime: sim seconds per wall-clock second (1: watch a run; k > 1: CI)',
+            low=0.01, high=100.0, read_only=True)).value
+        self._cmd_timeout = p('cmd_timeout', 0.5, describe(
+            'realtime: a command older than this is dropped and the robot stops [s, sim time] '
+            "(the Jackal's diff_drive_controller cmd_vel_timeout)", low=1e-3, high=60.0,
+            read_only=True)).value
+        cmd_type = p('cmd_vel_type', 'auto', describe(
+            "realtime: type of cmd_vel and teleop_topic: auto (the first publisher's type) | "
+            'twist_stamped | twist', read_only=True)).value
+        teleop = p('teleop_topic', 'teleop/cmd_vel', describe(
+            'realtime: commands here override cmd_vel while fresh (a hand driver); empty: none',
+            read_only=True)).value
+        self._wait_controller = p('wait_for_controller', True, describe(
+            'realtime: step 0 waits (up to startup_timeout) for a command publisher and the '
+            'state subscribers, then starts anyway', read_only=True)).value
+        self._max_lag = p('max_lag', 0.25, describe(
+            'realtime: a lag behind the schedule beyond this is dropped [s, wall clock]',
+            low=1e-3, high=60.0, read_only=True)).value
+        self._marker_rate = p('marker_rate', 10.0 if realtime else 0.0, describe(
+            'rate of sim/markers [Hz, sim time]; 0: none (default 10 in realtime, 0 in '
+            'lockstep)', low=0.0, high=1000.0, read_only=True)).value
         require_choice('tracker_type', self._tracker, TRACKER_TYPES)
+        require_choice('mode', self.mode, MODES)
+        require_choice('cmd_vel_type', cmd_type, ('auto', *CMD_TYPES))
         qos = latched_qos(100)
         self._pub_clock = self.create_publisher(Clock, '/clock', 10)
         tracker_type = TRACKER_TYPES[self._tracker]
@@ -83,11 +133,23 @@ class SimNode(Node):
         self._pub_collision = self.create_publisher(Bool, 'ground_truth/collision', qos)
         self._commands: dict[int, tuple[float, float]] = {}
         self._debug: dict[str, list[float]] = {'u_ca': [], 'u_tr': [], 'engaged': []}
-        self.create_subscription(TwistStamped, 'cmd_vel', self._on_cmd, qos)
+        self._pub_markers = self.create_publisher(MarkerArray, 'sim/markers', 10)
+        self._pub_path = self.create_publisher(PathMsg, 'sim/path', latched_qos(1))
+        self._t = 0.0  # sim time of the last published state [s]
+        self._inputs: list[CommandInput] = []
+        if realtime:
+            # best effort, volatile: matches every publisher (teleop, Nav2, avoidance)
+            self._inputs = [CommandInput(self, topic, cmd_type, self._cmd_timeout,
+                                         lambda: self._t, sensor_qos(10))
+                            for topic in (teleop, 'cmd_vel') if topic]
+        else:
+            self.create_subscription(TwistStamped, 'cmd_vel', self._on_cmd, qos)
+        # the avoidance node's outputs are latched only in lockstep
+        debug_qos = reliable_qos(100) if realtime else qos
         for topic, msg_type in (('u_ca', Float64), ('u_tr', Float64), ('engaged', Bool)):
             self.create_subscription(msg_type, f'avoidance/{topic}',
                                      lambda m, k=topic: self._debug[k].append(float(m.data)),
-                                     qos)
+                                     debug_qos)
         self.missed_deadlines = 0
         self.exit_status = 0
 
@@ -157,6 +219,17 @@ class SimNode(Node):
     def run(self) -> None:
         """Run the scenario to its end (the node's spin)."""
         executor = make_executor(self)
+        if self._marker_rate > 0:
+            self._view = ViewState(self._world, self.scenario.params.r, path_points(
+                self.scenario.trajectory, self.scenario.duration))
+            self._pub_path.publish(path_message(to_stamp(0.0), self._world,
+                                                self._view.path_xy))
+        if self.mode == 'realtime':
+            self._run_realtime(executor)
+        else:
+            self._run_lockstep(executor)
+
+    def _run_lockstep(self, executor: Executor) -> None:
         sc = self.scenario
         if not self._wait_for_peers(executor):
             self.exit_status = 1
@@ -190,6 +263,8 @@ class SimNode(Node):
             command = self._commands.pop(t_ns, command)
             rows.append((t_ns * 1e-9, robot.x, robot.y, robot.yaw, robot.v, obstacle.x,
                          obstacle.y, truth.rho, truth.rho_dot, *command))
+            if self._marker_rate > 0:
+                self._publish_view(n, stamp, robot, obstacle, truth.rho)
             next_obstacle = sc.obstacle.step(obstacle, t_ns * 1e-9, dt, robot.position_xy())
             robot = robot_step(robot, command[0], command[1], dt, sc.limits)
             obstacle = next_obstacle
@@ -201,12 +276,137 @@ class SimNode(Node):
             check_stop()
         self._finish(names, rows, wall, dt)
 
-    def _finish(self, names, rows, wall: float, dt: float) -> None:
+    # real time ---------------------------------------------------------------------------
+
+    def _publish_view(self, n: int, stamp, robot, obstacle, rho: float) -> None:
+        """Markers (and a point of each track) every control_rate / marker_rate steps."""
+        sc = self.scenario
+        every = max(1, round(sc.control_rate / self._marker_rate))
+        if n % every == 0 or n == sc.steps - 1:
+            self._view.add((robot.x, robot.y), (obstacle.x, obstacle.y))
+            t = n * sc.dt
+            target = (sc.trajectory.position(t) if hasattr(sc.trajectory, 'position')
+                      else None)
+            self._pub_markers.publish(view_markers(stamp, self._view, t=t, robot=robot,
+                                                   obstacle=obstacle, target_xy=target,
+                                                   rho=rho))
+
+    def _wait_realtime(self, executor: Executor) -> None:
+        """Wait (bounded) for a command publisher and the state subscribers; never fatal."""
+        deadline = time.monotonic() + self._startup_timeout
+        pubs = (self._pub_robot, self._pub_obstacle)
+        while time.monotonic() < deadline:
+            found = [inp.discover() for inp in self._inputs]
+            if any(found) and all(pub.get_subscription_count() >= self._expected
+                                  for pub in pubs):
+                return
+            executor.spin_once(timeout_sec=0.05)
+            check_stop()
+        self.get_logger().warn(
+            f'after {self._startup_timeout:g} s: no command publisher on '
+            f'{", ".join(i.topic for i in self._inputs)} or fewer than {self._expected} '
+            'subscriber(s) on robot/pose, obstacle/pose; starting anyway (the robot stands '
+            'until a command arrives)')
+
+    def _held_command(self, t: float) -> tuple[tuple[float, float], int]:
+        """The command at sim time ``t`` and its source (index of the input; -1: none)."""
+        for k, inp in enumerate(self._inputs):
+            command = inp.command(t)
+            if command is not None:
+                return command, k
+        return (0.0, 0.0), -1
+
+    def _run_realtime(self, executor: Executor) -> None:
+        sc = self.scenario
+        if self._wait_controller:
+            self._wait_realtime(executor)
+        dt_ns = round(1e9 / sc.control_rate)
+        dt = dt_ns * 1e-9
+        period = dt / self._rate_factor  # wall-clock time of one step [s]
+        robot, obstacle = sc.robot_start, sc.obstacle_start
+        names = ('t', 'robot_x', 'robot_y', 'robot_yaw', 'robot_v', 'obstacle_x', 'obstacle_y',
+                 'rho', 'rho_dot', 'v_cmd', 'w_cmd', 'command_source', 'held_u_ca',
+                 'held_engaged')
+        rows = []
+        late = resets = idle = 0
+        sources = [0] * len(self._inputs)
+        max_lag = 0.0
+        logged = -math.inf
+        wall_start = time.perf_counter()
+        start = time.monotonic()
+        for n in range(sc.steps):
+            due = start + n * period
+            executor.spin_once(timeout_sec=0.0)  # callbacks run even when behind
+            while (remaining := due - time.monotonic()) > 0:
+                executor.spin_once(timeout_sec=remaining)
+                check_stop()
+            lag = -remaining
+            max_lag = max(max_lag, lag)
+            late += lag > period
+            if lag > self._max_lag:
+                start += lag  # drop the debt: restart the schedule from now
+                resets += 1
+                if time.monotonic() - logged > 5.0:
+                    logged = time.monotonic()
+                    self.get_logger().warn(
+                        f'step {n}: {lag:.3f} s behind real time x{self._rate_factor:g} '
+                        f'({resets} schedule reset(s)); this machine cannot keep up')
+            if n % 25 == 0:
+                for inp in self._inputs:
+                    inp.discover()
+            t_ns = n * dt_ns
+            self._t = t_ns * 1e-9
+            stamp = to_stamp(self._t)
+            truth = los_geometry(robot.position_xy(), robot.velocity_xy(),
+                                 obstacle.position_xy(), obstacle.velocity_xy())
+            self._publish_state(stamp, robot, obstacle, truth.rho)
+            if self._marker_rate > 0:
+                self._publish_view(n, stamp, robot, obstacle, truth.rho)
+            command, source = self._held_command(self._t)
+            if source < 0:
+                idle += 1
+            else:
+                sources[source] += 1
+            debug = [float(self._debug[k][-1]) if self._debug[k] else 0.0
+                     for k in ('u_ca', 'engaged')]
+            rows.append((self._t, robot.x, robot.y, robot.yaw, robot.v, obstacle.x, obstacle.y,
+                         truth.rho, truth.rho_dot, *command, source, *debug))
+            next_obstacle = sc.obstacle.step(obstacle, self._t, dt, robot.position_xy())
+            robot = robot_step(robot, command[0], command[1], dt, sc.limits)
+            obstacle = next_obstacle
+        wall = time.perf_counter() - wall_start
+        cols = {k: np.array([float(r[i]) for r in rows]) for i, k in enumerate(names)}
+        hits = np.flatnonzero(cols['rho'] <= sc.params.r)
+        extra = {
+            'mode': 'realtime', 'rate_factor': self._rate_factor,
+            'late_steps': late, 'max_lag': max_lag, 'schedule_resets': resets,
+            'first_collision_time': float(cols['t'][hits[0]]) if hits.size else None,
+            'steps_without_command': idle,
+            'commands': {inp.topic: {'type': inp.kind if inp.subscription else None,
+                                     'received': inp.received,
+                                     'dropped_late': inp.dropped_late, 'steps_applied': k}
+                         for inp, k in zip(self._inputs, sources)},
+        }
+        got = all(self._debug[k] for k in ('u_ca', 'engaged'))
+        self._finish(names, rows, wall, dt, extra=extra, debug={
+            'u_ca': cols['held_u_ca'], 'u_tr': np.zeros(len(rows)),
+            'engaged': cols['held_engaged']} if got else None)
+
+    # the summary -------------------------------------------------------------------------
+
+    def _finish(self, names, rows, wall: float, dt: float, *,
+                extra: dict[str, Any] | None = None,
+                debug: dict[str, np.ndarray] | None = None) -> None:
+        """Write the summary (and trace); ``debug`` per step, default: the lockstep record."""
         sc = self.scenario
         cols = {k: np.array([float(r[i]) for r in rows]) for i, k in enumerate(names)}
         n = len(rows)
-        debug = {k: np.array(v[:n]) for k, v in self._debug.items()}
-        complete = all(len(v) >= n for v in self._debug.values())
+        if debug is None and extra is None:
+            debug = {k: np.array(v[:n]) for k, v in self._debug.items()}
+            complete = all(len(v) >= n for v in self._debug.values())
+        else:
+            complete = debug is not None
+            debug = debug if complete else {k: np.zeros(n) for k in self._debug}
         target = None
         error = np.zeros(n)
         if hasattr(sc.trajectory, 'position'):
@@ -220,11 +420,13 @@ class SimNode(Node):
         summary.update(wall_time=wall, real_time_factor=(n * dt / wall if wall > 0 else None),
                        missed_deadlines=self.missed_deadlines, steps=n,
                        debug_complete=complete)
+        summary.update(extra or {})
         self.summary = summary
+        late = (f', {summary["late_steps"]} late step(s), max lag {summary["max_lag"]:.3f} s'
+                if extra else f', missed deadlines {self.missed_deadlines}')
         self.get_logger().info(
             f'{sc.name}: {n} steps in {wall:.2f} s wall ({n * dt / max(wall, 1e-9):.1f}x real '
-            f'time), rho_min {summary["rho_min"]:.3f} m, missed deadlines '
-            f'{self.missed_deadlines}')
+            f'time), rho_min {summary["rho_min"]:.3f} m{late}')
         if self._summary_path:
             Path(self._summary_path).write_text(json.dumps(json_safe(summary), indent=2) + '\n')
         if self._trace_path:
