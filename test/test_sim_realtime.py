@@ -152,7 +152,7 @@ def test_foreign_controller_in_realtime_collides_and_the_view_is_published(ros, 
 def layout_topics(layout):
     """Every topic a Foxglove layout reads: 3D topics, message paths, user-script inputs."""
     topics = set()
-    for panel_id, cfg in layout['configById'].items():
+    for cfg in layout['configById'].values():
         topics.update(cfg.get('topics', {}))
         for path in cfg.get('paths', []):
             topics.add(re.match(r'(/[^.{\[]+)', path['value']).group(1))
