@@ -200,3 +200,69 @@ def test_foxglove_layout_parses_and_reads_only_topics_the_loop_publishes():
     assert any(v.split('.')[0] in outputs and 'ttc' in v for v in plotted)
     three_d = next(cfg for pid, cfg in layout['configById'].items() if pid.startswith('3D!'))
     assert {'/robot/pose', '/obstacle/pose'} <= set(three_d['topics']) & bag_topics
+
+
+@pytest.mark.ros
+def test_realtime_inputs_hold_the_latest_command_drop_it_after_the_timeout_and_teleop_wins(
+        ros):
+    from geometry_msgs.msg import TwistStamped
+    from rclpy.parameter import Parameter
+
+    from loom_avoid_ros.nodes.common import to_stamp
+    from loom_avoid_ros.nodes.sim import SimNode
+
+    context, executor = ros
+    sim = SimNode(context=context, parameter_overrides=[
+        Parameter('mode', value='realtime'), Parameter('cmd_vel_type', value='auto')])
+    driver = Node('driver', context=context)
+    executor.add_node(sim)
+    executor.add_node(driver)
+    controller = driver.create_publisher(TwistStamped, 'cmd_vel', 10)
+    teleop = driver.create_publisher(Twist, 'teleop/cmd_vel', 10)
+    teleop_in, cmd_in = sim._inputs
+    spin_while(executor, lambda: not (teleop_in.discover() and cmd_in.discover()), 20,
+               'auto discovery of both command types')
+    assert (teleop_in.kind, cmd_in.kind) == ('twist', 'twist_stamped')
+    spin_while(executor, lambda: not (controller.get_subscription_count()
+                                      and teleop.get_subscription_count()), 20, 'matching')
+
+    def stamped(v, t):
+        msg = TwistStamped()
+        msg.header.stamp = to_stamp(t)
+        msg.twist.linear.x = v
+        return msg
+
+    sim._t = 1.0
+    controller.publish(stamped(0.3, 1.0))
+    spin_while(executor, lambda: cmd_in.received < 1, 10, 'the controller command')
+    assert sim._held_command(1.2) == ((0.3, 0.0), 1)
+    assert sim._held_command(1.51) == ((0.0, 0.0), -1)  # older than 0.5 s: the robot stops
+    teleop.publish(Twist())  # a hand driver's stop wins over the controller while fresh
+    controller.publish(stamped(0.4, 1.0))
+    spin_while(executor, lambda: teleop_in.received < 1 or cmd_in.received < 2, 10,
+               'both commands')
+    assert sim._held_command(1.3) == ((0.0, 0.0), 0)
+    sim._t = 2.0  # the teleop command goes stale; the controller's newer one takes over
+    controller.publish(stamped(0.5, 2.0))
+    spin_while(executor, lambda: cmd_in.received < 3, 10, 'the third command')
+    assert sim._held_command(2.1) == ((0.5, 0.0), 1)
+    # a stamped command already older than the timeout on arrival is dropped
+    controller.publish(stamped(0.9, 1.0))
+    spin_while(executor, lambda: cmd_in.dropped_late < 1, 10, 'the late command')
+    assert sim._held_command(2.1) == ((0.5, 0.0), 1)
+    sim.destroy_node()
+    driver.destroy_node()
+
+
+def test_demo_realtime_parameters_leave_lockstep_everywhere():
+    from loom_avoid_ros.core.errors import LoomAvoidError
+    from loom_avoid_ros.demo import realtime_parameters
+    from loom_avoid_ros.launcher import node_parameters
+
+    path = builtin_scenarios()['paper_scenario_1']
+    params = realtime_parameters(node_parameters(load_scenario(path), path), 4.0)
+    assert params['sim']['mode'] == 'realtime' and params['sim']['rate_factor'] == 4.0
+    assert not params['avoidance']['lockstep'] and not params['perception_emulator']['lockstep']
+    assert params['avoidance']['use_sim_time'] and params['perception_emulator']['use_sim_time']
+    with pytest.raises(LoomAvoidError, match='rate factor'):
+        realtime_parameters(node_parameters(load_scenario(path), path), 0.0)
