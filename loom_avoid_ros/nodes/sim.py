@@ -278,7 +278,7 @@ class SimNode(Node):
 
     # real time ---------------------------------------------------------------------------
 
-    def _publish_view(self, n: int, stamp, robot, obstacle, rho: float) -> None:
+    def _publish_view(self, n: int, stamp: Any, robot: Any, obstacle: Any, rho: float) -> None:
         """Markers (and a point of each track) every control_rate / marker_rate steps."""
         sc = self.scenario
         every = max(1, round(sc.control_rate / self._marker_rate))
