@@ -266,3 +266,29 @@ def test_demo_realtime_parameters_leave_lockstep_everywhere():
     assert params['avoidance']['use_sim_time'] and params['perception_emulator']['use_sim_time']
     with pytest.raises(LoomAvoidError, match='rate factor'):
         realtime_parameters(node_parameters(load_scenario(path), path), 0.0)
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_demo_in_realtime_avoids_and_records_the_live_view(tmp_path, record_property):
+    from rclpy.serialization import deserialize_message
+
+    from loom_avoid_ros.bag.read import open_bag
+    from loom_avoid_ros.demo import run_loop
+
+    # x2: the three nodes and the recorder keep up on a loaded machine; the outcome has margin
+    # (rho_min about 2.0 m in lockstep and in real time, r = 0.5 m)
+    summary = run_loop('paper_scenario_1', tmp_path, record=True, rate_factor=2.0)
+    for key in ('real_time_factor', 'late_steps', 'max_lag', 'rho_min'):
+        record_property(key, summary[key])
+    assert summary['mode'] == 'realtime' and summary['debug_complete']
+    assert not summary['collided'] and summary['rho_min'] > 1.0
+    assert summary['engagements'] >= 1
+    assert summary['commands']['cmd_vel']['type'] == 'twist_stamped'
+    bag = open_bag(tmp_path / 'bag')
+    _, raw = bag.raw('/sim/markers')
+    arrays = [deserialize_message(data, MarkerArray) for data in raw]
+    assert len(arrays) > 100  # 10 Hz over 20 s of sim time
+    assert {'robot', 'obstacle', 'safety_radius', 'path'} <= {
+        m.ns for a in arrays for m in a.markers}
+    assert bag.has('/sim/path')
