@@ -327,7 +327,7 @@ class SimNode(Node):
         robot, obstacle = sc.robot_start, sc.obstacle_start
         names = ('t', 'robot_x', 'robot_y', 'robot_yaw', 'robot_v', 'obstacle_x', 'obstacle_y',
                  'rho', 'rho_dot', 'v_cmd', 'w_cmd', 'command_source', 'held_u_ca',
-                 'held_engaged')
+                 'held_engaged', 'obstacle_heading', 'obstacle_speed')
         rows = []
         late = resets = idle = 0
         sources = [0] * len(self._inputs)
@@ -371,7 +371,8 @@ class SimNode(Node):
             debug = [float(self._debug[k][-1]) if self._debug[k] else 0.0
                      for k in ('u_ca', 'engaged')]
             rows.append((self._t, robot.x, robot.y, robot.yaw, robot.v, obstacle.x, obstacle.y,
-                         truth.rho, truth.rho_dot, *command, source, *debug))
+                         truth.rho, truth.rho_dot, *command, source, *debug, obstacle.heading,
+                         obstacle.speed))
             next_obstacle = sc.obstacle.step(obstacle, self._t, dt, robot.position_xy())
             robot = robot_step(robot, command[0], command[1], dt, sc.limits)
             obstacle = next_obstacle
