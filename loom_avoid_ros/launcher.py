@@ -26,7 +26,8 @@ import yaml
 
 from .core.errors import LoomAvoidError
 from .core.scenario import Scenario
-from .core.tracking import PolynomialTrajectory, WaypointTrajectory
+from .core.errors import ParameterError
+from .core.node_params import max_range_parameter, mission_parameters
 
 __all__ = ['node_parameters', 'write_params_file', 'NodeProcess', 'ProcessGroup']
 
@@ -40,16 +41,11 @@ def _die_with_parent() -> None:  # runs in the child between fork and exec
         pass
 
 
-def _trajectory_parameters(scenario: Scenario) -> dict[str, Any]:
-    traj = scenario.trajectory
-    if isinstance(traj, PolynomialTrajectory):
-        return {'type': 'polynomial', 'cx': [float(c) for c in traj.cx],
-                'cy': [float(c) for c in traj.cy], 't_end': float(traj.t_end)}
-    if isinstance(traj, WaypointTrajectory):
-        return {'type': 'waypoints', 'points': [float(c) for p in traj.points for c in p],
-                'speed': float(traj.speed), 'start_time': float(traj.start_time)}
-    raise LoomAvoidError(f'{scenario.source}: trajectory type {type(traj).__name__} cannot be '
-                         'given to the avoidance node as parameters')
+def _mission(scenario: Scenario) -> dict[str, Any]:
+    try:
+        return mission_parameters(scenario.trajectory)
+    except ParameterError as exc:
+        raise LoomAvoidError(f'{scenario.source}: {exc}') from None
 
 
 def node_parameters(scenario: Scenario, scenario_file: str | Path, *,
@@ -66,8 +62,7 @@ def node_parameters(scenario: Scenario, scenario_file: str | Path, *,
     # Every field of the scenario's camera, law, controller and tracker, under the same names
     # as the nodes' parameters (a field added to a dataclass reaches the nodes by itself).
     camera = dataclasses.asdict(scenario.perception)
-    if math.isinf(camera['max_range']):
-        camera['max_range'] = 0.0  # the emulator's "unlimited"
+    camera['max_range'] = max_range_parameter(camera['max_range'])
     controller = {k: (v.value if isinstance(v, enum.Enum) else v)
                   for k, v in dataclasses.asdict(scenario.controller).items()}
     return {
@@ -82,7 +77,7 @@ def node_parameters(scenario: Scenario, scenario_file: str | Path, *,
             'allow_unproven_gains': bool(scenario.params.violations()),
             **scenario.params.as_dict(), **controller,
             **dataclasses.asdict(scenario.tracking),
-            'trajectory': _trajectory_parameters(scenario)},
+            'trajectory': _mission(scenario)},
     }
 
 

@@ -14,7 +14,8 @@ from std_srvs.srv import SetBool
 from conftest import spin_until
 from loom_avoid_ros.core import (PAPER_PARAMS, ControllerConfig, LoomAvoidError, TrackingGains,
                                  WaypointTrajectory, tracking_command)
-from loom_avoid_ros.core.simulate import ControlLoop
+from loom_avoid_ros.core.perception import Measurement
+from loom_avoid_ros.core.session import ControlLoop
 from loom_avoid_ros.nodes.avoidance import AvoidanceNode
 from loom_avoid_ros.nodes.common import latched_qos, reliable_qos, to_seconds, to_stamp
 from rosutil import Collector, finite, odometry
@@ -145,10 +146,10 @@ def test_engaged_command_matches_the_core_loop(ros):
         got = twist(rig.tick(x=x, speed=speed, perception=meas))
         accel = 0.0 if previous is None else (speed - previous) / 0.02
         previous = speed
-        want = loop.step(t, measurement=(t, meas[2], meas[0], meas[1]) if meas else None,
+        want = loop.step(t, measurement=Measurement.detected(t, *meas) if meas else None,
                          x=x, y=0.0, heading=0.0, speed=speed, accel=accel,
                          odometry_stamp=t, target=loop.trajectory.position(t - 0.02))
-        assert got == pytest.approx((want['v'], want['omega']), abs=1e-12), k
+        assert got == pytest.approx((want.v, want.omega), abs=1e-12), k
     assert rig.engaged.last.data is True
 
 

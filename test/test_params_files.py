@@ -260,9 +260,10 @@ def test_jackal_frames_body_bearing_with_wheel_odometry(ros):
         executor.add_node(node)
     try:
         spin_until(executor, lambda: received and avoidance._pending is not None
-                   and avoidance._pending[0] in received, 15)
+                   and avoidance._pending.stamp in received, 15)
         # the measurement as the next control step will see it (related to the odometry)
-        stamp, _, los_used, _ = avoidance._measurement(avoidance._pending, avoidance._odom)
+        resolved = avoidance.session.resolve(avoidance._pending)
+        stamp, los_used = resolved.stamp, resolved.los
         msg = received[stamp]
         assert msg.header.frame_id == 'base_link'
         ox, oy = _obstacle_xy(stamp)

@@ -36,7 +36,10 @@ from ..core.controller import ControllerConfig
 from ..core.errors import BagError, LoomAvoidError, ParameterError
 from ..core.params import AvoidanceParams
 from ..core.perception import PerceptionConfig
-from ..core.tracking import PolynomialTrajectory, TrackingGains, Trajectory, WaypointTrajectory
+from ..core.node_params import (AVOIDANCE, PERCEPTION_EMULATOR, defaults,
+                                 max_range_from_parameter, mission_from_parameters)
+from ..core.session import PathMission
+from ..core.tracking import TrackingGains, Trajectory
 from .read import NS_PER_S, Bag, absolute_topic
 from .record import PARAMS_KEY, SCENARIO_KEY
 
@@ -55,6 +58,7 @@ POSE_TYPES = ('nav_msgs/msg/Odometry', 'geometry_msgs/msg/PoseStamped',
               'geometry_msgs/msg/PoseWithCovarianceStamped')
 """Tracker message types the perception emulator accepts."""
 
+_ODOMETRY_KEYS = {'accel_time_constant', 'accel_min_dt'}
 _PERCEPTION_KEYS = {f.name for f in dataclasses.fields(PerceptionConfig)} | {
     'seed', 'pairing', 'max_pair_age', 'velocity_time_constant', 'los_frame'}
 
@@ -292,6 +296,8 @@ class RunParameters:
         velocity_time_constant: Low-pass of velocities estimated from poses [s].
         scenario: Scenario name when the bag carries the scenario file, else empty.
         scenario_text: The scenario file's text, else empty.
+        accel_time_constant: The avoidance node's low-pass of d(speed)/dt [s].
+        accel_min_dt: Its smallest odometry spacing that is differentiated [s].
     """
 
     source: str
@@ -308,6 +314,8 @@ class RunParameters:
     velocity_time_constant: float
     scenario: str = ''
     scenario_text: str = ''
+    accel_time_constant: float = 0.0
+    accel_min_dt: float = 0.005
 
     @property
     def dt(self) -> float:
@@ -363,29 +371,14 @@ def _sections_from_file(path: Path) -> tuple[dict[str, Any], dict[str, Any]]:
 
 def _trajectory(values: Mapping[str, Any], source: str) -> Trajectory | None:
     """The mission, as the avoidance node builds it from its trajectory.* parameters."""
-    kind = values.get('trajectory.type', 'none')
     try:
-        if kind == 'polynomial':
-            return PolynomialTrajectory(tuple(values.get('trajectory.cx', [0.0])),
-                                        tuple(values.get('trajectory.cy', [0.0])),
-                                        float(values.get('trajectory.t_end', 1.0)))
-        if kind in ('line', 'waypoints'):
-            points = list(values.get('trajectory.points', [0.0, 0.0, 1.0, 0.0]))
-            if len(points) % 2 or len(points) < 4:
-                raise ParameterError('trajectory.points', 'needs an even number of values, at '
-                                                          'least 4')
-            return WaypointTrajectory(tuple(zip(points[0::2], points[1::2])),
-                                      float(values.get('trajectory.speed', 0.3)),
-                                      float(values.get('trajectory.start_time', 0.0)))
-    except (ParameterError, TypeError, ValueError) as exc:
-        raise ParameterError('', f'{source}: trajectory: {exc}') from None
-    if kind == 'none':
-        return None
-    if kind == 'path':
+        mission = mission_from_parameters(values)
+    except ParameterError as exc:
+        raise ParameterError('', f'{source}: {exc}') from None
+    if isinstance(mission, PathMission):
         raise ParameterError('', f'{source}: trajectory.type path (a nav_msgs/Path topic) is not '
                                  'supported offline; pass a params file with the mission')
-    raise ParameterError('', f'{source}: trajectory.type {kind!r} is not polynomial, line, '
-                             'waypoints, path or none')
+    return mission
 
 
 def run_parameters(bag: Bag | None, params_file: str | Path | None = None,
@@ -418,12 +411,14 @@ def run_parameters(bag: Bag | None, params_file: str | Path | None = None,
         camera.update(c)
         sources.append(str(params_file))
     known = ({f.name for cls in (AvoidanceParams, ControllerConfig, TrackingGains)
-              for f in dataclasses.fields(cls)} | {'control_rate', 'lockstep'} | _PERCEPTION_KEYS)
+              for f in dataclasses.fields(cls)} | {'control_rate', 'lockstep'} | _ODOMETRY_KEYS
+             | _PERCEPTION_KEYS)
     for name, value in (overrides or {}).items():
         if name not in known and not name.startswith('trajectory.'):
             camera_names = ', '.join(sorted(_PERCEPTION_KEYS))
             raise ParameterError(name, 'unknown parameter (known: law, controller and tracking '
-                                       'parameters, control_rate, lockstep, trajectory.*, and '
+                                       'parameters, control_rate, lockstep, accel_time_constant, '
+                                       'accel_min_dt, trajectory.*, and '
                                        f"the camera's: {camera_names})")
         (camera if name in _PERCEPTION_KEYS else avoid)[name] = value
     if overrides:
@@ -437,14 +432,18 @@ def run_parameters(bag: Bag | None, params_file: str | Path | None = None,
     try:
         cam_fields = {f.name for f in dataclasses.fields(PerceptionConfig)}
         cam = {k: float(v) for k, v in camera.items() if k in cam_fields}
-        if cam.get('max_range', math.inf) == 0.0:
-            cam['max_range'] = math.inf  # the emulator's parameter: 0 means unlimited
+        if 'max_range' in cam:
+            cam['max_range'] = max_range_from_parameter(cam['max_range'])
         perception = PerceptionConfig(**cam)
-        seed = int(camera.get('seed', 0))
-        pairing = str(camera.get('pairing', 'latest'))
-        max_pair_age = float(camera.get('max_pair_age', 0.1))
-        tau = float(camera.get('velocity_time_constant', 0.1))
-        rate = float(rest.get('control_rate', 50.0))
+        cam_values = {**defaults(PERCEPTION_EMULATOR), **camera}
+        node_values = {**defaults(AVOIDANCE), **rest}
+        seed = int(cam_values['seed'])
+        pairing = str(cam_values['pairing'])
+        max_pair_age = float(cam_values['max_pair_age'])
+        tau = float(cam_values['velocity_time_constant'])
+        rate = float(node_values['control_rate'])
+        accel_tau = float(node_values['accel_time_constant'])
+        accel_min_dt = float(node_values['accel_min_dt'])
     except (TypeError, ValueError) as exc:
         raise ParameterError('', f'{source}: {exc}') from None
     except ParameterError as exc:
@@ -462,5 +461,5 @@ def run_parameters(bag: Bag | None, params_file: str | Path | None = None,
         except yaml.YAMLError:
             name = ''
     return RunParameters(source, law, controller, tracking, _trajectory(rest, source), rate,
-                         bool(rest.get('lockstep', False)), perception, seed, pairing,
-                         max_pair_age, tau, name, scenario_text)
+                         bool(node_values['lockstep']), perception, seed, pairing,
+                         max_pair_age, tau, name, scenario_text, accel_tau, accel_min_dt)

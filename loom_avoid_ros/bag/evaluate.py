@@ -4,9 +4,9 @@ The same code as the nodes: frames are paired from ``robot/pose`` and ``obstacle
 perception emulator's rules (``exact`` or ``latest`` pairing, velocities from the Odometry twist
 or a :class:`~loom_avoid_ros.core.perception.VelocityEstimator`), measured by
 :class:`~loom_avoid_ros.core.perception.PerceptionModel` with the run's seed, and fed with the
-recorded ``odom`` to :class:`~loom_avoid_ros.core.simulate.ControlLoop` (acceleration from an
-:class:`~loom_avoid_ros.core.simulate.OdometryDifferentiator`, mission time from the first
-odometry stamp, the node's start-up speed slew and non-finite guard).
+recorded ``odom`` to the node's own :class:`~loom_avoid_ros.core.session.AvoidanceSession`
+(acceleration differentiated with the run's ``accel_time_constant`` and ``accel_min_dt``,
+mission time from the first odometry stamp, the start-up speed slew and the non-finite guard).
 
 When the steps happen: with ``lockstep`` (simulation) one step per frame that has odometry of
 the same stamp, as the node does; otherwise at the recorded commands' stamps (or, without
@@ -31,12 +31,13 @@ from typing import Any
 
 import numpy as np
 
+from ..core.controller import Mode
 from ..core.errors import BagError
 from ..core.geometry import los_geometry
 from ..core.metrics import SUMMARY_KEYS, saturated_commands, summarize
 from ..core.pairing import PosePairer, PoseSample, Rejection
-from ..core.perception import PerceptionModel
-from ..core.simulate import ControlLoop, OdometryDifferentiator
+from ..core.perception import Measurement, PerceptionModel
+from ..core.session import AvoidanceSession, OdometrySample
 from .data import PoseSeries, RunData, RunParameters, seconds
 
 __all__ = ['Evaluation', 'evaluate_run', 'compare_summaries']
@@ -159,7 +160,7 @@ def evaluate_run(run: RunData, params: RunParameters) -> Evaluation:
     # perception: what each frame releases -----------------------------------------------------
     camera = PerceptionModel(params.camera, seed=params.seed)
     frame_ns = np.zeros(len(frames), dtype=np.int64)
-    frame_meas: list[tuple[float, float, float, float] | None] = []
+    frame_meas: list[Measurement | None] = []
     measurements = 0
     for k, (r, o) in enumerate(frames):
         frame_ns[k] = round(r.stamp * 1e9)
@@ -167,7 +168,7 @@ def evaluate_run(run: RunData, params: RunParameters) -> Evaluation:
         for m in camera.observe(r.stamp, (r.x, r.y), (r.vx, r.vy), r.yaw, (o.x, o.y),
                                 (o.vx, o.vy)):
             if bool(m.valid):
-                newest = (float(m.stamp), float(m.loom), float(m.los), float(m.los_rate))
+                newest = m.scalar()
                 measurements += 1
         frame_meas.append(newest)
 
@@ -195,23 +196,26 @@ def evaluate_run(run: RunData, params: RunParameters) -> Evaluation:
                           else 'before the recorded commands'))
 
     # the control loop, step by step ----------------------------------------------------------
-    loop = ControlLoop(params=params.law, controller=params.controller, tracking=params.tracking,
-                       trajectory=params.trajectory, dt=1.0 / params.control_rate)
-    differentiator = OdometryDifferentiator()
+    session = AvoidanceSession(params=params.law, controller=params.controller,
+                               tracking=params.tracking, mission=params.trajectory,
+                               dt=1.0 / params.control_rate,
+                               accel_time_constant=params.accel_time_constant,
+                               accel_min_dt=params.accel_min_dt)
     n = step_ns.size
     names = ('v', 'omega', 'u_ca', 'u_tr', 'target_x', 'target_y')
     out = {k: np.zeros(n) for k in names}
     engaged = np.zeros(n, dtype=bool)
-    mode = np.full(n, -1, dtype=np.int8)
+    mode = np.full(n, int(Mode.WAITING), dtype=np.int8)
     t_steps = np.zeros(n)
-    origin = float(odom_t[0]) if odom_t.size else 0.0
     next_odom = 0
     next_frame = 0
-    started = False
     for i in range(n):
         ns = int(step_ns[i])
         while next_odom < odom_ns.size and odom_ns[next_odom] <= ns:
-            differentiator.update(float(odom_t[next_odom]), float(odom_v[next_odom]))
+            k = next_odom
+            session.add_odometry(OdometrySample(float(odom_t[k]), float(odom_x[k]),
+                                                float(odom_y[k]), float(odom_yaw[k]),
+                                                float(odom_v[k])))
             next_odom += 1
         pending = None
         while next_frame < frame_ns.size and frame_ns[next_frame] <= ns:
@@ -221,24 +225,14 @@ def evaluate_run(run: RunData, params: RunParameters) -> Evaluation:
         j = next_odom - 1
         now = float(odom_t[j]) if params.lockstep else float(seconds(np.array([ns]))[0])
         t_steps[i] = now
-        if params.trajectory is None:
-            continue  # the node's "no mission trajectory": zero command, mode -1
-        if not started:
-            started = True
-            loop.v_prev = float(odom_v[j])
-        target = params.trajectory.position(now - origin)
-        cmd = loop.step(now, measurement=pending, x=float(odom_x[j]), y=float(odom_y[j]),
-                        heading=float(odom_yaw[j]), speed=float(odom_v[j]),
-                        accel=differentiator.accel, odometry_stamp=float(odom_t[j]),
-                        target=target)
-        v, omega = cmd['v'], cmd['omega']
-        if not (math.isfinite(v) and math.isfinite(omega)):
-            v, omega = 0.0, 0.0
-        out['v'][i], out['omega'][i] = v, omega
-        out['u_ca'][i], out['u_tr'][i] = cmd['u_ca'], cmd['u_tr']
-        out['target_x'][i], out['target_y'][i] = float(target[0]), float(target[1])
-        engaged[i] = cmd['engaged']
-        mode[i] = cmd['mode']
+        cmd = session.step(now, pending)
+        if cmd.target is None:
+            continue  # the node's "no mission trajectory": zero command, Mode.WAITING
+        out['v'][i], out['omega'][i] = cmd.v, cmd.omega
+        out['u_ca'][i], out['u_tr'][i] = cmd.u_ca, cmd.u_tr
+        out['target_x'][i], out['target_y'][i] = cmd.target
+        engaged[i] = cmd.engaged
+        mode[i] = int(cmd.mode)
     rho, rho_dot, rx, ry = _truth(robot, obstacle, step_ns)
     error = (np.hypot(out['target_x'] - rx, out['target_y'] - ry) if params.trajectory
              is not None else np.zeros(n))

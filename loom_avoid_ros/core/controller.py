@@ -60,6 +60,7 @@ class SpeedPolicy(str, enum.Enum):
 class Mode(enum.IntEnum):
     """What produced the command (published on the state topic)."""
 
+    WAITING = -1  # no odometry or no mission yet: zero command (recorded as -1 in bags)
     TRACKING = 0
     AVOIDING = 1
     STOP_STALE_PERCEPTION = 2

@@ -83,26 +83,46 @@ class PerceptionConfig:
 
 @dataclass(frozen=True)
 class Measurement:
-    """A frame's measurement (floats, or arrays with a validity mask for batches).
+    """A frame's measurement: the one measurement type of the package.
+
+    The camera model emits it with arrays (one element per encounter, a validity mask); the
+    avoidance session, the simulators and the offline evaluate hand one detected measurement
+    around as floats (:meth:`detected`, :meth:`scalar`), and the node builds one from a
+    received message, with the frame its LOS angle is expressed in.
 
     Attributes:
         stamp: Time of the poses it came from [s].
-        los: LOS angle lambda [rad], world frame.
+        los: LOS angle lambda [rad], in ``frame_id`` (the world frame unless the node received
+            a body-frame bearing).
         los_rate: LOS rate [rad/s].
         loom: Loom [1/s].
         reason: :class:`Reason` per element; only DETECTED elements are measurements.
+        frame_id: Frame of ``los``; empty: the world frame of the poses.
     """
 
     stamp: float
-    los: np.ndarray
-    los_rate: np.ndarray
-    loom: np.ndarray
-    reason: np.ndarray
+    los: np.ndarray | float
+    los_rate: np.ndarray | float
+    loom: np.ndarray | float
+    reason: np.ndarray | int = int(Reason.DETECTED)
+    frame_id: str = ''
+
+    @classmethod
+    def detected(cls, stamp: float, los: float, los_rate: float, loom: float,
+                 frame_id: str = '') -> Measurement:
+        """One detected measurement of floats (LOS [rad], LOS rate [rad/s], loom [1/s])."""
+        return cls(float(stamp), float(los), float(los_rate), float(loom),
+                   int(Reason.DETECTED), frame_id)
+
+    def scalar(self) -> Measurement:
+        """This single-element measurement with float values (same stamp and frame)."""
+        return Measurement(float(self.stamp), float(self.los), float(self.los_rate),
+                           float(self.loom), int(np.asarray(self.reason)), self.frame_id)
 
     @property
     def valid(self) -> np.ndarray:
         """Mask of elements that are measurements."""
-        return self.reason == int(Reason.DETECTED)
+        return np.asarray(self.reason) == int(Reason.DETECTED)
 
 
 class PerceptionModel:

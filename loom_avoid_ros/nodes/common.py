@@ -25,13 +25,14 @@ from rclpy.signals import SignalHandlerOptions
 
 from ..core.angles import yaw_from_quaternion
 from ..core.errors import LoomAvoidError
+from ..core.node_params import ParamSpec
 from ..core.pairing import PoseSample
 
 __all__ = ['TrackerSample', 'TRACKER_TYPES', 'tracker_from_msg', 'to_seconds', 'to_stamp',
            'to_nanoseconds', 'require_choice',
            'sensor_qos', 'reliable_qos', 'latched_qos', 'describe', 'run_node',
            'ThrottledCounter', 'spin_interruptibly', 'EXECUTORS', 'declare_executor',
-           'make_executor', 'stop_requested', 'check_stop']
+           'make_executor', 'stop_requested', 'check_stop', 'declare_table']
 
 TRACKER_TYPES = {
     'odometry': Odometry,
@@ -139,6 +140,23 @@ def describe(description: str, *, low: float | None = None, high: float | None =
                                                          to_value=float(high), step=0.0)]
     return d
 
+
+
+def declare_table(node: Node, table: Iterable[ParamSpec]) -> dict[str, Any]:
+    """Declare every parameter of a core table (with its descriptor); return name -> value.
+
+    Raises:
+        LoomAvoidError: A string parameter is not one of its choices.
+    """
+    values = {}
+    for spec in table:
+        value = node.declare_parameter(spec.name, spec.default, describe(
+            spec.description, low=spec.low, high=spec.high, integer=spec.integer,
+            read_only=spec.read_only)).value
+        if spec.choices:
+            require_choice(spec.name, value, spec.choices)
+        values[spec.name] = value
+    return values
 
 
 class ThrottledCounter:

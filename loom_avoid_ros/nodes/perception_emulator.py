@@ -26,8 +26,6 @@ Publications:
 
 from __future__ import annotations
 
-import math
-
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Vector3Stamped
 from rclpy.node import Node
@@ -36,25 +34,13 @@ from std_msgs.msg import Float64
 
 from ..core.angles import wrap_angle
 from ..core.errors import LoomAvoidError
-from ..core.pairing import PAIRINGS, PosePairer, PoseSample, Rejection
+from ..core.node_params import CAMERA_PARAMETERS, PERCEPTION_EMULATOR, max_range_from_parameter
+from ..core.pairing import PosePairer, PoseSample, Rejection
 from ..core.perception import PerceptionConfig, PerceptionModel, Reason
-from .common import (TRACKER_TYPES, ThrottledCounter, describe, latched_qos,
-                     reliable_qos, require_choice, run_node, sensor_qos, to_stamp,
-                     tracker_from_msg)
+from .common import (TRACKER_TYPES, ThrottledCounter, declare_table, latched_qos, reliable_qos,
+                     run_node, sensor_qos, to_stamp, tracker_from_msg)
 
 __all__ = ['PerceptionEmulator', 'main']
-
-_CAMERA_FIELDS = {
-    'los_noise_std': ('Gaussian noise std on the LOS angle [rad]', 0.0, 1.0),
-    'los_rate_noise_std': ('Gaussian noise std on the LOS rate [rad/s]', 0.0, 10.0),
-    'loom_noise_std': ('Gaussian noise std on the expansion rate rho_dot/rho [1/s]', 0.0, 10.0),
-    'delay': ('transport delay of every measurement [s]', 0.0, 5.0),
-    'dropout': ('probability that a frame yields no measurement', 0.0, 0.999),
-    'max_range': ('detection range [m]; 0 means unlimited', 0.0, 1e4),
-    'fov': ('full horizontal field of view, centred on heading + camera_yaw [rad]', 1e-3,
-            2.0 * math.pi),
-    'camera_yaw': ('camera yaw relative to the robot heading [rad]', -math.pi, math.pi),
-}
 
 
 class PerceptionEmulator(Node):
@@ -62,51 +48,15 @@ class PerceptionEmulator(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('perception_emulator', **kwargs)
-        p = self.declare_parameter
-        types = ', '.join(TRACKER_TYPES)
-        self._robot_type = p('robot_input_type', 'odometry', describe(
-            f'message type of robot/pose: {types}', read_only=True)).value
-        self._obstacle_type = p('obstacle_input_type', 'odometry', describe(
-            f'message type of obstacle/pose: {types}', read_only=True)).value
-        qos_name = p('tracker_qos', 'sensor_data', describe(
-            'tracker subscription QoS: sensor_data (best effort, takes any driver) or '
-            'reliable (lockstep simulation)', read_only=True)).value
-        self._pairing = p('pairing', 'latest', describe(
-            'latest: each robot pose pairs with the newest obstacle pose within max_pair_age, '
-            'extrapolated to the robot stamp; exact: only poses with equal stamps pair (sources '
-            'stamped together, the simulator)', read_only=True)).value
-        self._max_pair_age = p('max_pair_age', 0.1, describe(
-            'latest pairing: largest stamp difference of a pair [s]', low=0.0, high=10.0,
-            read_only=True)).value
-        tau = p('velocity_time_constant', 0.1, describe(
-            'low-pass time constant of velocities estimated from poses [s]', low=0.0, high=10.0,
-            read_only=True)).value
-        self._los_frame = p('los_frame', 'world', describe(
-            "frame of the published LOS angle: world (the trackers' frame, the paper's "
-            'lambda) or body (bearing relative to the robot heading, frame body_frame_id)',
-            read_only=True)).value
-        self._body_frame = p('body_frame_id', 'base_link', describe(
-            'frame_id of body-frame measurements', read_only=True)).value
-        lockstep = p('lockstep', False, describe(
-            'simulation: outputs are transient-local, so a late-matched subscriber still gets '
-            'every frame', read_only=True)).value
-        seed = p('seed', 0, describe('seed of the noise and dropout streams', low=0,
-                                     high=2**31 - 1, integer=True, read_only=True)).value
-        camera = {}
-        for name, (text, low, high) in _CAMERA_FIELDS.items():
-            default = getattr(PerceptionConfig(), name)
-            if name == 'max_range':
-                default = 0.0
-            camera[name] = p(name, float(default), describe(text, low=low, high=high,
-                                                            read_only=True)).value
-        camera['max_range'] = camera['max_range'] or math.inf
-        for name, value, allowed in (
-                ('robot_input_type', self._robot_type, TRACKER_TYPES),
-                ('obstacle_input_type', self._obstacle_type, TRACKER_TYPES),
-                ('tracker_qos', qos_name, ('sensor_data', 'reliable')),
-                ('pairing', self._pairing, PAIRINGS),
-                ('los_frame', self._los_frame, ('world', 'body'))):
-            require_choice(name, value, allowed)
+        p = declare_table(self, PERCEPTION_EMULATOR)
+        self._robot_type, self._obstacle_type = p['robot_input_type'], p['obstacle_input_type']
+        qos_name = p['tracker_qos']
+        self._pairing, self._max_pair_age = p['pairing'], p['max_pair_age']
+        tau = p['velocity_time_constant']
+        self._los_frame, self._body_frame = p['los_frame'], p['body_frame_id']
+        lockstep, seed = p['lockstep'], p['seed']
+        camera = {name: p[name] for name in CAMERA_PARAMETERS}
+        camera['max_range'] = max_range_from_parameter(camera['max_range'])
         self._model = PerceptionModel(PerceptionConfig(**camera), seed=seed)
         self._rejects = ThrottledCounter(self)
         self._pairer = PosePairer(self._pairing, self._max_pair_age, tau)

@@ -1,0 +1,266 @@
+"""One declarative parameter table per node, and the mission's ``trajectory.*`` schema.
+
+The nodes declare their ROS parameters (with descriptors) from these tables, ``bag evaluate``
+reads a bag's parameters back with the same names and defaults, and the launcher writes them:
+one owner per schema. Also the two conventions that used to be spelled out in several places:
+the mission parameters (:func:`mission_from_parameters`, :func:`mission_parameters`) and
+"``max_range`` 0 means unlimited" (:func:`max_range_from_parameter`,
+:func:`max_range_parameter`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from .controller import ControllerConfig
+from .errors import ParameterError
+from .pairing import PAIRINGS
+from .params import AvoidanceParams
+from .perception import PerceptionConfig
+from .session import PathMission
+from .tracking import PolynomialTrajectory, TrackingGains, Trajectory, WaypointTrajectory
+
+__all__ = ['ParamSpec', 'AVOIDANCE', 'PERCEPTION_EMULATOR', 'LAW_PARAMETERS',
+           'CAMERA_PARAMETERS', 'MISSION_TYPES', 'TRACKER_INPUT_TYPES', 'defaults',
+           'mission_from_parameters', 'mission_parameters', 'max_range_from_parameter',
+           'max_range_parameter']
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One node parameter.
+
+    Attributes:
+        name: Parameter name (``trajectory.cx``: the nested ``trajectory: {cx: ...}``).
+        default: Default value; its type is the parameter's type (bool, int, float, str or a
+            list of floats).
+        description: What it means, with its unit.
+        low: Inclusive lower bound of a number, None: unbounded.
+        high: Inclusive upper bound.
+        read_only: Fixed once the node runs.
+        choices: Allowed values of a string parameter (empty: any).
+    """
+
+    name: str
+    default: Any
+    description: str
+    low: float | None = None
+    high: float | None = None
+    read_only: bool = True
+    choices: tuple[str, ...] = ()
+
+    @property
+    def integer(self) -> bool:
+        """An integer parameter (its range is an integer range)."""
+        return isinstance(self.default, int) and not isinstance(self.default, bool)
+
+    def check_choice(self, value: Any) -> None:
+        """Raises ParameterError when ``value`` is not one of :attr:`choices`."""
+        if self.choices and value not in self.choices:
+            raise ParameterError(self.name, f'{value!r} is not one of {", ".join(self.choices)}')
+
+
+def _law() -> tuple[ParamSpec, ...]:
+    out = [ParamSpec(name, spec['default'], f'{spec["description"]} [{spec["unit"]}] '
+                     f'(paper: {spec["default"]:g})', spec['low'], spec['high'], False)
+           for name, spec in AvoidanceParams.field_specs().items()]
+    c, g = ControllerConfig(), TrackingGains()
+    out += [
+        ParamSpec('engagement', c.engagement.value, 'when u_ca is applied: always | approaching '
+                  '| conflict | hysteresis', read_only=False),
+        ParamSpec('engage_ttc', c.engage_ttc, 'hysteresis: engage at time-to-collision <= '
+                  'this [s]', 0.01, 1e6, False),
+        ParamSpec('release_ttc', c.release_ttc, 'hysteresis: release at time-to-collision > '
+                  'this [s] (inf: once receding)', 0.01, math.inf, False),
+        ParamSpec('release_hold', c.release_hold, 'release only after the release condition '
+                  'held this long [s]', 0.0, 60.0, False),
+        ParamSpec('side_rule', c.side_rule.value, 'alpha_0 side: raw (as printed) | hold '
+                  '(kept through psi = lambda)', read_only=False),
+        ParamSpec('side_fade', c.side_fade, 'hold: band below |psi - lambda| = pi where '
+                  'alpha_0 fades to 0 [rad]', 0.0, math.pi / 2, False),
+        ParamSpec('speed_policy', c.speed_policy.value, 'speed while engaged: tracking (paper) '
+                  '| max (V_r,max)', read_only=False),
+        ParamSpec('turn_rate_limit', c.turn_rate_limit, '|u| saturation, the robot turn-rate '
+                  'limit [rad/s]', 1e-3, 100.0, False),
+        ParamSpec('perception_timeout', c.perception_timeout, 'engaged and no perception this '
+                  'long -> stop [s]', 1e-3, 60.0, False),
+        ParamSpec('odometry_timeout', c.odometry_timeout, 'no odometry this long -> stop [s]',
+                  1e-3, 60.0, False),
+        ParamSpec('k_heading', g.k_heading, 'tracking gain: u_tr = -k_heading sin(psi_e) '
+                  '[rad/s]', 1e-3, 100.0, False),
+        ParamSpec('k_speed', g.k_speed, 'tracking gain: V_r = k_speed D cos(psi_e) [1/s]', 1e-3,
+                  100.0, False),
+    ]
+    return tuple(out)
+
+
+MISSION_TYPES = ('polynomial', 'line', 'waypoints', 'path', 'none')
+"""Values of ``trajectory.type``."""
+
+_MISSION = (
+    ParamSpec('trajectory.type', 'none', 'mission: polynomial | line | waypoints | path '
+              '(nav_msgs/Path on mission/path) | none (hold position: zero command)',
+              choices=MISSION_TYPES),
+    ParamSpec('trajectory.cx', [0.0], 'polynomial: x(t) coefficients, ascending'),
+    ParamSpec('trajectory.cy', [0.0], 'polynomial: y(t) coefficients, ascending'),
+    ParamSpec('trajectory.t_end', 1.0, 'polynomial: end time [s]', 1e-3, 1e6),
+    ParamSpec('trajectory.points', [0.0, 0.0, 1.0, 0.0], 'line / waypoints: flat list x0, y0, '
+              'x1, y1, ... [m]'),
+    ParamSpec('trajectory.speed', 0.3, 'line / waypoints / path: target speed [m/s]', 1e-3,
+              100.0),
+    ParamSpec('trajectory.start_time', 0.0, 'mission time at which the target starts moving '
+              '[s]; mission time 0 is the first odometry message', 0.0, 1e6),
+)
+
+_AVOIDANCE_NODE = (
+    ParamSpec('allow_unproven_gains', False, "run even if the gains violate the theorem's "
+              'sufficient conditions (warns once)'),
+    ParamSpec('control_rate', 50.0, 'command rate [Hz]', 1.0, 1000.0),
+    ParamSpec('cmd_vel_type', 'twist_stamped', 'twist_stamped (Jazzy Jackal) or twist',
+              choices=('twist_stamped', 'twist')),
+    ParamSpec('cmd_frame_id', 'base_link', 'header.frame_id of TwistStamped commands'),
+    ParamSpec('lockstep', False, 'simulation: compute one command per odometry + perception '
+              'frame of equal stamp instead of on a timer'),
+    ParamSpec('input_qos', 'sensor_data', 'perception and odometry subscription QoS: '
+              'sensor_data or reliable', choices=('sensor_data', 'reliable')),
+    ParamSpec('diagnostics_period', 1.0, 'period of /diagnostics [s]; 0 disables', 0.0, 60.0),
+    ParamSpec('marker_rate', 10.0, 'rate of avoidance/markers [Hz]; 0 disables', 0.0, 100.0),
+    ParamSpec('marker_los_length', 2.0, 'drawn length of the LOS ray [m] (the node does not '
+              'know the range)', 0.1, 100.0),
+    ParamSpec('max_future_stamp', 0.5, 'inputs stamped more than this ahead of the node clock '
+              'are rejected [s] (clock skew; a future stamp would never turn stale)', 0.0,
+              3600.0),
+    ParamSpec('accel_time_constant', 0.0, 'low-pass time constant of the acceleration '
+              'differentiated from odometry speeds [s]; 0: raw difference (noise-free '
+              'simulation); noisy wheel odometry wants ~0.1', 0.0, 10.0),
+    ParamSpec('accel_min_dt', 0.005, 'odometry samples closer than this are not '
+              'differentiated [s]', 0.0, 1.0),
+)
+
+AVOIDANCE: tuple[ParamSpec, ...] = _law() + _AVOIDANCE_NODE + _MISSION
+"""The avoidance node's parameters: law, controller and tracker (settable at run time), node
+options and the mission (read-only)."""
+
+LAW_PARAMETERS = tuple(s.name for s in AVOIDANCE if not s.read_only)
+"""Names of the parameters that define the law, the controller layer and the tracker."""
+
+_CAMERA_TEXT = {
+    'los_noise_std': ('Gaussian noise std on the LOS angle [rad]', 0.0, 1.0),
+    'los_rate_noise_std': ('Gaussian noise std on the LOS rate [rad/s]', 0.0, 10.0),
+    'loom_noise_std': ('Gaussian noise std on the expansion rate rho_dot/rho [1/s]', 0.0, 10.0),
+    'delay': ('transport delay of every measurement [s]', 0.0, 5.0),
+    'dropout': ('probability that a frame yields no measurement', 0.0, 0.999),
+    'max_range': ('detection range [m]; 0 means unlimited', 0.0, 1e4),
+    'fov': ('full horizontal field of view, centred on heading + camera_yaw [rad]', 1e-3,
+            2.0 * math.pi),
+    'camera_yaw': ('camera yaw relative to the robot heading [rad]', -math.pi, math.pi),
+}
+def max_range_from_parameter(value: float) -> float:
+    """The camera's detection range [m] from the ``max_range`` parameter: 0 means unlimited."""
+    return math.inf if float(value) == 0.0 else float(value)
+
+
+def max_range_parameter(max_range: float) -> float:
+    """The ``max_range`` parameter for a detection range [m]: unlimited is written as 0."""
+    return 0.0 if math.isinf(max_range) else float(max_range)
+
+
+_CAMERA = tuple(ParamSpec(name, max_range_parameter(getattr(PerceptionConfig(), name))
+                          if name == 'max_range' else float(getattr(PerceptionConfig(), name)),
+                          text, low, high) for name, (text, low, high) in _CAMERA_TEXT.items())
+CAMERA_PARAMETERS = tuple(s.name for s in _CAMERA)
+"""Names of the camera model's parameters (the fields of PerceptionConfig)."""
+
+TRACKER_INPUT_TYPES = ('odometry', 'pose', 'pose_with_covariance')
+"""Values of the emulator's ``*_input_type`` (nav_msgs/Odometry, geometry_msgs/PoseStamped,
+geometry_msgs/PoseWithCovarianceStamped)."""
+
+PERCEPTION_EMULATOR: tuple[ParamSpec, ...] = (
+    ParamSpec('robot_input_type', 'odometry', 'message type of robot/pose: odometry, pose, '
+              'pose_with_covariance', choices=TRACKER_INPUT_TYPES),
+    ParamSpec('obstacle_input_type', 'odometry', 'message type of obstacle/pose: odometry, '
+              'pose, pose_with_covariance', choices=TRACKER_INPUT_TYPES),
+    ParamSpec('tracker_qos', 'sensor_data', 'tracker subscription QoS: sensor_data (best '
+              'effort, takes any driver) or reliable (lockstep simulation)',
+              choices=('sensor_data', 'reliable')),
+    ParamSpec('pairing', 'latest', 'latest: each robot pose pairs with the newest obstacle pose '
+              'within max_pair_age, extrapolated to the robot stamp; exact: only poses with '
+              'equal stamps pair (sources stamped together, the simulator)',
+              choices=PAIRINGS),
+    ParamSpec('max_pair_age', 0.1, 'latest pairing: largest stamp difference of a pair [s]',
+              0.0, 10.0),
+    ParamSpec('velocity_time_constant', 0.1, 'low-pass time constant of velocities estimated '
+              'from poses [s]', 0.0, 10.0),
+    ParamSpec('los_frame', 'world', "frame of the published LOS angle: world (the trackers' "
+              "frame, the paper's lambda) or body (bearing relative to the robot heading, "
+              'frame body_frame_id)', choices=('world', 'body')),
+    ParamSpec('body_frame_id', 'base_link', 'frame_id of body-frame measurements'),
+    ParamSpec('lockstep', False, 'simulation: outputs are transient-local, so a late-matched '
+              'subscriber still gets every frame'),
+    ParamSpec('seed', 0, 'seed of the noise and dropout streams', 0, 2**31 - 1),
+) + _CAMERA
+"""The perception emulator's parameters (all read-only)."""
+
+
+def defaults(table: tuple[ParamSpec, ...]) -> dict[str, Any]:
+    """Name -> default of a table."""
+    return {s.name: s.default for s in table}
+
+
+def mission_from_parameters(values: Mapping[str, Any]) -> Trajectory | PathMission | None:
+    """The mission of ``trajectory.*`` values (missing ones take the table's defaults).
+
+    Returns:
+        A trajectory, a :class:`PathMission` (``path``: the mission arrives on a topic) or
+        None (``none``: hold position).
+
+    Raises:
+        ParameterError: An unknown type or bad values (named by parameter).
+    """
+    v = {**defaults(_MISSION), **{k: x for k, x in values.items() if k.startswith('trajectory.')}}
+    kind = v['trajectory.type']
+    try:
+        if kind == 'polynomial':
+            return PolynomialTrajectory(tuple(v['trajectory.cx']), tuple(v['trajectory.cy']),
+                                        float(v['trajectory.t_end']))
+        if kind in ('line', 'waypoints'):
+            points = list(v['trajectory.points'])
+            if len(points) % 2 or len(points) < 4:
+                raise ParameterError('trajectory.points',
+                                     'needs an even number of values, at least 4')
+            return WaypointTrajectory(tuple(zip(points[0::2], points[1::2])),
+                                      float(v['trajectory.speed']),
+                                      float(v['trajectory.start_time']))
+    except (TypeError, ValueError) as exc:
+        if isinstance(exc, ParameterError):
+            raise
+        raise ParameterError('trajectory', str(exc)) from None
+    if kind == 'path':
+        return PathMission(float(v['trajectory.speed']))
+    if kind == 'none':
+        return None
+    raise ParameterError('trajectory.type', f'{kind!r} is not polynomial, line, waypoints, path '
+                                            'or none')
+
+
+def mission_parameters(mission: Trajectory | PathMission | None) -> dict[str, Any]:
+    """The nested ``trajectory`` parameters of a mission (inverse of mission_from_parameters).
+
+    Raises:
+        ParameterError: A trajectory type the node cannot take as parameters.
+    """
+    if mission is None:
+        return {'type': 'none'}
+    if isinstance(mission, PathMission):
+        return {'type': 'path', 'speed': float(mission.speed)}
+    if isinstance(mission, PolynomialTrajectory):
+        return {'type': 'polynomial', 'cx': [float(c) for c in mission.cx],
+                'cy': [float(c) for c in mission.cy], 't_end': float(mission.t_end)}
+    if isinstance(mission, WaypointTrajectory):
+        return {'type': 'waypoints', 'points': [float(c) for p in mission.points for c in p],
+                'speed': float(mission.speed), 'start_time': float(mission.start_time)}
+    raise ParameterError('trajectory', f'type {type(mission).__name__} cannot be given to the '
+                                       'avoidance node as parameters')

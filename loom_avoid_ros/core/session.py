@@ -1,0 +1,379 @@
+"""One avoidance session: what the node, the scalar simulator and the offline evaluate share.
+
+:class:`AvoidanceSession` owns everything between "an odometry sample / a measurement arrived"
+and "this is the command": the mission and its origin (mission time 0 is the first odometry
+stamp), the acceleration differentiated from odometry speeds (honouring
+``accel_time_constant``), the heading history that turns body-frame bearings into world-frame
+LOS angles, the start-up speed slew (the first speed command starts from the robot's speed),
+the controller memory and the non-finite guard. The avoidance node only converts messages and
+runs timers; ``simulate`` and ``bag evaluate`` drive the same object, so the three cannot drift.
+
+Also here: :class:`ControlLoop` (one control period of tracking + controller, no session state
+beyond the controller memory), :class:`OdometryDifferentiator`, :class:`HeadingHistory` and
+:class:`Command`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from .angles import wrap_angle
+from .controller import ControlInputs, ControllerConfig, ControllerState, Mode, controller_step, \
+    initial_state
+from .errors import ParameterError
+from .pairing import Rejection
+from .perception import Measurement
+from .tracking import Trajectory, WaypointTrajectory, tracking_command
+
+__all__ = ['Command', 'ControlLoop', 'OdometryDifferentiator', 'HeadingHistory', 'PathMission',
+           'OdometrySample', 'AvoidanceSession', 'WAITING']
+
+
+@dataclass(frozen=True)
+class PathMission:
+    """A mission that arrives as a path on a topic (nav_msgs/Path); none until one arrives.
+
+    Attributes:
+        speed: Target speed along the path [m/s].
+    """
+
+    speed: float = 0.3
+
+
+@dataclass(frozen=True)
+class Command:
+    """One control period's output.
+
+    Attributes:
+        v: Speed command V_r [m/s] (0 when suppressed).
+        omega: Turn-rate command u = u_tr + u_ca [rad/s] (0 when suppressed).
+        u_ca: Avoidance term [rad/s].
+        u_tr: Tracking term [rad/s].
+        v_tr: Tracking speed [m/s].
+        engaged: Avoidance engaged.
+        saturated: |u| on the turn-rate limit.
+        mode: What produced the command.
+        suppressed: The controller's command was not finite and was replaced by zeros.
+        target: The mission's virtual target [m], None while waiting.
+    """
+
+    v: float = 0.0
+    omega: float = 0.0
+    u_ca: float = 0.0
+    u_tr: float = 0.0
+    v_tr: float = 0.0
+    engaged: bool = False
+    saturated: bool = False
+    mode: Mode = Mode.WAITING
+    suppressed: bool = False
+    target: tuple[float, float] | None = None
+
+
+WAITING = Command()
+"""The zero command while there is no odometry or no mission."""
+
+
+class OdometryDifferentiator:
+    """Robot acceleration from successive odometry speeds, as the avoidance node computes it.
+
+    The law weighs a_r by up to gamma^2/(beta r) ~ 12.6 (rad/s) per (m/s^2), so a raw
+    difference of noisy speeds is dangerous: samples closer than ``min_dt`` are skipped (two
+    odometry messages 1 ms apart would otherwise give a spike) and ``time_constant`` adds a
+    first-order low-pass. The defaults (no low-pass) are exact for the simulator's noise-free
+    odometry; a robot's wheel odometry wants a time constant (config/jackal.yaml: 0.1 s).
+
+    Args:
+        time_constant: Low-pass time constant [s]; 0 is the raw difference.
+        min_dt: Smallest time between the two speeds of a difference [s].
+    """
+
+    def __init__(self, time_constant: float = 0.0, min_dt: float = 0.005) -> None:
+        for name, value in (('time_constant', time_constant), ('min_dt', min_dt)):
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ParameterError(name, f'must be finite and >= 0 s, got {value!r}')
+        self.time_constant = time_constant
+        self.min_dt = min_dt
+        self._last: tuple[float, float] | None = None
+        self.accel = 0.0
+
+    def update(self, t: float, speed: float) -> float:
+        """Acceleration [m/s^2] at ``t`` [s].
+
+        0 for the first sample; unchanged for a sample less than ``min_dt`` after the last
+        one used (a repeated or bunched odometry message).
+        """
+        if self._last is None:
+            self._last = (t, speed)
+        elif t - self._last[0] >= max(self.min_dt, 1e-12):
+            dt = t - self._last[0]
+            raw = (speed - self._last[1]) / dt
+            if self.time_constant > 0.0:
+                gain = 1.0 - math.exp(-dt / self.time_constant)
+                self.accel += gain * (raw - self.accel)
+            else:
+                self.accel = raw
+            self._last = (t, speed)
+        return self.accel
+
+
+class HeadingHistory:
+    """Recent (stamp, heading) pairs: the heading at a past stamp, interpolated through the wrap.
+
+    Args:
+        maxlen: Samples kept (256 at 50 Hz odometry: about 5 s).
+    """
+
+    def __init__(self, maxlen: int = 256) -> None:
+        self._samples: deque[tuple[float, float]] = deque(maxlen=maxlen)
+
+    def __len__(self) -> int:
+        return len(self._samples)
+
+    def add(self, stamp: float, yaw: float) -> None:
+        """Append the heading ``yaw`` [rad] at ``stamp`` [s] (stamps non-decreasing)."""
+        self._samples.append((stamp, yaw))
+
+    def at(self, t: float) -> float:
+        """Heading [rad] at ``t`` [s], interpolated along the shorter turn.
+
+        After the newest sample: the newest heading; before the oldest: the oldest.
+
+        Raises:
+            ParameterError: No sample yet.
+        """
+        if not self._samples:
+            raise ParameterError('heading', 'no odometry heading known yet')
+        newest_stamp, newest = self._samples[-1]
+        if t >= newest_stamp:
+            return newest
+        later = self._samples[-1]
+        for earlier in reversed(self._samples):
+            if earlier[0] <= t:
+                span = later[0] - earlier[0]
+                if span <= 0.0:
+                    return earlier[1]
+                turn = float(wrap_angle(later[1] - earlier[1]))
+                return float(wrap_angle(earlier[1] + turn * (t - earlier[0]) / span))
+            later = earlier
+        return self._samples[0][1]
+
+
+class ControlLoop:
+    """One control period of tracking + controller, without ROS.
+
+    Holds the controller memory and the previous speed command. :class:`AvoidanceSession`
+    drives it; a caller with its own odometry handling may call :meth:`step` directly.
+    """
+
+    def __init__(self, scenario_or_parts: Any = None, *, params: Any = None,
+                 controller: ControllerConfig | None = None, tracking: Any = None,
+                 trajectory: Any = None, dt: float | None = None, v_prev: float = 0.0) -> None:
+        if scenario_or_parts is not None:
+            params = params or scenario_or_parts.params
+            controller = controller or scenario_or_parts.controller
+            tracking = tracking or scenario_or_parts.tracking
+            trajectory = trajectory or scenario_or_parts.trajectory
+            dt = dt or scenario_or_parts.dt
+        self.params = params
+        self.controller = controller
+        self.tracking = tracking
+        self.trajectory = trajectory
+        self.dt = float(dt)
+        self.state: ControllerState = initial_state()
+        self.v_prev = float(v_prev)
+
+    def step(self, t: float, *, measurement: Measurement | None, x: float, y: float,
+             heading: float, speed: float, accel: float, odometry_stamp: float,
+             target: np.ndarray | None = None, estop: bool = False,
+             enabled: bool = True) -> Command:
+        """One control period at time ``t`` [s].
+
+        Args:
+            t: Current time [s].
+            measurement: A world-frame measurement new since the last step, or None.
+            x: Robot x from odometry [m].
+            y: Robot y [m].
+            heading: Robot heading [rad].
+            speed: Robot speed [m/s].
+            accel: Robot acceleration [m/s^2] (from successive odometry speeds).
+            odometry_stamp: Stamp of that odometry [s].
+            target: Virtual target [m]; default: the trajectory at ``t``.
+            estop: Emergency stop asserted.
+            enabled: Avoidance enabled.
+
+        Returns:
+            The command as the controller computed it (no non-finite guard here).
+        """
+        if target is None:
+            target = self.trajectory.position(t)
+        u_tr, v_tr = tracking_command(self.tracking, self.params, x=x, y=y, heading=heading,
+                                      target=target, v_prev=self.v_prev, dt=self.dt)
+        new = measurement is not None
+        m = measurement
+        stamp, loom, los, los_rate = ((float(m.stamp), float(m.loom), float(m.los),
+                                       float(m.los_rate)) if m is not None
+                                      else (0.0, 0.0, 0.0, 0.0))
+        self.state, out = controller_step(self.controller, self.params, self.state, ControlInputs(
+            t=t, new_measurement=new, stamp=stamp, loom=loom, los=los, los_rate=los_rate,
+            heading=heading, speed=speed, accel=accel, odometry_age=t - odometry_stamp,
+            u_tr=u_tr, v_tr=v_tr, v_prev=self.v_prev, dt=self.dt, estop=estop,
+            enabled=enabled))
+        self.v_prev = float(out.v)
+        return Command(float(out.v), float(out.omega), float(out.u_ca), float(out.u_tr),
+                       float(v_tr), bool(out.engaged), bool(out.saturated), Mode(int(out.mode)),
+                       False, (float(target[0]), float(target[1])))
+
+
+@dataclass(frozen=True)
+class OdometrySample:
+    """The robot's own odometry, converted at the edge (SI units).
+
+    Attributes:
+        stamp: Time of the pose [s].
+        x: Position x [m], world (odometry) frame.
+        y: Position y [m].
+        yaw: Heading [rad].
+        speed: Forward speed [m/s].
+    """
+
+    stamp: float
+    x: float
+    y: float
+    yaw: float
+    speed: float
+
+
+class AvoidanceSession:
+    """The avoidance node's state and rules, without ROS.
+
+    Feed odometry with :meth:`add_odometry`, relate measurements to the world frame with
+    :meth:`resolve`, and call :meth:`step` every control period (timer) or per instant
+    (lockstep). A new path replaces a :class:`PathMission` with :meth:`set_path`.
+
+    Args:
+        params: Law parameters (:class:`~.params.AvoidanceParams`).
+        controller: Controller-layer tuning.
+        tracking: Tracking gains.
+        mission: A trajectory, a :class:`PathMission` (waits for :meth:`set_path`) or None
+            (hold position: zero command).
+        dt: Control period [s].
+        accel_time_constant: Low-pass of the differentiated acceleration [s] (0: raw).
+        accel_min_dt: Odometry samples closer than this are not differentiated [s].
+    """
+
+    def __init__(self, *, params: Any, controller: ControllerConfig, tracking: Any,
+                 mission: Trajectory | PathMission | None, dt: float,
+                 accel_time_constant: float = 0.0, accel_min_dt: float = 0.005) -> None:
+        self.mission = mission
+        trajectory = None if isinstance(mission, PathMission) else mission
+        self.loop = ControlLoop(params=params, controller=controller, tracking=tracking,
+                                trajectory=trajectory, dt=dt)
+        self.differentiator = OdometryDifferentiator(accel_time_constant, accel_min_dt)
+        self.headings = HeadingHistory()
+        self.odometry: OdometrySample | None = None
+        self.origin: float | None = None
+        self.frames: tuple[str, str] = ('', '')
+        self.started = False
+
+    @property
+    def trajectory(self) -> Trajectory | None:
+        """The mission being followed, None while there is none (or no path yet)."""
+        return self.loop.trajectory
+
+    @property
+    def accel(self) -> float:
+        """The newest acceleration estimate [m/s^2]."""
+        return self.differentiator.accel
+
+    def add_odometry(self, sample: OdometrySample,
+                     frames: tuple[str, str] | None = None) -> float:
+        """Take an odometry sample (stamps non-decreasing); return the acceleration [m/s^2].
+
+        Args:
+            sample: The robot's pose and speed.
+            frames: (world frame, body frame) of the odometry message.
+        """
+        accel = self.differentiator.update(sample.stamp, sample.speed)
+        self.odometry = sample
+        self.headings.add(sample.stamp, sample.yaw)
+        if frames is not None:
+            self.frames = frames
+        if self.origin is None:
+            self.origin = sample.stamp  # mission time 0
+        return accel
+
+    def mission_time(self, now: float) -> float:
+        """Mission time at ``now`` [s]: time since the first odometry stamp."""
+        return now - (self.origin or 0.0)
+
+    def set_path(self, points: tuple[tuple[float, float], ...], now: float) -> None:
+        """A new path [m] replaces the mission; its target starts at ``now`` [s].
+
+        Raises:
+            ParameterError: Fewer than two points, or not finite.
+        """
+        speed = self.mission.speed if isinstance(self.mission, PathMission) else (
+            getattr(self.loop.trajectory, 'speed', PathMission().speed))
+        start = 0.0 if self.origin is None else max(self.mission_time(now), 0.0)
+        self.loop.trajectory = WaypointTrajectory(tuple(points), speed, start)
+
+    def resolve(self, measurement: Measurement) -> Measurement | Rejection:
+        """The measurement with a world-frame LOS angle, or why it cannot be used.
+
+        A world-frame LOS angle (``frame_id`` the odometry's frame) passes; a bearing
+        in the odometry's child frame is turned with the heading at the measurement's stamp
+        (interpolated), so the robot's own turn during the transport delay is not mistaken for
+        the obstacle's motion.
+        """
+        if self.odometry is None:
+            return Rejection('perception_before_odometry',
+                             'the LOS angle cannot be related to the heading yet')
+        world, body = self.frames
+        frame = measurement.frame_id
+        if frame == world:
+            return measurement
+        if frame == body and body:
+            los = float(wrap_angle(float(measurement.los) + self.headings.at(measurement.stamp)))
+            return replace(measurement, los=los, frame_id=world)
+        return Rejection('perception_frame', f'frame {frame!r} is neither the odometry frame '
+                                             f'{world!r} nor {body!r}')
+
+    def step(self, now: float, measurement: Measurement | None = None, *,
+             odometry: OdometrySample | None = None, accel: float | None = None,
+             estop: bool = False, enabled: bool = True) -> Command:
+        """One control period at ``now`` [s].
+
+        Args:
+            now: Current time [s].
+            measurement: A world-frame measurement new since the last step (see
+                :meth:`resolve`), or None.
+            odometry: The odometry to use (default: the newest).
+            accel: Its acceleration [m/s^2] (default: the newest estimate).
+            estop: Emergency stop asserted.
+            enabled: Avoidance enabled.
+
+        Returns:
+            :data:`WAITING` without odometry or mission; otherwise the controller's command,
+            zeros with ``suppressed`` if it was not finite (belt and braces: never NaN out).
+        """
+        odom = self.odometry if odometry is None else odometry
+        trajectory = self.loop.trajectory
+        if odom is None or trajectory is None:
+            return WAITING
+        if not self.started:
+            self.started = True
+            self.loop.v_prev = odom.speed  # slew the speed command from where the robot is
+        target = trajectory.position(self.mission_time(now))
+        cmd = self.loop.step(now, measurement=measurement, x=odom.x, y=odom.y,
+                             heading=odom.yaw, speed=odom.speed,
+                             accel=self.accel if accel is None else accel,
+                             odometry_stamp=odom.stamp, target=target, estop=estop,
+                             enabled=enabled)
+        if not (math.isfinite(cmd.v) and math.isfinite(cmd.omega)):
+            cmd = replace(cmd, v=0.0, omega=0.0, suppressed=True)
+        return cmd
