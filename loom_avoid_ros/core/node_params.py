@@ -15,18 +15,19 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from .config import split_parameters
 from .controller import ControllerConfig
 from .errors import ParameterError
 from .pairing import PAIRINGS
 from .params import AvoidanceParams
 from .perception import PerceptionConfig
-from .session import PathMission
+from .session import AvoidanceSession, PathMission
 from .tracking import PolynomialTrajectory, TrackingGains, Trajectory, WaypointTrajectory
 
 __all__ = ['ParamSpec', 'AVOIDANCE', 'PERCEPTION_EMULATOR', 'LAW_PARAMETERS',
            'CAMERA_PARAMETERS', 'MISSION_TYPES', 'TRACKER_INPUT_TYPES', 'defaults',
            'mission_from_parameters', 'mission_parameters', 'max_range_from_parameter',
-           'max_range_parameter']
+           'max_range_parameter', 'law_from_parameters', 'session_from_parameters']
 
 
 @dataclass(frozen=True)
@@ -264,3 +265,30 @@ def mission_parameters(mission: Trajectory | PathMission | None) -> dict[str, An
                 'speed': float(mission.speed), 'start_time': float(mission.start_time)}
     raise ParameterError('trajectory', f'type {type(mission).__name__} cannot be given to the '
                                        'avoidance node as parameters')
+
+
+def law_from_parameters(values: Mapping[str, Any], source: str = 'avoidance parameters'
+                        ) -> tuple[AvoidanceParams, ControllerConfig, TrackingGains]:
+    """The law, controller tuning and tracking gains of the :data:`LAW_PARAMETERS` in ``values``.
+
+    Raises:
+        ParameterError: A bad value (named by parameter and ``source``).
+    """
+    params, controller, tracking, _ = split_parameters(
+        {k: values[k] for k in LAW_PARAMETERS if k in values}, source)
+    return params, controller, tracking
+
+
+def session_from_parameters(values: Mapping[str, Any]) -> AvoidanceSession:
+    """The avoidance node's session from its parameters (missing ones: the table's defaults).
+
+    Raises:
+        ParameterError: A bad value (named by parameter).
+    """
+    v = {**defaults(AVOIDANCE), **values}
+    params, controller, tracking = law_from_parameters(v)
+    return AvoidanceSession(params=params, controller=controller, tracking=tracking,
+                            mission=mission_from_parameters(v), dt=1.0 / float(v['control_rate']),
+                            accel_time_constant=float(v['accel_time_constant']),
+                            accel_min_dt=float(v['accel_min_dt']),
+                            max_future_stamp=float(v['max_future_stamp']))

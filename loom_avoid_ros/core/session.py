@@ -264,12 +264,17 @@ class AvoidanceSession:
         dt: Control period [s].
         accel_time_constant: Low-pass of the differentiated acceleration [s] (0: raw).
         accel_min_dt: Odometry samples closer than this are not differentiated [s].
+        max_future_stamp: Inputs stamped more than this ahead of ``now`` are refused by
+            :meth:`check_odometry` and :meth:`check_measurement` [s].
     """
 
     def __init__(self, *, params: Any, controller: ControllerConfig, tracking: Any,
                  mission: Trajectory | PathMission | None, dt: float,
-                 accel_time_constant: float = 0.0, accel_min_dt: float = 0.005) -> None:
+                 accel_time_constant: float = 0.0, accel_min_dt: float = 0.005,
+                 max_future_stamp: float = math.inf) -> None:
         self.mission = mission
+        self.max_future_stamp = max_future_stamp
+        self.last_measurement_stamp = -math.inf
         trajectory = None if isinstance(mission, PathMission) else mission
         self.loop = ControlLoop(params=params, controller=controller, tracking=tracking,
                                 trajectory=trajectory, dt=dt)
@@ -289,6 +294,49 @@ class AvoidanceSession:
     def accel(self) -> float:
         """The newest acceleration estimate [m/s^2]."""
         return self.differentiator.accel
+
+    def _future(self, stamp: float, now: float | None) -> bool:
+        """A stamp too far ahead of the clock would never turn stale (None: not checked)."""
+        return now is not None and now > 0.0 and stamp > now + self.max_future_stamp
+
+    def check_odometry(self, sample: OdometrySample, now: float | None) -> Rejection | None:
+        """Why an odometry sample must not be used, or None.
+
+        Args:
+            sample: The sample.
+            now: The clock [s]; None skips the future-stamp check (lockstep: time comes from
+                the stamps), as does 0 (a sim clock that has not started).
+        """
+        last = self.odometry
+        if last is not None and sample.stamp < last.stamp:
+            return Rejection('odometry_stamp_backwards',
+                             f'{sample.stamp:.9f} after {last.stamp:.9f}')
+        if self._future(sample.stamp, now):
+            return Rejection('odometry_stamp_in_future', f'{sample.stamp:.9f} s is more than '
+                             f'{self.max_future_stamp:g} s ahead of the node clock')
+        return None
+
+    def check_measurement(self, m: Measurement, now: float | None) -> Rejection | None:
+        """Why a received measurement must not be used, or None (then it is the newest).
+
+        Refused: non-finite values, a positive loom (loom <= 0 by definition, eq. ``loom``),
+        a stamp older than the last accepted one, a stamp too far in the future (``now`` as in
+        :meth:`check_odometry`).
+        """
+        los, rate, loom = float(m.los), float(m.los_rate), float(m.loom)
+        if not (math.isfinite(los) and math.isfinite(rate) and math.isfinite(loom)):
+            return Rejection('perception_non_finite', f'({los}, {rate}, {loom})')
+        if loom > 0.0:
+            return Rejection('perception_positive_loom', f'loom {loom} > 0 (loom <= 0 by '
+                                                         'definition)')
+        if m.stamp < self.last_measurement_stamp:
+            return Rejection('perception_stamp_backwards',
+                             f'{m.stamp:.9f} after {self.last_measurement_stamp:.9f}')
+        if self._future(m.stamp, now):
+            return Rejection('perception_stamp_in_future', f'{m.stamp:.9f} s is more than '
+                             f'{self.max_future_stamp:g} s ahead of the node clock')
+        self.last_measurement_stamp = m.stamp
+        return None
 
     def add_odometry(self, sample: OdometrySample,
                      frames: tuple[str, str] | None = None) -> float:

@@ -17,12 +17,11 @@ Publications:
         linear.x = V_r [m/s], angular.z = u [rad/s], every control period, stamped with the
         node clock (the Jazzy diff_drive_controller drops commands older than 0.5 s).
     ~/u_ca, ~/u_tr (std_msgs/Float64) [rad/s]; ~/engaged (std_msgs/Bool); ~/target
-        (geometry_msgs/PointStamped): the virtual target of the mission; ~/state
-        (std_msgs/String, latched): mode and why. (``~`` is the node's name: avoidance/...)
-    /diagnostics, ~/markers: see :mod:`.avoidance_diagnostics`.
+        (geometry_msgs/PointStamped): the mission's virtual target; ~/state (std_msgs/String,
+        latched): mode and why; /diagnostics, ~/markers: see :mod:`.avoidance_diagnostics`.
+        (``~`` is the node's name: avoidance/...)
 
-Service:
-    ~/enable (std_srvs/SetBool): false -> tracking only.
+Service: ~/enable (std_srvs/SetBool): false -> tracking only.
 
 The parameters are the table :data:`~loom_avoid_ros.core.node_params.AVOIDANCE` (declared with
 descriptors: ``ros2 param describe``). engage_ttc must stay below release_ttc: change both with
@@ -47,23 +46,20 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import TimeReference
-from std_msgs.msg import Bool, Float64, String
+from std_msgs.msg import Bool, Float64, Header, String
 from std_srvs.srv import SetBool
 from visualization_msgs.msg import MarkerArray
 
-from ..core.config import split_parameters
-from ..core.controller import ControllerConfig, Mode
+from ..core.controller import Mode
 from ..core.errors import LoomAvoidError, ParameterError
 from ..core.lockstep import LockstepBuffer
 from ..core.monitor import EventWindow
-from ..core.node_params import AVOIDANCE, LAW_PARAMETERS, mission_from_parameters
-from ..core.params import AvoidanceParams
+from ..core.node_params import (AVOIDANCE, LAW_PARAMETERS, law_from_parameters,
+                                 session_from_parameters)
 from ..core.pairing import Rejection
 from ..core.perception import Measurement
-from ..core.session import WAITING, AvoidanceSession, Command, ControlLoop, OdometrySample, \
-    PathMission
-from ..core.tracking import TrackingGains
-from .avoidance_diagnostics import MODE_TEXT, diagnostics, markers
+from ..core.session import WAITING, Command, ControlLoop, OdometrySample, PathMission
+from .avoidance_diagnostics import diagnostics, markers, state_text
 from .common import (ThrottledCounter, declare_table, latched_qos, reliable_qos, run_node,
                      sensor_qos, to_nanoseconds, to_seconds, to_stamp, tracker_from_msg)
 
@@ -77,18 +73,15 @@ class AvoidanceNode(Node):
         super().__init__('avoidance', **kwargs)
         p = declare_table(self, AVOIDANCE)
         self._allow_unproven = p['allow_unproven_gains']
-        rate = p['control_rate']
         self._cmd_type, self._cmd_frame = p['cmd_vel_type'], p['cmd_frame_id']
         self._lockstep = lock = p['lockstep']
-        self._diag_period, self._los_length = p['diagnostics_period'], p['marker_los_length']
-        self._max_future = p['max_future_stamp']
+        self._los_length = p['marker_los_length']
         try:
-            mission = mission_from_parameters(p)
+            self.session = session = session_from_parameters(p)
         except ParameterError as exc:
             raise LoomAvoidError(f'parameter {exc}') from None
-
-        params, controller, tracking = self._law_from(self._current_law())
-        violations = params.violations()
+        self.dt = session.loop.dt
+        violations = session.loop.params.violations()
         if violations and not self._allow_unproven:
             raise LoomAvoidError(
                 "refusing gains that violate the theorem's sufficient conditions "
@@ -98,38 +91,31 @@ class AvoidanceNode(Node):
                                    + '\n  '.join(violations))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
-
-        self.dt = 1.0 / rate
-        self.session = AvoidanceSession(
-            params=params, controller=controller, tracking=tracking, mission=mission, dt=self.dt,
-            accel_time_constant=p['accel_time_constant'], accel_min_dt=p['accel_min_dt'])
         self._rejects = ThrottledCounter(self)
         self._pending: Measurement | None = None
         self._lock = LockstepBuffer()
-        self._estop = False
-        self._enabled = True
+        self._estop, self._enabled = False, True
         self._state_text = ''
         self._perception_events = EventWindow(2.0)
         self._control_events = EventWindow(2.0)
-        self._last_measurement_stamp = -math.inf
         self._rejected_reported = 0
         marker_rate = p['marker_rate']
-        self._marker_every = max(1, round(rate / marker_rate)) if marker_rate > 0 else 0
+        self._marker_every = (max(1, round(p['control_rate'] / marker_rate)) if marker_rate > 0
+                              else 0)
         self._unproven = violations
         self.received = {'odom': 0, 'perception': 0, 'frame': 0, 'estop': 0, 'path': 0}
         self.commands = 0
         self.last = WAITING
         self.last_time = math.nan
 
-        qos_in = reliable_qos(100) if p['input_qos'] == 'reliable' else sensor_qos()
-        if lock:
-            qos_in = latched_qos(100)
+        qos_in = (latched_qos(100) if lock else reliable_qos(100)
+                  if p['input_qos'] == 'reliable' else sensor_qos())
         self.create_subscription(Vector3Stamped, 'perception', self._on_perception, qos_in)
         self.create_subscription(Odometry, 'odom', self._on_odom, qos_in)
         self.create_subscription(Bool, 'estop', self._on_estop, reliable_qos(1))
         if lock:
             self.create_subscription(TimeReference, 'perception/frame', self._on_frame, qos_in)
-        if isinstance(mission, PathMission):  # the mission arrives on a topic
+        if isinstance(session.mission, PathMission):  # the mission arrives on a topic
             # volatile: matches latched and volatile (e.g. Nav2 /plan) publishers alike
             self.create_subscription(Path, 'mission/path', self._on_path, reliable_qos(1))
         out = latched_qos(100) if lock else reliable_qos(10)
@@ -143,14 +129,14 @@ class AvoidanceNode(Node):
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._pub_markers = self.create_publisher(MarkerArray, '~/markers', 10)
         self.create_service(SetBool, '~/enable', self._on_enable)
-        if not lock:
-            self.create_timer(self.dt, self._on_timer)
-        else:
+        if lock:
             self.get_logger().info(
                 'lockstep: one command per odometry + perception frame; inputs are '
                 "transient-local (only transient-local publishers match, as the sim's)")
-        if self._diag_period > 0:
-            self.create_timer(self._diag_period, self._publish_diagnostics)
+        else:
+            self.create_timer(self.dt, lambda: self.control_step(self._now()))
+        if p['diagnostics_period'] > 0:
+            self.create_timer(p['diagnostics_period'], self._publish_diagnostics)
         self._publish_state('waiting for odometry')
 
     @property
@@ -168,19 +154,10 @@ class AvoidanceNode(Node):
     def _current_law(self) -> dict[str, Any]:
         return {name: self.get_parameter(name).value for name in LAW_PARAMETERS}
 
-    @staticmethod
-    def _law_from(values: dict[str, Any]
-                  ) -> tuple[AvoidanceParams, ControllerConfig, TrackingGains]:
-        params, controller, tracking, _ = split_parameters(values, 'avoidance parameters')
-        return params, controller, tracking
-
     def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
-        values = self._current_law()
-        for change in changes:
-            if change.name in values:
-                values[change.name] = change.value
+        values = {**self._current_law(), **{c.name: c.value for c in changes}}
         try:
-            params, _, _ = self._law_from(values)
+            params, _, _ = law_from_parameters(values)
         except (ParameterError, TypeError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         violations = params.violations()
@@ -193,7 +170,8 @@ class AvoidanceNode(Node):
     def _after_set_parameters(self, changes: list[Parameter]) -> None:
         if any(change.name in LAW_PARAMETERS for change in changes):
             loop = self.session.loop
-            loop.params, loop.controller, loop.tracking = self._law_from(self._current_law())
+            loop.params, loop.controller, loop.tracking = law_from_parameters(
+                self._current_law())
             self._unproven = loop.params.violations()
             self.get_logger().info('law parameters updated: '
                                    + ', '.join(f'{c.name}={c.value}' for c in changes))
@@ -207,16 +185,10 @@ class AvoidanceNode(Node):
         except LoomAvoidError as exc:
             self._rejects.reject('odometry_invalid', str(exc))
             return
-        last = self.session.odometry
-        if last is not None and pose.stamp < last.stamp:
-            self._rejects.reject('odometry_stamp_backwards',
-                                 f'{pose.stamp:.9f} after {last.stamp:.9f}')
-            return
-        if self._from_future(pose.stamp):
-            self._rejects.reject('odometry_stamp_in_future', f'{pose.stamp:.9f} s is more '
-                                 f'than {self._max_future:g} s ahead of the node clock')
-            return
         sample = OdometrySample(pose.stamp, pose.x, pose.y, pose.yaw, pose.speed)
+        rejection = self.session.check_odometry(sample, self._check_clock())
+        if rejection is not None:
+            return self._reject(rejection)
         accel = self.session.add_odometry(sample, (msg.header.frame_id, msg.child_frame_id))
         if self._lockstep:
             self._lock.add_odometry(to_nanoseconds(msg.header.stamp), sample, accel)
@@ -226,39 +198,27 @@ class AvoidanceNode(Node):
         self.received['perception'] += 1
         stamp_ns = to_nanoseconds(msg.header.stamp)
         v = msg.vector
-        stamp = to_seconds(msg.header.stamp)
-        if self._lockstep:  # a frame waits for the measurement it released, accepted or not
-            self._lock.received(stamp_ns)
-        if not (math.isfinite(v.x) and math.isfinite(v.y) and math.isfinite(v.z)):
-            self._rejects.reject('perception_non_finite', f'({v.x}, {v.y}, {v.z})')
-        elif v.z > 0.0:
-            self._rejects.reject('perception_positive_loom', f'loom {v.z} > 0 (loom <= 0 by '
-                                                            'definition)')
-        elif stamp < self._last_measurement_stamp:
-            self._rejects.reject('perception_stamp_backwards',
-                                 f'{stamp:.9f} after {self._last_measurement_stamp:.9f}')
-        elif self._from_future(stamp):
-            self._rejects.reject('perception_stamp_in_future', f'{stamp:.9f} s is more than '
-                                 f'{self._max_future:g} s ahead of the node clock')
+        m = Measurement.detected(to_seconds(msg.header.stamp), v.x, v.y, v.z,
+                                 msg.header.frame_id)
+        rejection = self.session.check_measurement(m, self._check_clock())
+        if rejection is not None:
+            self._reject(rejection)
         else:
-            m = Measurement.detected(stamp, v.x, v.y, v.z, msg.header.frame_id)
-            self._last_measurement_stamp = stamp
-            self._perception_events.add(self._now() if not self._lockstep else stamp)
+            self._perception_events.add(self._now() if not self._lockstep else m.stamp)
             if self._lockstep:
                 self._lock.add_measurement(stamp_ns, m)
             else:
                 self._pending = m
-        if self._lockstep:
+        if self._lockstep:  # a frame waits for the measurement it released, accepted or not
+            self._lock.received(stamp_ns)
             self._run_lockstep()
 
-    def _from_future(self, stamp: float) -> bool:
-        """A stamp too far ahead of the clock would never turn stale.
+    def _reject(self, rejection: Rejection) -> None:
+        self._rejects.reject(rejection.reason, rejection.detail)
 
-        Not checked in lockstep (time comes from the stamps) or before a sim clock has
-        started (the node clock then reads 0).
-        """
-        now = self._now()
-        return not self._lockstep and now > 0.0 and stamp > now + self._max_future
+    def _check_clock(self) -> float | None:
+        """The clock for the future-stamp checks; None in lockstep (time is the stamps)."""
+        return None if self._lockstep else self._now()
 
     def _on_frame(self, msg: TimeReference) -> None:
         self.received['frame'] += 1
@@ -293,9 +253,6 @@ class AvoidanceNode(Node):
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _on_timer(self) -> None:
-        self.control_step(self._now())
-
     def control_step(self, now: float) -> None:
         """One timer-driven control period at ``now`` [s] with the newest inputs."""
         measurement, self._pending = self._pending, None
@@ -313,18 +270,13 @@ class AvoidanceNode(Node):
 
     def _control(self, now: float, odom: OdometrySample | None, accel: float | None,
                  received: Measurement | None) -> None:
-        measurement = None
-        if received is not None:
-            resolved = self.session.resolve(received)
-            if isinstance(resolved, Rejection):
-                self._rejects.reject(resolved.reason, resolved.detail)
-            else:
-                measurement = resolved
+        measurement = self.session.resolve(received) if received is not None else None
+        if isinstance(measurement, Rejection):
+            measurement = self._reject(measurement)
         cmd = self.session.step(now, measurement, odometry=odom, accel=accel, estop=self._estop,
                                 enabled=self._enabled)
+        why = state_text(cmd, self.session)
         if cmd.mode is Mode.WAITING:
-            why = ('waiting for odometry' if self.session.odometry is None
-                   else 'no mission trajectory')
             self._publish(now, cmd, why)
             return
         point = PointStamped()
@@ -335,8 +287,7 @@ class AvoidanceNode(Node):
         self._control_events.add(now, cmd.saturated)
         if self._marker_every and self.commands % self._marker_every == 0:
             self._pub_markers.publish(markers(self, now, odom or self.session.odometry, cmd))
-        self._publish(now, cmd, 'non-finite command suppressed' if cmd.suppressed
-                      else MODE_TEXT[cmd.mode])
+        self._publish(now, cmd, why)
 
     def _publish(self, now: float, cmd: Command, why: str) -> None:
         if self._cmd_type == 'twist_stamped':
@@ -372,10 +323,8 @@ class AvoidanceNode(Node):
         return diagnostics(self, self._now() if now is None else now)
 
     def _publish_diagnostics(self) -> None:
-        msg = DiagnosticArray()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.status = self.diagnostics()
-        self._pub_diag.publish(msg)
+        self._pub_diag.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()),
+                                               status=self.diagnostics()))
 
     def on_shutdown(self, ack_timeout: float = 0.5) -> None:
         """Publish a final zero command and wait (bounded) until subscribers acknowledge it.

@@ -19,13 +19,13 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from ..core.controller import Mode
 from ..core.monitor import Level, LoopStats
-from ..core.session import Command, OdometrySample
+from ..core.session import AvoidanceSession, Command, OdometrySample
 from .common import to_stamp
 
 if TYPE_CHECKING:
     from .avoidance import AvoidanceNode
 
-__all__ = ['MODE_TEXT', 'diagnostics', 'markers']
+__all__ = ['MODE_TEXT', 'state_text', 'diagnostics', 'markers']
 
 MODE_TEXT = {
     Mode.WAITING: 'waiting: no odometry or no mission trajectory',
@@ -38,6 +38,13 @@ MODE_TEXT = {
     Mode.STOP_INVALID_INPUT: 'STOP: non-finite command suppressed',
 }
 """The ~/state text of each mode."""
+
+
+def state_text(cmd: Command, session: AvoidanceSession) -> str:
+    """The ~/state text of a command."""
+    if cmd.mode is Mode.WAITING:
+        return 'waiting for odometry' if session.odometry is None else 'no mission trajectory'
+    return 'non-finite command suppressed' if cmd.suppressed else MODE_TEXT[cmd.mode]
 
 
 def _status(node: AvoidanceNode, name: str, level: int, message: str,
@@ -54,7 +61,7 @@ def diagnostics(node: AvoidanceNode, now: float) -> list[DiagnosticStatus]:
     session = node.session
     ctl = session.loop.controller
     engaged = bool(session.loop.state.engaged)
-    age = now - node._last_measurement_stamp
+    age = now - node.session.last_measurement_stamp
     rate = node._perception_events.rate(now)
     if engaged and age > ctl.perception_timeout:
         perception = (Level.ERROR, f'engaged and perception is stale ({age:.2f} s old)')
@@ -115,7 +122,7 @@ def markers(node: AvoidanceNode, now: float, odom: OdometrySample, cmd: Command)
         return m
 
     origin = Point(x=odom.x, y=odom.y, z=0.1)
-    fresh = now - node._last_measurement_stamp <= loop.controller.perception_timeout
+    fresh = now - node.session.last_measurement_stamp <= loop.controller.perception_timeout
     los = marker(0, Marker.ARROW, (1.0, 0.1, 0.1, 0.9) if engaged else (1.0, 0.8, 0.1, 0.7))
     if fresh:
         lam = float(loop.state.los)
