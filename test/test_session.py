@@ -224,3 +224,20 @@ def test_session_from_parameters_uses_the_table():
                                  'trajectory.type': 'path', 'k': 2.0})
     assert s.differentiator.time_constant == 0.1 and s.loop.dt == 0.04
     assert s.mission == PathMission(0.3) and s.trajectory is None and s.loop.params.k == 2.0
+
+
+@pytest.mark.parametrize('name', ['paper_scenario_1', 'head_on_fast'])
+def test_the_launcher_writes_only_parameters_the_tables_declare(name):
+    from loom_avoid_ros.core.scenario import load_scenario, resolve_scenario
+    from loom_avoid_ros.launcher import node_parameters
+
+    path = resolve_scenario(name)
+    params = node_parameters(load_scenario(path), path)
+    process_wide = {'use_sim_time', 'executor'}
+    for node, table in (('avoidance', AVOIDANCE), ('perception_emulator', PERCEPTION_EMULATOR)):
+        written = {k for k in params[node] if k != 'trajectory'}
+        written |= {f'trajectory.{k}' for k in params[node].get('trajectory', {})}
+        assert written - process_wide <= {s.name for s in table}, node
+    # and the mission read back is the scenario's
+    flat = {f'trajectory.{k}': v for k, v in params['avoidance']['trajectory'].items()}
+    assert mission_from_parameters(flat) == load_scenario(path).trajectory
