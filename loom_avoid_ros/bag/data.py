@@ -36,7 +36,7 @@ from ..core.controller import ControllerConfig
 from ..core.errors import BagError, LoomAvoidError, ParameterError
 from ..core.params import AvoidanceParams
 from ..core.perception import PerceptionConfig
-from ..core.node_params import (AVOIDANCE, PERCEPTION_EMULATOR, defaults,
+from ..core.node_params import (AVOIDANCE, CAMERA_PARAMETERS, PERCEPTION_EMULATOR, defaults,
                                  max_range_from_parameter, mission_from_parameters)
 from ..core.session import PathMission
 from ..core.tracking import TrackingGains, Trajectory
@@ -59,7 +59,9 @@ POSE_TYPES = ('nav_msgs/msg/Odometry', 'geometry_msgs/msg/PoseStamped',
 """Tracker message types the perception emulator accepts."""
 
 _ODOMETRY_KEYS = {'accel_time_constant', 'accel_min_dt'}
-_PERCEPTION_KEYS = {f.name for f in dataclasses.fields(PerceptionConfig)} | {
+# the emulator's parameters that shape what the re-run perceives (its table's camera part and
+# the pairing); 'lockstep' is read from the avoidance section
+_PERCEPTION_KEYS = set(CAMERA_PARAMETERS) | {
     'seed', 'pairing', 'max_pair_age', 'velocity_time_constant', 'los_frame'}
 
 
