@@ -105,8 +105,7 @@ class AvoidanceNode(Node):
         self._unproven = violations
         self.received = {'odom': 0, 'perception': 0, 'frame': 0, 'estop': 0, 'path': 0}
         self.commands = 0
-        self.last = WAITING
-        self.last_time = math.nan
+        self.last, self.last_time = WAITING, math.nan  # the last published command, its time [s]
 
         qos_in = (latched_qos(100) if lock else reliable_qos(100)
                   if p['input_qos'] == 'reliable' else sensor_qos())
