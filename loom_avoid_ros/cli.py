@@ -68,6 +68,10 @@ def _configure_demo(p: argparse.ArgumentParser) -> None:
     p.add_argument('--out', type=Path, default=Path('demo_out'),
                    help='output folder: summary.json, bag, logs (default: %(default)s)')
     p.add_argument('--no-record', action='store_true', help='do not record a bag')
+    p.add_argument('--realtime', type=float, nargs='?', const=1.0, metavar='K',
+                   help='run the sim in real time, K sim seconds per wall second (default '
+                        '1), with its live view on sim/markers (docs/sim.md); default: '
+                        'lockstep')
     _add_perception_argument(p)
 
 
@@ -76,11 +80,13 @@ def _run_demo(args: argparse.Namespace) -> int:
     from .demo import run_loop
 
     summary = run_loop(args.scenario, args.out, record=not args.no_record,
-                       perception=args.perception)
-    shown = {k: v for k, v in summary.items() if k not in ('exit_status', 'scenario')}
+                       rate_factor=args.realtime, perception=args.perception)
+    shown = {k: v for k, v in summary.items()
+             if k not in ('exit_status', 'scenario', 'commands', 'mode')}
+    how = 'lockstep' if args.realtime is None else f'real time x{args.realtime:g}'
     node = ('camera_perception' if summary.get('perception_source') == 'camera'
             else 'perception_emulator')
-    print(format_summary(shown, f'{summary["scenario"]}: ROS 2 loop over DDS '
+    print(format_summary(shown, f'{summary["scenario"]}: ROS 2 loop over DDS, {how} '
                                 f'(sim, {node}, avoidance)'))
     print(f'wrote {args.out / "summary.json"}'
           + ('' if args.no_record else f' and the bag {args.out / "bag"}'))
