@@ -13,7 +13,7 @@ from typing import Any
 
 from .core.camera import CameraConfig
 from .core.scenario import Scenario
-from .nodes.camera_perception import _FIELDS, default_camera_names
+from .nodes.camera_perception import ESTIMATOR_PARAMETERS, default_camera_names
 
 __all__ = ['camera_parameters', 'camera_topics', 'PERCEPTION_NODES']
 
@@ -34,7 +34,7 @@ def camera_parameters(scenario: Scenario, parameters: Mapping[str, Mapping[str, 
            if k != 'perception_emulator'}
     config = scenario.camera or CameraConfig()
     tracker = parameters.get('perception_emulator', {})
-    fields = {name: getattr(config, name) for name in _FIELDS}
+    fields = {name: getattr(config, name) for name in ESTIMATOR_PARAMETERS}
     out['camera_perception'] = {
         'use_sim_time': True, 'lockstep': True, 'odom_pairing': 'exact',
         'executor': tracker.get('executor', out['sim'].get('executor', 'events')),

@@ -51,7 +51,8 @@ from .common import (ThrottledCounter, describe, latched_qos, reliable_qos, requ
                      run_node, sensor_qos, to_nanoseconds, to_stamp, tracker_from_msg)
 from .image_io import image_to_array, intrinsics_from_info
 
-__all__ = ['CameraPerceptionNode', 'main', 'default_camera_names']
+__all__ = ['CameraPerceptionNode', 'main', 'default_camera_names', 'ESTIMATOR_PARAMETERS',
+           'MAX_PENDING_FRAMES']
 
 # detector and estimator settings declared as parameters: (description, low, high)
 _FIELDS = {
@@ -72,6 +73,10 @@ _FIELDS = {
                      0.0, 60.0),
 }
 _INTEGERS = ('count', 'min_pixels', 'fit_order', 'min_points')
+ESTIMATOR_PARAMETERS = tuple(_FIELDS)
+"""CameraConfig fields this node declares as parameters (plus ``coast_mode``)."""
+MAX_PENDING_FRAMES = 50
+"""Incomplete frames kept waiting for their other cameras or odometry; older ones drop."""
 
 
 def default_camera_names(count: int) -> list[str]:
@@ -174,6 +179,10 @@ class CameraPerceptionNode(Node):
     def _on_input(self, k: int, msg: Any) -> None:
         stamp = to_nanoseconds(msg.header.stamp)
         self._pending.setdefault(stamp, {})[k] = msg
+        while len(self._pending) > MAX_PENDING_FRAMES:
+            self._pending.pop(min(self._pending))
+            self._rejects.reject('incomplete_frame', 'no odometry or camera for '
+                                                     f'{MAX_PENDING_FRAMES} frames')
         self._try_frames()
 
     def _on_odom(self, msg: Odometry) -> None:
