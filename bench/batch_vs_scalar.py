@@ -18,8 +18,9 @@ import time
 
 import numpy as np
 
-from loom_avoid_ros.campaign import (FAMILIES, CampaignSettings, controller_configs,
-                                     encounter_mapping_for, encounter_seed, load_law_parts)
+from loom_avoid_ros.campaign import FAMILIES
+from loom_avoid_ros.campaign.sampling import encounter_mapping_for, encounter_seed
+from loom_avoid_ros.campaign.settings import CampaignSettings, controller_configs, load_law_parts
 from loom_avoid_ros.core import scenario_from_mapping, simulate
 from loom_avoid_ros.core.batch import simulate_batch
 
@@ -67,9 +68,9 @@ def main():
     per = t_scalar / max(k, 1)
     t_scalar_all = per * args.n
 
-    rho_b = batch.summary['rho_min'][:k]
+    rho_b = batch.rho_min[:k]
     rho_s = np.array([s['rho_min'] for s in scalar])
-    same_t = all(bool(batch.summary['entered_anti_target'][i]) == s['entered_anti_target']
+    same_t = all(bool(batch.entered_anti_target[i]) == s['entered_anti_target']
                  for i, s in enumerate(scalar))
     print(f'batch : {t_batch:8.2f} s for {args.n} encounters '
           f'({1e6 * t_batch / (args.n * steps):.3f} us per encounter-step)')

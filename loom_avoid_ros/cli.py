@@ -14,7 +14,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from .bag.commands import COMMANDS as _BAG_COMMANDS
-from .campaign import configure_campaign, configure_report, run_campaign, run_report
+from .campaign.cli import COMMANDS as _CAMPAIGN_COMMANDS
 from .core.errors import LoomAvoidError
 
 __all__ = ['main']
@@ -114,11 +114,7 @@ _COMMANDS: dict[str, tuple[str, Configure, Run]] = {
     'check-params': ("check the theorem's sufficient conditions for a parameter file",
                      _configure_check, _run_check),
     **_BAG_COMMANDS,  # replay, evaluate, plot, info
-    'campaign': ('safety campaign: batch-simulate encounter families with four controllers, '
-                 'write JSON, plots and counterexample scenarios', configure_campaign,
-                 run_campaign),
-    'report': ('run the safety campaign over every family and write docs/safety.md',
-               configure_report, run_report),
+    **_CAMPAIGN_COMMANDS,  # campaign, report
 }
 
 

@@ -7,8 +7,8 @@ import pytest
 
 from loom_avoid_ros.core import (BoundedRandom, ObstacleState, ParameterError, load_scenario,
                                  scenario_from_mapping, simulate)
-from loom_avoid_ros.core.batch import (BATCH_SUMMARY_KEYS, BatchSpec, group_scenarios,
-                                       run_spec, simulate_batch)
+from loom_avoid_ros.core.batch import (BATCH_SUMMARY_KEYS, BatchSpec, BatchSummary,
+                                       group_scenarios, run_spec, simulate_batch)
 from loom_avoid_ros.core.encounters import FAMILIES, encounter_mapping
 from loom_avoid_ros.core.geometry import los_geometry
 from loom_avoid_ros.core.metrics import SUMMARY_KEYS
@@ -64,7 +64,7 @@ def test_noisy_delayed_camera_batch_sees_each_scenarios_own_noise():
         assert_same_outcome(simulate(scenario).summary, batch.encounter_summary(i), 1e-9)
     # ... and the noise does matter: the ideal camera gives other numbers.
     ideal = simulate(shipped.with_changes(perception={})).summary
-    assert ideal['rho_min'] != pytest.approx(batch.summary['rho_min'][-1], abs=1e-6)
+    assert ideal['rho_min'] != pytest.approx(batch.rho_min[-1], abs=1e-6)
 
 
 def test_recorded_columns_match_the_scalar_record():
@@ -84,20 +84,23 @@ def test_no_avoidance_baseline_matches_and_tracking_only_shortcut_is_identical()
         assert_same_outcome(simulate(scenario, avoidance=False).summary,
                             batch.encounter_summary(i), 1e-9)
     spec = BatchSpec.from_scenarios(scenarios[:3])   # head-on, crossing, overtaking
-    full, _ = run_spec(spec, avoidance=False)
-    fast, _ = run_spec(spec, avoidance=False, tracking_only=True)
-    np.testing.assert_array_equal(full['rho_min'], fast['rho_min'])
-    np.testing.assert_array_equal(full['max_tracking_error'], fast['max_tracking_error'])
+    full = run_spec(spec, avoidance=False)
+    fast = run_spec(spec, avoidance=False, tracking_only=True)
+    np.testing.assert_array_equal(full.rho_min, fast.rho_min)
+    np.testing.assert_array_equal(full.max_tracking_error, fast.max_tracking_error)
 
 
 def test_summary_keys_and_chunking_do_not_change_results():
     scenarios = encounters(seed=3)[:3]
     spec = BatchSpec.from_scenarios(scenarios)
-    whole, _ = run_spec(spec)
-    pieces, _ = run_spec(spec, chunk_size=2)
-    assert set(whole) == set(BATCH_SUMMARY_KEYS)
+    whole = run_spec(spec)
+    pieces = run_spec(spec, chunk_size=2)
+    assert tuple(whole.metrics()) == BATCH_SUMMARY_KEYS
     for key in BATCH_SUMMARY_KEYS:
-        np.testing.assert_array_equal(whole[key], pieces[key], err_msg=key)
+        np.testing.assert_array_equal(getattr(whole, key), getattr(pieces, key), err_msg=key)
+    again = BatchSummary.concatenate([whole.take([2]), whole.take([0, 1])])
+    for key, value in again.metrics().items():
+        np.testing.assert_array_equal(value, getattr(whole, key)[[2, 0, 1]], err_msg=key)
 
 
 def test_bounded_random_stacks_element_by_element():
@@ -126,30 +129,30 @@ def test_stacking_refuses_mixed_models_and_grouping_splits_them():
 
 def test_theorem_assumption_flags():
     scenarios = encounters(seed=4)
-    summary = simulate_batch(scenarios).summary
+    summary = simulate_batch(scenarios)
     family = [s.name.split('_')[0] for s in scenarios]
     # The random family accelerates (0.5 m/s^2) but the default a_o,max is 0.
     for i, name in enumerate(family):
         accelerates = name == 'random'
-        assert summary['obstacle_within_bounds'][i] == (not accelerates), name
+        assert summary.obstacle_within_bounds[i] == (not accelerates), name
         s = scenarios[i]
         geo = los_geometry(s.robot_start.position_xy(), s.robot_start.velocity_xy(),
                            s.obstacle_start.position_xy(), s.obstacle_start.velocity_xy())
         inside = in_avoidance_set(s.params, rho=geo.rho, loom=geo.loom,
                                   heading=s.robot_start.yaw, los=geo.los,
                                   speed=s.robot_start.v)
-        assert summary['outside_avoidance_set'][i] == (not inside)
-        assert summary['theorem_applies'][i] == (
-            (not inside) and not accelerates and summary['robot_speed_within_bounds'][i])
+        assert summary.outside_avoidance_set[i] == (not inside)
+        assert summary.theorem_applies[i] == (
+            (not inside) and not accelerates and summary.robot_speed_within_bounds[i])
 
 
 def test_rejoin_time_and_anti_target_margin_are_consistent():
-    summary = simulate_batch(encounters(per_family=2, seed=5, duration=30.0)).summary
-    entered = summary['entered_anti_target']
+    summary = simulate_batch(encounters(per_family=2, seed=5, duration=30.0))
+    entered = summary.entered_anti_target
     assert entered.any() and (~entered).any()
-    np.testing.assert_array_equal(summary['min_margin'] <= 0.0, entered)
-    np.testing.assert_array_equal(np.isnan(summary['t_enter']), ~entered)
-    rejoin = summary['rejoin_time']
+    np.testing.assert_array_equal(summary.min_margin <= 0.0, entered)
+    np.testing.assert_array_equal(np.isnan(summary.t_enter), ~entered)
+    rejoin = summary.rejoin_time
     assert np.all((rejoin >= 0.0) | np.isinf(rejoin))
     assert np.isfinite(rejoin).any()
 
@@ -158,21 +161,21 @@ def test_reference_is_never_worse_than_no_avoidance():
     scenarios = [s for s in encounters(per_family=3, seed=6, duration=15.0)
                  if s.name.startswith(('head-on', 'crossing', 'overtaking'))]
     spec = BatchSpec.from_scenarios(scenarios)
-    none, _ = run_spec(spec, avoidance=False)    # the campaign's baseline (full path)
+    none = run_spec(spec, avoidance=False)    # the campaign's baseline (full path)
     grid = EscapeGrid(start_times=(0.0,), headings=8, triggers=(1.5,))
     ref = run_reference(spec, grid, search=np.ones(spec.n, dtype=bool))
     r = ref.summary
-    assert not np.any(r['collided'] & ~none['collided'])
-    assert not np.any(r['entered_anti_target'] & ~none['entered_anti_target'])
-    hit = none['collided']
-    assert np.all(r['rho_min'][hit] >= none['rho_min'][hit])
-    safe = ~none['entered_anti_target']
-    assert np.all(r['min_margin'][safe] >= none['min_margin'][safe])
+    assert not np.any(r.collided & ~none.collided)
+    assert not np.any(r.entered_anti_target & ~none.entered_anti_target)
+    hit = none.collided
+    assert np.all(r.rho_min[hit] >= none.rho_min[hit])
+    safe = ~none.entered_anti_target
+    assert np.all(r.min_margin[safe] >= none.min_margin[safe])
     # It does better where it can: some encounter no-avoidance loses is avoided.
-    assert np.any(none['entered_anti_target'] & ~r['entered_anti_target'])
+    assert np.any(none.entered_anti_target & ~r.entered_anti_target)
     # Where it kept "tracking only" its numbers are the baseline's, exactly.
     kept = ref.plan.kind == TRACK
-    np.testing.assert_array_equal(r['rho_min'][kept], none['rho_min'][kept])
+    np.testing.assert_array_equal(r.rho_min[kept], none.rho_min[kept])
 
 
 def test_escape_grid_validates():

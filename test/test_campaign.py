@@ -10,6 +10,8 @@ from pathlib import Path
 import pytest
 
 from loom_avoid_ros import campaign
+from loom_avoid_ros.campaign import cli, sampling
+from loom_avoid_ros.campaign.settings import CampaignSettings, controller_configs, load_law_parts
 from loom_avoid_ros.core import LoomAvoidError, load_scenario, simulate
 from loom_avoid_ros.core.batch import simulate_batch
 from loom_avoid_ros.core.encounters import FAMILIES
@@ -28,41 +30,45 @@ def parse(configure, argv):
 @pytest.fixture(scope='module')
 def small(tmp_path_factory):
     out = tmp_path_factory.mktemp('campaign')
-    args = parse(campaign.configure_campaign, [
+    args = parse(cli.configure_campaign, [
         '--family', 'head-on,pursuit', '--n', '5', '--seed', '7', '--duration', '12',
         '--json', str(out / 'c.json'), '--png', str(out / 'png')])
-    assert campaign.run_campaign(args) == 0
+    assert cli.run_campaign(args) == 0
     return json.loads((out / 'c.json').read_text()), out
 
 
-def test_families_are_the_cores_and_the_module_does_not_import_numpy():
+def test_families_are_the_cores_and_the_command_line_does_not_import_numpy():
     assert campaign.FAMILIES == FAMILIES
-    code = 'import sys, loom_avoid_ros.campaign; print("numpy" in sys.modules)'
+    code = ('import sys, loom_avoid_ros.campaign.cli; '
+            'print("numpy" in sys.modules, "matplotlib" in sys.modules)')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          check=True)
-    assert out.stdout.strip() == 'False'
+    assert out.stdout.strip() == 'False False'
+    help_run = subprocess.run([sys.executable, '-m', 'loom_avoid_ros', 'report', '--help'],
+                              capture_output=True, text=True, check=True)
+    assert '--from-json' in help_run.stdout
 
 
 def test_encounters_are_sampled_within_the_sweep_from_their_own_seed():
-    settings = campaign.CampaignSettings()
-    law = campaign.load_law_parts(None)
+    settings = CampaignSettings()
+    law = load_law_parts(None)
     v_o_max = law.params.v_o_max
     seen = set()
     for family in FAMILIES:
-        lo, hi = campaign.ANGLE_RANGES[family]
+        lo, hi = sampling.ANGLE_RANGES[family]
         for i in range(150):
-            seed = campaign.encounter_seed(1, family, i)
-            assert seed == campaign.encounter_seed(1, family, i)
+            seed = sampling.encounter_seed(1, family, i)
+            assert seed == sampling.encounter_seed(1, family, i)
             seen.add(seed)
-            s = campaign.sample_encounter(family, seed, settings, v_o_max)
-            assert s == campaign.sample_encounter(family, seed, settings, v_o_max)
+            s = sampling.sample_encounter(family, seed, settings, v_o_max)
+            assert s == sampling.sample_encounter(family, seed, settings, v_o_max)
             low = 0.6 if family == 'overtaking' else 0.1
-            assert low - 1e-12 <= s['speed'] <= v_o_max + 1e-12
-            assert lo - 1e-9 <= abs(math.degrees(s['angle'])) <= hi + 1e-9
-            assert abs(s['miss']) <= 1.0
-            assert 3.0 <= s['t_conflict'] <= 0.75 * settings.duration
+            assert low - 1e-12 <= s.speed <= v_o_max + 1e-12
+            assert lo - 1e-9 <= abs(math.degrees(s.angle)) <= hi + 1e-9
+            assert abs(s.miss) <= 1.0
+            assert 3.0 <= s.t_conflict <= 0.75 * settings.duration
             if family in ('head-on', 'crossing', 'overtaking', 'zig-zag'):
-                start = campaign.encounter_mapping_for(family, seed, settings,
+                start = sampling.encounter_mapping_for(family, seed, settings,
                                                        law)['obstacle']['start']
                 assert math.hypot(start['x'], start['y']) >= 2.5 - 1e-9
     assert len(seen) == 150 * len(FAMILIES)
@@ -70,11 +76,11 @@ def test_encounters_are_sampled_within_the_sweep_from_their_own_seed():
 
 def test_settings_are_validated():
     with pytest.raises(LoomAvoidError):
-        campaign.CampaignSettings(families=('sideways',))
+        CampaignSettings(families=('sideways',))
     with pytest.raises(LoomAvoidError):
-        campaign.CampaignSettings(controllers=('psychic',))
+        CampaignSettings(controllers=('psychic',))
     with pytest.raises(LoomAvoidError):
-        campaign.CampaignSettings(n=0)
+        CampaignSettings(n=0)
 
 
 def test_campaign_json_has_rates_quantiles_and_seeds(small):
@@ -86,10 +92,10 @@ def test_campaign_json_has_rates_quantiles_and_seeds(small):
         assert 0.0 <= agg['collision_rate'] <= agg['anti_target_rate'] <= 1.0
         assert agg['rho_min']['p1'] <= agg['rho_min']['p5'] <= agg['rho_min']['p50']
     assert len(doc['encounters']) == 10
-    settings = campaign.CampaignSettings(seed=7, n=5, duration=12.0)
+    settings = CampaignSettings(seed=7, n=5, duration=12.0)
     for e in doc['encounters']:
-        swept = campaign.sample_encounter(e['family'], e['seed'], settings, 2.0)
-        assert e['speed'] == pytest.approx(swept['speed'], rel=1e-5)
+        swept = sampling.sample_encounter(e['family'], e['seed'], settings, 2.0)
+        assert e['speed'] == pytest.approx(swept.speed, rel=1e-5)
         assert set(e['results']) == set(campaign.CONTROLLERS)
         for r in e['results'].values():
             assert set(RESULT_KEYS) <= set(r)
@@ -109,10 +115,10 @@ def test_full_information_reference_is_never_worse_per_encounter(small):
 
 def test_campaign_is_deterministic_for_a_seed(small, tmp_path):
     doc, _ = small
-    args = parse(campaign.configure_campaign, [
+    args = parse(cli.configure_campaign, [
         '--family', 'head-on,pursuit', '--n', '5', '--seed', '7', '--duration', '12',
         '--no-ideal-check', '--json', str(tmp_path / 'again.json')])
-    assert campaign.run_campaign(args) == 0
+    assert cli.run_campaign(args) == 0
     again = json.loads((tmp_path / 'again.json').read_text())
     assert again['encounters'] == doc['encounters']
     assert again['controllers'] == doc['controllers']
@@ -122,7 +128,7 @@ def test_counterexamples_replay_through_the_pure_core_sim_with_the_same_outcome(
     doc, _ = small
     cxs = doc['counterexamples']
     assert cxs, 'seed 7 has fast pursuers: expected counterexamples'
-    configs = campaign.controller_configs(campaign.load_law_parts(None).controller)
+    configs = controller_configs(load_law_parts(None).controller)
     for cx in {c['controller']: c for c in cxs}.values():   # one per controller
         scenario = load_scenario(cx['file'])
         assert scenario.controller == configs[cx['controller']]
@@ -130,7 +136,7 @@ def test_counterexamples_replay_through_the_pure_core_sim_with_the_same_outcome(
         assert summary['entered_anti_target']
         assert summary['collided'] == cx['collided']
         assert summary['rho_min'] == pytest.approx(cx['rho_min'], rel=1e-5, abs=1e-9)
-        assert bool(simulate_batch([scenario]).summary['theorem_applies'][0])
+        assert bool(simulate_batch([scenario]).theorem_applies[0])
         # The ROS loop accepts it: the demo turns it into node parameters.
         params = node_parameters(scenario, cx['file'])
         assert params['avoidance']['engagement'] == scenario.controller.engagement.value
@@ -138,11 +144,11 @@ def test_counterexamples_replay_through_the_pure_core_sim_with_the_same_outcome(
 
 def test_report_renders_from_saved_results(small, tmp_path):
     doc, out = small
-    args = parse(campaign.configure_report, [
+    args = parse(cli.configure_report, [
         '--from-json', str(out / 'c.json'), '--out', str(tmp_path / 'safety.md'),
         '--figures', str(tmp_path / 'figures'),
         '--counterexamples', str(tmp_path / 'cx')])
-    assert campaign.run_report(args) == 0
+    assert cli.run_report(args) == 0
     text = (tmp_path / 'safety.md').read_text()
     for heading in ('## In short', '## Results', '## Counterexamples',
                     '## What this means when you choose gains for your robot'):

@@ -6,7 +6,7 @@ models, scenarios and the closed-loop simulation.
 """
 
 from .angles import quaternion_from_yaw, wrap_angle, yaw_from_quaternion
-from .batch import BatchResult, simulate_batch
+from .batch import BatchSummary, simulate_batch
 from .controller import (ControlInputs, ControlOutput, ControllerConfig, ControllerState,
                          Engagement, Mode, SideRule, SpeedPolicy, controller_step, initial_state)
 from .errors import BagError, LoomAvoidError, ParameterError, ScenarioError
@@ -26,7 +26,8 @@ from .tracking import (LineTrajectory, PolynomialTrajectory, TrackingGains, Traj
 from .unicycle import JACKAL_LIMITS, RobotLimits, UnicycleState, robot_step, unicycle_step
 
 __all__ = [
-    'AvoidanceParams', 'BagError', 'BatchResult', 'BoundedRandom', 'Condition', 'ConstantVelocity',
+    'AvoidanceParams', 'BagError', 'BatchSummary', 'BoundedRandom', 'Condition',
+    'ConstantVelocity',
     'ControlInputs', 'ControlLoop', 'ControlOutput', 'ControllerConfig', 'ControllerState',
     'Engagement', 'JACKAL_LIMITS', 'LineTrajectory', 'LoomAvoidError', 'LosGeometry',
     'Measurement', 'Mode', 'ObstacleModel', 'ObstacleState', 'OdometryDifferentiator',

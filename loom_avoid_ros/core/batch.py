@@ -18,7 +18,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
@@ -37,7 +37,7 @@ from .tracking import TrackingGains, Trajectory, tracking_command
 from .unicycle import RobotLimits, UnicycleState, robot_step
 
 __all__ = ['EXTRA_KEYS', 'BATCH_SUMMARY_KEYS', 'COLUMN_NAMES', 'BOUND_TOLERANCE', 'BatchSpec',
-           'BatchResult', 'CommandOverride', 'group_scenarios', 'run_spec', 'simulate_batch']
+           'BatchSummary', 'CommandOverride', 'group_scenarios', 'run_spec', 'simulate_batch']
 
 EXTRA_KEYS = (
     'min_margin', 't_closest', 't_enter', 'saturated_time_fraction', 'rejoin_time',
@@ -61,7 +61,7 @@ EXTRA_KEYS = (
 """
 
 BATCH_SUMMARY_KEYS = SUMMARY_KEYS + EXTRA_KEYS
-"""Keys of :attr:`BatchResult.summary`."""
+"""Fields of :class:`BatchSummary` (its per-encounter metrics), in order."""
 
 COLUMN_NAMES = ('t', 'robot_x', 'robot_y', 'robot_yaw', 'robot_v', 'robot_w', 'obstacle_x',
                 'obstacle_y', 'obstacle_heading', 'obstacle_speed', 'rho', 'rho_dot', 'u_ca',
@@ -166,8 +166,7 @@ class BatchSpec:
 
 def _shared_key(s: Scenario) -> tuple[Any, ...]:
     model = s.obstacle
-    stackable = type(model).__name__ in ('ConstantVelocity', 'ZigZag', 'Pursuit',
-                                         'BoundedRandom')
+    stackable = bool(getattr(type(model), 'stackable', False))
     return (s.dt, s.steps, s.params, s.controller, s.tracking, s.limits, s.perception,
             s.trajectory, type(model) if stackable else model)
 
@@ -188,6 +187,89 @@ def group_scenarios(scenarios: Sequence[Scenario]) -> list[tuple[np.ndarray, Bat
         groups.setdefault(key, []).append(i)
     return [(np.array(idx), BatchSpec.from_scenarios([scenarios[i] for i in idx]))
             for idx in groups.values()]
+
+
+@dataclass(frozen=True)
+class BatchSummary:
+    """Outcome of a batch: per-encounter metrics, one element per encounter, in order.
+
+    Metrics of :func:`~.metrics.summarize` first, then :data:`EXTRA_KEYS` (units and meaning
+    there); every metric is an array (n,).
+
+    Attributes:
+        columns: With ``record=True``: per-step arrays (n, steps) keyed by
+            :data:`COLUMN_NAMES`; otherwise empty.
+    """
+
+    rho_min: np.ndarray
+    tau_min: np.ndarray
+    entered_anti_target: np.ndarray
+    collided: np.ndarray
+    max_abs_u_ca: np.ndarray
+    engaged_time: np.ndarray
+    engagements: np.ndarray
+    saturated_fraction: np.ndarray
+    max_tracking_error: np.ndarray
+    sim_duration: np.ndarray
+    min_margin: np.ndarray
+    t_closest: np.ndarray
+    t_enter: np.ndarray
+    saturated_time_fraction: np.ndarray
+    rejoin_time: np.ndarray
+    outside_avoidance_set: np.ndarray
+    obstacle_max_speed: np.ndarray
+    obstacle_max_turn_rate: np.ndarray
+    obstacle_max_accel: np.ndarray
+    obstacle_within_bounds: np.ndarray
+    robot_min_speed: np.ndarray
+    robot_max_speed: np.ndarray
+    robot_speed_within_bounds: np.ndarray
+    theorem_applies: np.ndarray
+    columns: dict[str, np.ndarray] = field(default_factory=dict)
+
+    @property
+    def n(self) -> int:
+        """Number of encounters."""
+        return int(len(self.rho_min))
+
+    def metrics(self) -> dict[str, np.ndarray]:
+        """The metric arrays keyed by :data:`BATCH_SUMMARY_KEYS` (no columns)."""
+        return {key: getattr(self, key) for key in BATCH_SUMMARY_KEYS}
+
+    @classmethod
+    def from_metrics(cls, metrics: dict[str, np.ndarray],
+                     columns: dict[str, np.ndarray] | None = None) -> BatchSummary:
+        """From arrays keyed by :data:`BATCH_SUMMARY_KEYS` (all of them)."""
+        missing = [key for key in BATCH_SUMMARY_KEYS if key not in metrics]
+        if missing:
+            raise ParameterError('metrics', f'missing {", ".join(missing)}')
+        return cls(**{key: np.asarray(metrics[key]) for key in BATCH_SUMMARY_KEYS},
+                   columns=dict(columns or {}))
+
+    @classmethod
+    def concatenate(cls, parts: Sequence[BatchSummary]) -> BatchSummary:
+        """Encounters of ``parts`` one after the other (columns only if every part has them)."""
+        if not parts:
+            raise ParameterError('parts', 'need at least one summary')
+        columns = ({k: np.concatenate([p.columns[k] for p in parts]) for k in parts[0].columns}
+                   if all(p.columns for p in parts) else {})
+        return cls.from_metrics({k: np.concatenate([getattr(p, k) for p in parts])
+                                 for k in BATCH_SUMMARY_KEYS}, columns)
+
+    def take(self, index: np.ndarray) -> BatchSummary:
+        """The encounters at ``index`` (metrics and columns)."""
+        index = np.asarray(index, dtype=np.intp)
+        return BatchSummary.from_metrics({k: v[index] for k, v in self.metrics().items()},
+                                         {k: v[index] for k, v in self.columns.items()})
+
+    def encounter_summary(self, i: int) -> dict[str, Any]:
+        """Encounter ``i``'s metrics as plain Python values (``SUMMARY_KEYS`` first)."""
+        out: dict[str, Any] = {}
+        for key in BATCH_SUMMARY_KEYS:
+            value = getattr(self, key)[i]
+            out[key] = (bool(value) if value.dtype == bool else
+                        int(value) if np.issubdtype(value.dtype, np.integer) else float(value))
+        return out
 
 
 # Per-encounter random streams of the camera --------------------------------------------------
@@ -235,16 +317,17 @@ class _Streams:
         return self._draw()[0]
 
 
-class _BatchCamera(PerceptionModel):
-    """:class:`PerceptionModel` over a batch, with per-encounter noise and dropout streams."""
+def _batch_camera(config: PerceptionConfig, seeds: np.ndarray, block: int = 64
+                  ) -> PerceptionModel:
+    """:class:`PerceptionModel` over a batch, with per-encounter noise and dropout streams.
 
-    def __init__(self, config: PerceptionConfig, seeds: np.ndarray, block: int = 64) -> None:
-        super().__init__(config, seed=0, shape=(len(seeds),))
-        noisy = (config.los_noise_std > 0.0 or config.los_rate_noise_std > 0.0
-                 or config.loom_noise_std > 0.0)
-        # Same streams as PerceptionModel.__init__: SeedSequence(seed).spawn(2) -> noise, drop.
-        self._noise = _Streams(seeds, 0, 3, block, noisy)  # type: ignore[assignment]
-        self._drop = _Streams(seeds, 1, 1, block, config.dropout > 0.0)  # type: ignore
+    Same streams as a scalar ``PerceptionModel(seed=e_seed)``: SeedSequence(seed).spawn(2)
+    gives noise, then dropouts.
+    """
+    noisy = (config.los_noise_std > 0.0 or config.los_rate_noise_std > 0.0
+             or config.loom_noise_std > 0.0)
+    return PerceptionModel(config, shape=(len(seeds),), streams=(
+        _Streams(seeds, 0, 3, block, noisy), _Streams(seeds, 1, 1, block, config.dropout > 0.0)))
 
 
 # Running metrics -------------------------------------------------------------------------------
@@ -319,7 +402,7 @@ class _Metrics:
         np.minimum(self.r_vmin, robot.v, out=self.r_vmin)
         np.maximum(self.r_vmax, robot.v, out=self.r_vmax)
 
-    def result(self) -> dict[str, np.ndarray]:
+    def result(self) -> BatchSummary:
         p, dt, tol = self.p, self.dt, BOUND_TOLERANCE
         n_eng = self.n_engaged
         with np.errstate(divide='ignore', invalid='ignore'):
@@ -330,7 +413,7 @@ class _Metrics:
                        & (self.o_accel <= p.a_o_max + tol))
         robot_ok = (self.r_vmin >= p.v_r_min - tol) & (self.r_vmax <= p.v_r_max + tol)
         t_last = (self.steps - 1) * dt
-        return {
+        return BatchSummary.from_metrics({
             'rho_min': self.rho_min, 'tau_min': self.tau_min,
             'entered_anti_target': self.collided | self.entered, 'collided': self.collided,
             'max_abs_u_ca': self.u_ca, 'engaged_time': n_eng * dt, 'engagements': self.starts,
@@ -344,7 +427,7 @@ class _Metrics:
             'robot_min_speed': self.r_vmin, 'robot_max_speed': self.r_vmax,
             'robot_speed_within_bounds': robot_ok,
             'theorem_applies': self.outside_a & obstacle_ok & robot_ok,
-        }
+        })
 
 
 # The loop ------------------------------------------------------------------------------------
@@ -367,9 +450,9 @@ def _range_and_rate(robot_xy: np.ndarray, robot_vxy: np.ndarray, obstacle_xy: np
 
 def _run_chunk(spec: BatchSpec, *, avoidance: bool, controller: ControllerConfig,
                override: CommandOverride | None, record: bool, rejoin_tolerance: float,
-               tracking_only: bool) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+               tracking_only: bool) -> BatchSummary:
     n, dt, steps, params = spec.n, spec.dt, spec.steps, spec.params
-    camera = None if tracking_only else _BatchCamera(spec.perception, spec.seeds)
+    camera = None if tracking_only else _batch_camera(spec.perception, spec.seeds)
     state = initial_state((n,))
     robot, obstacle = spec.robot_start, spec.obstacle_start
     v_prev = np.asarray(robot.v, dtype=float).copy()
@@ -428,14 +511,14 @@ def _run_chunk(spec: BatchSpec, *, avoidance: bool, controller: ControllerConfig
         next_obstacle = spec.obstacle.step(obstacle, t, dt, robot_xy)
         robot = robot_step(robot, v_cmd, w_cmd, dt, spec.limits)
         obstacle = next_obstacle
-    return metrics.result(), cols
+    return dataclasses.replace(metrics.result(), columns=cols)
 
 
 def run_spec(spec: BatchSpec, *, avoidance: bool = True,
              controller: ControllerConfig | None = None,
              override: CommandOverride | None = None, record: bool = False,
              rejoin_tolerance: float = 0.5, tracking_only: bool = False,
-             chunk_size: int = 16384) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+             chunk_size: int = 16384) -> BatchSummary:
     """Run one batch; see :func:`simulate_batch`.
 
     Args:
@@ -452,7 +535,7 @@ def run_spec(spec: BatchSpec, *, avoidance: bool = True,
         chunk_size: Encounters simulated together (memory and cache locality).
 
     Returns:
-        (per-encounter metrics keyed by :data:`BATCH_SUMMARY_KEYS`, columns or {}).
+        The per-encounter metrics (and, with ``record``, the columns).
     """
     if not (math.isfinite(rejoin_tolerance) and rejoin_tolerance > 0.0):
         raise ParameterError('rejoin_tolerance', f'must be a positive distance [m], got '
@@ -469,43 +552,12 @@ def run_spec(spec: BatchSpec, *, avoidance: bool = True,
                                     override if part is spec else override.take(index)),
                                 record=record, rejoin_tolerance=rejoin_tolerance,
                                 tracking_only=tracking_only))
-    summary = {k: np.concatenate([p[0][k] for p in parts]) for k in BATCH_SUMMARY_KEYS}
-    columns = ({k: np.concatenate([p[1][k] for p in parts]) for k in COLUMN_NAMES}
-               if record else {})
-    return summary, columns
-
-
-@dataclass
-class BatchResult:
-    """Outcome of a batch, one element per scenario, in the scenarios' order.
-
-    Attributes:
-        summary: Per-encounter metrics, arrays keyed by :data:`BATCH_SUMMARY_KEYS`.
-        columns: With ``record=True``: per-step arrays (n, steps) keyed by
-            :data:`COLUMN_NAMES`; otherwise empty.
-    """
-
-    summary: dict[str, np.ndarray]
-    columns: dict[str, np.ndarray]
-
-    @property
-    def n(self) -> int:
-        """Number of encounters."""
-        return int(len(self.summary['rho_min']))
-
-    def encounter_summary(self, i: int) -> dict[str, Any]:
-        """Encounter ``i``'s metrics as plain Python values (``SUMMARY_KEYS`` first)."""
-        out: dict[str, Any] = {}
-        for key in BATCH_SUMMARY_KEYS:
-            value = self.summary[key][i]
-            out[key] = (bool(value) if value.dtype == bool else
-                        int(value) if np.issubdtype(value.dtype, np.integer) else float(value))
-        return out
+    return parts[0] if len(parts) == 1 else BatchSummary.concatenate(parts)
 
 
 def simulate_batch(scenarios: Sequence[Scenario], *, avoidance: bool = True,
                    controller: ControllerConfig | None = None, record: bool = False,
-                   rejoin_tolerance: float = 0.5, chunk_size: int = 16384) -> BatchResult:
+                   rejoin_tolerance: float = 0.5, chunk_size: int = 16384) -> BatchSummary:
     """Run many scenarios in closed loop at once; element i matches ``simulate(scenarios[i])``.
 
     Scenarios that differ in rate, duration, gains, camera or mission run in separate batches
@@ -530,14 +582,18 @@ def simulate_batch(scenarios: Sequence[Scenario], *, avoidance: bool = True,
     groups = group_scenarios(scenarios)
     if record and len({spec.steps for _, spec in groups}) > 1:
         raise ParameterError('record', 'per-step columns need scenarios of one length')
+    if len(groups) == 1:
+        return run_spec(groups[0][1], avoidance=avoidance, controller=controller,
+                        record=record, rejoin_tolerance=rejoin_tolerance,
+                        chunk_size=chunk_size)
     n = len(scenarios)
-    summary: dict[str, np.ndarray] = {}
+    metrics: dict[str, np.ndarray] = {}
     columns: dict[str, np.ndarray] = {}
     for index, spec in groups:
-        part, cols = run_spec(spec, avoidance=avoidance, controller=controller, record=record,
-                              rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
-        for key, value in part.items():
-            summary.setdefault(key, np.zeros(n, dtype=value.dtype))[index] = value
-        for key, value in cols.items():
+        part = run_spec(spec, avoidance=avoidance, controller=controller, record=record,
+                        rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
+        for key, value in part.metrics().items():
+            metrics.setdefault(key, np.zeros(n, dtype=value.dtype))[index] = value
+        for key, value in part.columns.items():
             columns.setdefault(key, np.zeros((n, spec.steps), dtype=value.dtype))[index] = value
-    return BatchResult(summary, columns)
+    return BatchSummary.from_metrics(metrics, columns)

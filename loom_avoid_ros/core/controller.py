@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike
 from .angles import wrap_angle
 from .arrays import clip, fit
 from .errors import ParameterError
-from .law import _magnitude
+from .law import magnitude as _magnitude
 from .params import AvoidanceParams
 
 __all__ = ['Engagement', 'SideRule', 'SpeedPolicy', 'Mode', 'ControllerConfig', 'check_limits',

@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike
 from .angles import wrap_angle
 from .params import AvoidanceParams
 
-__all__ = ['u_ca', 'u_ca_magnitude', 'raw_side']
+__all__ = ['u_ca', 'u_ca_magnitude', 'magnitude', 'raw_side']
 
 
 def raw_side(heading: ArrayLike, los: ArrayLike) -> np.ndarray | float:
@@ -24,9 +24,13 @@ def raw_side(heading: ArrayLike, los: ArrayLike) -> np.ndarray | float:
     return float(side) if side.ndim == 0 else side
 
 
-def _magnitude(params: AvoidanceParams, rel: np.ndarray, loom: ArrayLike, los_rate: ArrayLike,
+def magnitude(params: AvoidanceParams, rel: np.ndarray, loom: ArrayLike, los_rate: ArrayLike,
                speed: ArrayLike, accel: ArrayLike) -> np.ndarray:
-    """gamma^2/beta (x1^2 + alpha_1) + alpha_2, given rel = wrap(x5 - x2)."""
+    """gamma^2/beta (x1^2 + alpha_1) + alpha_2 of eq. ``ca_control``, given rel = wrap(x5 - x2).
+
+    The controller layer (``core.controller``) calls it with its own side rule; ``rel`` [rad]
+    must already be wrapped to (-pi, pi].
+    """
     x1 = np.asarray(loom, dtype=float)
     x3 = np.asarray(los_rate, dtype=float)
     x6 = np.asarray(speed, dtype=float)
@@ -49,7 +53,7 @@ def u_ca_magnitude(params: AvoidanceParams, *, loom: ArrayLike, los: ArrayLike,
     Same arguments as :func:`u_ca`; always returns an array.
     """
     rel = np.asarray(wrap_angle(np.subtract(heading, los)), dtype=float)  # x5 - x2
-    return _magnitude(params, rel, loom, los_rate, speed, accel)
+    return magnitude(params, rel, loom, los_rate, speed, accel)
 
 
 def u_ca(params: AvoidanceParams, *, loom: ArrayLike, los: ArrayLike, los_rate: ArrayLike,
@@ -95,4 +99,4 @@ def _u_ca(params: AvoidanceParams, loom: np.ndarray, los: np.ndarray, los_rate: 
           heading: np.ndarray, speed: np.ndarray, accel: np.ndarray) -> np.ndarray:
     rel = np.asarray(wrap_angle(heading - los), dtype=float)             # x5 - x2
     alpha_0 = np.where(rel >= 0.0, 1.0, -1.0)
-    return alpha_0 * _magnitude(params, rel, loom, los_rate, speed, accel) + los_rate
+    return alpha_0 * magnitude(params, rel, loom, los_rate, speed, accel) + los_rate

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, fields, replace
-from typing import Protocol
+from typing import ClassVar, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -58,7 +58,12 @@ class ObstacleState:
 
 
 class ObstacleModel(Protocol):
-    """Interface of an obstacle motion model."""
+    """Interface of an obstacle motion model.
+
+    A model class may set ``stackable: ClassVar[bool] = True`` when :func:`stack_models` can
+    merge models of that class with different parameters into one batch model (the batch
+    simulator then groups them by class); without it only equal models share a batch.
+    """
 
     def max_speed(self) -> float:
         """Largest speed the model can reach [m/s]."""
@@ -110,6 +115,7 @@ class ConstantVelocity:
         accel: Speed ramp [m/s^2] when starting (inf: instantaneous).
     """
 
+    stackable: ClassVar[bool] = True  # parameters stack into arrays
     speed: ArrayLike
     start_time: ArrayLike = 0.0
     accel: ArrayLike = math.inf
@@ -145,6 +151,7 @@ class WaypointFollower:
         tolerance: A waypoint is reached within this distance [m].
     """
 
+    stackable: ClassVar[bool] = False  # waypoints cannot be arrays
     points: tuple[tuple[float, float], ...]
     speed: float
     turn_rate: float
@@ -198,6 +205,7 @@ class ZigZag:
         accel: Speed ramp [m/s^2].
     """
 
+    stackable: ClassVar[bool] = True  # parameters stack into arrays
     speed: ArrayLike
     base_heading: ArrayLike
     amplitude: ArrayLike
@@ -239,6 +247,7 @@ class Pursuit:
         accel: Speed ramp [m/s^2].
     """
 
+    stackable: ClassVar[bool] = True  # parameters stack into arrays
     speed: ArrayLike
     turn_rate: ArrayLike
     start_time: ArrayLike = 0.0
@@ -282,6 +291,7 @@ class BoundedRandom:
         start_time: Parked before this time [s].
     """
 
+    stackable: ClassVar[bool] = True  # stacks into a BoundedRandomBatch
     speed_min: float
     speed_max: float
     turn_rate: float

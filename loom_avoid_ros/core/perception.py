@@ -12,6 +12,7 @@ import enum
 import math
 from collections import deque
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -20,7 +21,8 @@ from .angles import wrap_angle
 from .errors import ParameterError
 from .geometry import los_geometry
 
-__all__ = ['PerceptionConfig', 'Reason', 'Measurement', 'PerceptionModel', 'VelocityEstimator']
+__all__ = ['PerceptionConfig', 'Reason', 'Measurement', 'RandomStream', 'PerceptionModel',
+           'VelocityEstimator']
 
 
 class Reason(enum.IntEnum):
@@ -105,6 +107,16 @@ class Measurement:
         return self.reason == int(Reason.DETECTED)
 
 
+class RandomStream(Protocol):
+    """What :class:`PerceptionModel` draws its noise and dropouts from (a Generator's subset)."""
+
+    def standard_normal(self, size: tuple[int, ...]) -> np.ndarray:
+        """Standard normal draws of shape ``size``."""
+
+    def random(self, size: tuple[int, ...]) -> np.ndarray:
+        """Uniform draws in [0, 1) of shape ``size``."""
+
+
 class PerceptionModel:
     """Stateful camera model: random streams and the delay line.
 
@@ -113,15 +125,20 @@ class PerceptionModel:
         seed: Seed of the noise and dropout streams (independent streams, so enabling
             dropouts does not change the noise sequence).
         shape: Shape of one frame (``()`` for one robot, ``(n,)`` for a batch).
+        streams: (noise, dropout) random streams replacing the ones ``seed`` makes, e.g. one
+            stream per batch element (``core.batch``); each needs ``standard_normal(size)``
+            and ``random(size)`` like a ``numpy.random.Generator``. None: from ``seed``.
     """
 
     def __init__(self, config: PerceptionConfig, seed: int | None = 0,
-                 shape: tuple[int, ...] = ()) -> None:
+                 shape: tuple[int, ...] = (), *,
+                 streams: tuple[RandomStream, RandomStream] | None = None) -> None:
         self.config = config
         self.shape = shape
-        noise_seq, drop_seq = np.random.SeedSequence(seed).spawn(2)
-        self._noise = np.random.default_rng(noise_seq)
-        self._drop = np.random.default_rng(drop_seq)
+        if streams is None:
+            noise_seq, drop_seq = np.random.SeedSequence(seed).spawn(2)
+            streams = (np.random.default_rng(noise_seq), np.random.default_rng(drop_seq))
+        self._noise, self._drop = streams
         self._queue: deque[Measurement] = deque()
         self.last_reason: np.ndarray = np.full(shape, int(Reason.INVALID_INPUT), dtype=np.int8)
 

@@ -33,7 +33,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from .angles import wrap_angle
-from .batch import BATCH_SUMMARY_KEYS, BatchSpec, run_spec
+from .batch import BatchSpec, BatchSummary, run_spec
 from .errors import ParameterError
 from .obstacles import ObstacleState
 from .params import AvoidanceParams
@@ -182,15 +182,15 @@ class EscapePlan:
         return (np.where(steer, self.speed, v), np.where(steer, np.sign(error) * rate, omega))
 
 
-def reference_key(summary: dict[str, np.ndarray]) -> np.ndarray:
+def reference_key(summary: BatchSummary) -> np.ndarray:
     """Ranking of outcomes in one float, larger is better.
 
     Lexicographic: no collision first, then outside T; among collisions the larger rho_min
     [m], otherwise the larger anti-target margin min_margin [m].
     """
-    collided = summary['collided']
-    grade = np.where(collided, 0.0, np.where(summary['entered_anti_target'], 1.0, 2.0))
-    second = np.where(collided, summary['rho_min'], summary['min_margin'])
+    collided = summary.collided
+    grade = np.where(collided, 0.0, np.where(summary.entered_anti_target, 1.0, 2.0))
+    second = np.where(collided, summary.rho_min, summary.min_margin)
     second = np.clip(np.nan_to_num(second, nan=-1e3, neginf=-1e3, posinf=1e3), -1e3, 1e3)
     return grade * 1e4 + second
 
@@ -200,13 +200,13 @@ class ReferenceResult:
     """The reference's outcome per encounter.
 
     Attributes:
-        summary: Metrics of the chosen manoeuvre (keys of ``BATCH_SUMMARY_KEYS``).
+        summary: Metrics of the chosen manoeuvre.
         plan: The chosen manoeuvre per encounter (kind TRACK: tracking only was best).
         searched: Whether the escape grid was searched for the encounter.
         candidates: Number of candidates per searched encounter.
     """
 
-    summary: dict[str, np.ndarray]
+    summary: BatchSummary
     plan: EscapePlan
     searched: np.ndarray
     candidates: int
@@ -214,7 +214,7 @@ class ReferenceResult:
     @property
     def avoidable(self) -> np.ndarray:
         """The chosen manoeuvre stays outside the anti-target set T."""
-        return ~self.summary['entered_anti_target']
+        return ~self.summary.entered_anti_target
 
 
 def run_reference(spec: BatchSpec, grid: EscapeGrid | None = None, *,
@@ -234,29 +234,31 @@ def run_reference(spec: BatchSpec, grid: EscapeGrid | None = None, *,
         The chosen manoeuvre and its metrics per encounter.
     """
     grid = grid or EscapeGrid()
-    base, _ = run_spec(spec, avoidance=False, tracking_only=True,
+    base = run_spec(spec, avoidance=False, tracking_only=True,
                        rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
     if search is None:
-        search = base['entered_anti_target']
+        search = base.entered_anti_target
     search = np.asarray(search, dtype=bool)
     if search.shape != (spec.n,):
         raise ParameterError('search', f'expected a mask of {spec.n} encounters')
     candidates = grid.plan(spec.params)
-    summary = {k: v.copy() for k, v in base.items()}
+    summary = base
     best_all = np.zeros(spec.n, dtype=np.intp)
     which = np.flatnonzero(search)
     m = grid.size - 1                          # escapes only; candidate 0 is `base`
     if which.size and m:
         tiled = spec.take(np.repeat(which, m))
         plan = candidates.take(np.tile(np.arange(1, grid.size), which.size))
-        runs, _ = run_spec(tiled, avoidance=False, tracking_only=True, override=plan,
+        runs = run_spec(tiled, avoidance=False, tracking_only=True, override=plan,
                            rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
         keys = np.concatenate([reference_key(base)[which][:, None],
                                reference_key(runs).reshape(which.size, m)], axis=1)
         best = np.argmax(keys, axis=1)         # first maximum: tracking only wins ties
         escaped = best > 0
         flat = np.arange(which.size) * m + np.maximum(best - 1, 0)
-        for key in BATCH_SUMMARY_KEYS:
-            summary[key][which] = np.where(escaped, runs[key][flat], base[key][which])
+        metrics = {k: v.copy() for k, v in base.metrics().items()}
+        for key, chosen in runs.metrics().items():
+            metrics[key][which] = np.where(escaped, chosen[flat], metrics[key][which])
+        summary = BatchSummary.from_metrics(metrics)
         best_all[which] = best
     return ReferenceResult(summary, candidates.take(best_all), search, grid.size)
