@@ -121,8 +121,9 @@ def test_stacking_refuses_mixed_models_and_grouping_splits_them():
         stack_models([ConstantVelocity(1.0), BoundedRandom(0.1, 0.2, 0.5, 0.5, 1.0, 5.0, 1)])
     scenarios = encounters()
     groups = group_scenarios(scenarios)
-    # head-on, crossing and overtaking share the constant-velocity model and run together
-    assert sorted(len(idx) for idx, _ in groups) == [1, 1, 1, 3]
+    # head-on, crossing, overtaking, near-miss and passing share the constant-velocity model
+    # and run together
+    assert sorted(len(idx) for idx, _ in groups) == [1, 1, 1, 5]
     with pytest.raises(ParameterError):
         BatchSpec.from_scenarios(scenarios)
 

@@ -7,13 +7,14 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from loom_avoid_ros import campaign
 from loom_avoid_ros.campaign import cli, sampling
 from loom_avoid_ros.campaign.settings import CampaignSettings, controller_configs, load_law_parts
 from loom_avoid_ros.core import LoomAvoidError, load_scenario, simulate
-from loom_avoid_ros.core.batch import simulate_batch
+from loom_avoid_ros.core.batch import run_spec, simulate_batch
 from loom_avoid_ros.core.encounters import FAMILIES
 from loom_avoid_ros.launcher import node_parameters
 
@@ -60,18 +61,59 @@ def test_encounters_are_sampled_within_the_sweep_from_their_own_seed():
             seed = sampling.encounter_seed(1, family, i)
             assert seed == sampling.encounter_seed(1, family, i)
             seen.add(seed)
-            s = sampling.sample_encounter(family, seed, settings, v_o_max)
-            assert s == sampling.sample_encounter(family, seed, settings, v_o_max)
+            s = sampling.sample_encounter(family, seed, settings, law.params)
+            assert s == sampling.sample_encounter(family, seed, settings, law.params)
             low = 0.6 if family == 'overtaking' else 0.1
             assert low - 1e-12 <= s.speed <= v_o_max + 1e-12
             assert lo - 1e-9 <= abs(math.degrees(s.angle)) <= hi + 1e-9
-            assert abs(s.miss) <= 1.0
+            if family in campaign.HARMLESS_FAMILIES:
+                m_lo, m_hi = sampling.MISS_RANGES[family]
+                assert m_lo <= abs(s.miss) <= m_hi   # the guard never raises the paper's
+            else:
+                assert abs(s.miss) <= 1.0
+            if family == 'passing':
+                assert s.angle in (0.0, math.pi)
             assert 3.0 <= s.t_conflict <= 0.75 * settings.duration
-            if family in ('head-on', 'crossing', 'overtaking', 'zig-zag'):
+            if family != 'pursuit' and family != 'random':
                 start = sampling.encounter_mapping_for(family, seed, settings,
                                                        law)['obstacle']['start']
-                assert math.hypot(start['x'], start['y']) >= 2.5 - 1e-9
+                at_least = (min(2.5, abs(s.miss)) if family in campaign.HARMLESS_FAMILIES
+                            else 2.5)
+                assert math.hypot(start['x'], start['y']) >= at_least - 1e-9
     assert len(seen) == 150 * len(FAMILIES)
+
+
+def test_harmless_families_stay_outside_t_without_avoidance():
+    # By construction (core.encounters): a straight relative path with closest approach
+    # >= 0.8 m at <= 2.4 m/s peaks at loom 1.5 1/s < 1/tau_safe = 2 1/s. Checked here on the
+    # sampled encounters; docs/safety.md reports the rate on the report's 2,000 per family.
+    settings = CampaignSettings(n=120, duration=20.0)
+    law = load_law_parts(None)
+    for family in campaign.HARMLESS_FAMILIES:
+        seeds = [sampling.encounter_seed(3, family, i) for i in range(settings.n)]
+        none = run_spec(sampling.build_spec(family, seeds, settings, law), avoidance=False)
+        assert not none.entered_anti_target.any(), family
+        assert none.min_margin.min() > 0.1, family
+        assert none.max_tracking_error.max() <= sampling.TRACKING_LAG, family
+        miss = np.array([abs(sampling.sample_encounter(family, s, settings, law.params).miss)
+                         for s in seeds])
+        # The closest approach is the aim offset, up to the robot's lag behind its target.
+        assert np.all(np.abs(none.rho_min - miss) <= sampling.TRACKING_LAG), family
+
+
+def test_harmless_miss_tightens_the_sampling_where_the_gains_need_it():
+    law = load_law_parts(None)
+    settings = CampaignSettings()
+    # tau_safe 2 s: a 2 m/s obstacle head-on needs 1.25 * 2.4 * 2 / 2 = 3 m, beyond the sweep.
+    slow_camera = law.params.replace(tau_safe=2.0)
+    seed = next(s for s in (sampling.encounter_seed(1, 'passing', i) for i in range(200))
+                if sampling.sample_encounter('passing', s, settings, law.params).angle
+                == math.pi and sampling.sample_encounter(
+                    'passing', s, settings, law.params).speed > 1.9)
+    s = sampling.sample_encounter('passing', seed, settings, slow_camera)
+    w = s.speed + settings.mission_speed
+    assert abs(s.miss) == pytest.approx(1.25 * 0.5 * w * 2.0)
+    assert abs(s.miss) > sampling.MISS_RANGES['passing'][1]
 
 
 def test_settings_are_validated():
@@ -93,8 +135,9 @@ def test_campaign_json_has_rates_quantiles_and_seeds(small):
         assert agg['rho_min']['p1'] <= agg['rho_min']['p5'] <= agg['rho_min']['p50']
     assert len(doc['encounters']) == 10
     settings = CampaignSettings(seed=7, n=5, duration=12.0)
+    law = load_law_parts(None)
     for e in doc['encounters']:
-        swept = sampling.sample_encounter(e['family'], e['seed'], settings, 2.0)
+        swept = sampling.sample_encounter(e['family'], e['seed'], settings, law.params)
         assert e['speed'] == pytest.approx(swept.speed, rel=1e-5)
         assert set(e['results']) == set(campaign.CONTROLLERS)
         for r in e['results'].values():
@@ -186,3 +229,56 @@ def test_node_controller_escapes_an_obstacle_overtaking_from_behind():
 def test_law_as_printed_escapes_a_pursuer_slower_than_the_robot():
     summary = simulate(load_scenario(CX / 'cx_paper_pursuit_s312880956.yaml')).summary
     assert not summary['entered_anti_target'], summary
+
+
+@pytest.fixture(scope='module')
+def harmless(tmp_path_factory):
+    out = tmp_path_factory.mktemp('harmless')
+    args = parse(cli.configure_campaign, [
+        '--family', 'near-miss,passing,head-on', '--n', '6', '--seed', '4', '--duration', '14',
+        '--no-ideal-check', '--json', str(out / 'c.json')])
+    assert cli.run_campaign(args) == 0
+    return json.loads((out / 'c.json').read_text()), out
+
+
+def test_harm_is_t_entry_where_no_avoidance_stays_out(harmless):
+    doc, _ = harmless
+    assert doc['controller_configs']['hysteresis']['config'] == {
+        'engagement': 'hysteresis', 'engage_ttc': 8.0, 'release_ttc': 16.0,
+        'release_hold': 1.0, 'side_rule': 'hold', 'side_fade': 0.3, 'speed_policy': 'max',
+        'turn_rate_limit': 4.0, 'perception_timeout': 0.3, 'odometry_timeout': 0.3}
+    for family in ('near-miss', 'passing', 'head-on'):
+        recs = [e for e in doc['encounters'] if e['family'] == family]
+        safe = [not e['results']['none']['anti_target'] for e in recs]
+        if family != 'head-on':
+            assert all(safe), family   # harmless by construction
+        for name, agg in doc['by_family'][family].items():
+            entered = [e['results'][name]['anti_target'] for e in recs]
+            k = sum(s and t for s, t in zip(safe, entered))
+            assert agg['harm_n'] == k and agg['none_safe_n'] == sum(safe), (family, name)
+            assert agg['harm_rate'] == pytest.approx(k / len(recs))
+            lo, hi = agg['harm_ci95']
+            assert lo <= agg['harm_rate'] <= hi
+            dev = agg['deviation']
+            assert dev['none_safe']['n'] + dev['none_unsafe']['n'] == len(recs)
+            errors = [e['results'][name]['max_tracking_error'] for e, s in zip(recs, safe) if s]
+            assert dev['none_safe']['max'] == pytest.approx(max(errors), rel=1e-5)
+    assert doc['controllers']['none']['harm_n'] == 0
+    assert doc['controllers']['reference']['harm_n'] == 0   # never worse than no avoidance
+
+
+def test_report_shows_harm_and_the_new_families(harmless, tmp_path):
+    _, out = harmless
+    args = parse(cli.configure_report, [
+        '--from-json', str(out / 'c.json'), '--out', str(tmp_path / 'safety.md'),
+        '--figures', str(tmp_path / 'figures'), '--counterexamples', str(tmp_path / 'cx')])
+    assert cli.run_report(args) == 0
+    text = (tmp_path / 'safety.md').read_text()
+    assert 'Avoidance can cause the conflict (harm)' in text
+    assert '### Harm: what the avoidance itself causes' in text
+    assert 'harm [95 % CI] (count)' in text
+    assert '**Harmless families.**' in text and '*the hysteresis controller*' in text
+    for family in ('near-miss', 'passing'):
+        assert f'| {family} | hysteresis controller (fixed) |' in text
+    readme = (tmp_path / 'figures' / 'readme_table.md').read_text()
+    assert readme.splitlines()[-1].startswith('| harm: enters T where no avoidance stays out')

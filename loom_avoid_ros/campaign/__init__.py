@@ -3,7 +3,8 @@
 ``python -m loom_avoid_ros campaign --family F --n N --seed S --json OUT [--png DIR]`` samples N
 encounters of a family (obstacle speed swept up to V_o,max, approach angle, miss distance and
 conflict time swept), runs them through the batch simulator with several controllers -- no
-avoidance, the paper's law as printed, the controller the nodes run and a full-information
+avoidance, the paper's law as printed, the controller the nodes run, the hysteresis controller
+(fixed tuning, the nodes' default until their controller was redesigned) and a full-information
 reference -- and writes per-controller rates, per-encounter outcomes (each with the seed that
 regenerates it), plots, and every counterexample to the theorem as a replayable scenario YAML.
 ``python -m loom_avoid_ros report`` runs it over every family (and again through a noisy,
@@ -28,18 +29,23 @@ This package's ``__init__`` holds only the names the command line needs (stdlib 
 
 from __future__ import annotations
 
-__all__ = ['FAMILIES', 'CONTROLLERS', 'CONTROLLER_TITLES', 'NOISY_CAMERA']
+__all__ = ['FAMILIES', 'HARMLESS_FAMILIES', 'CONTROLLERS', 'CONTROLLER_TITLES', 'NOISY_CAMERA']
 
-FAMILIES = ('head-on', 'crossing', 'overtaking', 'zig-zag', 'pursuit', 'random')
+FAMILIES = ('head-on', 'crossing', 'overtaking', 'zig-zag', 'pursuit', 'random', 'near-miss',
+            'passing')
 """Encounter families (the same as ``core.encounters.FAMILIES``, without importing numpy)."""
 
-CONTROLLERS = ('none', 'paper', 'node', 'reference')
+HARMLESS_FAMILIES = ('near-miss', 'passing')
+"""Families where no avoidance stays outside T by construction: every T entry is harm."""
+
+CONTROLLERS = ('none', 'paper', 'node', 'hysteresis', 'reference')
 """Controllers compared on the same encounters."""
 
 CONTROLLER_TITLES = {
     'none': 'no avoidance',
     'paper': "paper's law as printed",
     'node': 'controller the nodes run',
+    'hysteresis': 'hysteresis controller (fixed)',
     'reference': 'full-information reference',
 }
 """Human-readable name of each controller."""

@@ -163,7 +163,7 @@ def run_report(args: argparse.Namespace) -> int:
     """Run ``report``: campaign over every family, figures, counterexamples, ``safety.md``."""
     from .export import export_counterexamples, representative, write_counterexample_csv
     from .figures import plot_campaign
-    from .report import ReportPaths, render_report
+    from .report import ReportPaths, headline_table, render_report
     from .results import CampaignResult
 
     if args.from_json:
@@ -204,6 +204,7 @@ def run_report(args: argparse.Namespace) -> int:
     (args.figures / 'safety_summary.json').write_text(
         json.dumps(summary, indent=1, allow_nan=False) + '\n', encoding='utf-8')
     write_counterexample_csv(result.counterexamples, args.figures / 'counterexamples.csv')
+    (args.figures / 'readme_table.md').write_text(headline_table(result), encoding='utf-8')
     paths = ReportPaths(args.out, args.figures, args.counterexamples)
     text = render_report(result, noisy, variants, figures, chosen, paths)
     args.out.parent.mkdir(parents=True, exist_ok=True)
@@ -214,7 +215,7 @@ def run_report(args: argparse.Namespace) -> int:
 
 
 COMMANDS = {
-    'campaign': ('safety campaign: batch-simulate encounter families with four controllers, '
+    'campaign': ('safety campaign: batch-simulate encounter families with five controllers, '
                  'write JSON, plots and counterexample scenarios', configure_campaign,
                  run_campaign),
     'report': ('run the safety campaign over every family and write docs/safety.md',

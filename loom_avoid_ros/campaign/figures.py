@@ -15,7 +15,8 @@ from .sampling import ANGLE_RANGES
 
 __all__ = ['COLOURS', 'plot_campaign']
 
-COLOURS = {'none': '#7f7f7f', 'paper': '#d62728', 'node': '#1f77b4', 'reference': '#2ca02c'}
+COLOURS = {'none': '#7f7f7f', 'paper': '#d62728', 'node': '#1f77b4', 'hysteresis': '#9467bd',
+           'reference': '#2ca02c'}
 """Line colour of each controller."""
 
 _SPEED_BINS = 10

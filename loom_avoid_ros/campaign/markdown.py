@@ -7,7 +7,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-__all__ = ['pct', 'fmt', 'table', 'rel', 'rate_ci']
+__all__ = ['pct', 'fmt', 'table', 'rel', 'rate_ci', 'harm_ci']
 
 
 def pct(x: float | None, digits: int = 1) -> str:
@@ -43,3 +43,13 @@ def rate_ci(agg: Mapping[str, Any], key: str = 'anti_target') -> str:
     if not ci or ci[0] is None:
         return pct(rate)
     return f'{pct(rate)} [{100 * ci[0]:.1f}, {100 * ci[1]:.1f}]'
+
+
+def harm_ci(agg: Mapping[str, Any]) -> str:
+    """'1.2 % [0.8, 1.7] (24)' from an aggregate's harm rate, Wilson interval and count."""
+    rate = agg.get('harm_rate')
+    if rate is None:
+        return 'n/a'
+    ci = agg.get('harm_ci95') or [None, None]
+    interval = f' [{100 * ci[0]:.1f}, {100 * ci[1]:.1f}]' if ci[0] is not None else ''
+    return f'{pct(rate)}{interval} ({agg["harm_n"]})'

@@ -15,13 +15,13 @@ from typing import Any
 
 import numpy as np
 
-from . import CONTROLLER_TITLES, NOISY_CAMERA
+from . import CONTROLLER_TITLES, HARMLESS_FAMILIES, NOISY_CAMERA
 from .advice import advice_lines
-from .markdown import pct, fmt, rate_ci, rel, table
+from .markdown import fmt, harm_ci, pct, rate_ci, rel, table
 from .results import CLASS_TEXT, CampaignResult
-from .sampling import OVERTAKE_MARGIN
+from .sampling import MISS_RANGES, OVERTAKE_MARGIN
 
-__all__ = ['ReportPaths', 'render_report']
+__all__ = ['ReportPaths', 'render_report', 'headline_table']
 
 
 @dataclass(frozen=True)
@@ -178,6 +178,8 @@ def _section_in_short(ctx: _Ctx) -> list[str]:
         w(f'* **Where avoidance was possible and the theorem applies** '
           f'({ctx.ref.get("avoidable_theorem_applies_n", 0)} encounters), the node\'s controller '
           f'still enters T in {pct(a_node, 2)} and the law as printed in {pct(a_paper, 2)}.')
+    if 'harm_n' in node_a:
+        w(_harm_bullet(ctx))
     n_node = sum(1 for c in ctx.cxs if c['controller'] == 'node')
     w(f"* **{n_node} counterexamples for the node's controller and "
       f'{len(ctx.cxs) - n_node} for the '
@@ -227,6 +229,15 @@ def _section_what_was_run(ctx: _Ctx) -> list[str]:
       f'{ctx.node_cfg["side_fade"]:g} rad), speed policy {ctx.node_cfg["speed_policy"]}, '
       'saturation '
       f'{ctx.node_cfg["turn_rate_limit"]:g} rad/s;')
+    hyst = ctx.doc['controller_configs'].get('hysteresis')
+    if hyst:
+        h = hyst['config']
+        w(f"* *the hysteresis controller*: a fixed tuning -- the nodes' default of 2026-12, "
+          "kept so that campaigns stay comparable when the nodes' default changes -- "
+          f'engagement {h["engagement"]} (on at TTC <= {h["engage_ttc"]:g} s, off at TTC > '
+          f'{h["release_ttc"]:g} s held {h["release_hold"]:g} s), side rule {h["side_rule"]} '
+          f'(fade {h["side_fade"]:g} rad), speed policy {h["speed_policy"]}, saturation '
+          f'{h["turn_rate_limit"]:g} rad/s;')
     if ctx.ref:
         chosen_kinds = ctx.doc['reference'].get('chosen', {})
         w('* *the full-information reference* (`core/reference.py`): an oracle that uses the '
@@ -252,20 +263,31 @@ def _section_what_was_run(ctx: _Ctx) -> list[str]:
       f'uniform in [{st["speed_min"]:g}, V_o,max = {ctx.p["v_o_max"]:g}] m/s (overtaking: from '
       f'{st["mission_speed"] + OVERTAKE_MARGIN:g} m/s), the side it comes from, the approach '
       'angle (head-on 180 deg, overtaking 0 deg, crossing 15-165 deg, zig-zag 90-180 deg, '
-      'pursuit and random 0-180 deg), an aim offset in '
+      'pursuit, random and near-miss 0-180 deg, passing 0 or 180 deg), an aim offset in '
       f'[-{st["miss_max"]:g}, {st["miss_max"]:g}] m and a conflict time in '
       f'[{st["t_conflict"][0]:g}, {st["t_conflict"][1]:g}] s (later where needed to start '
       f'{st["start_range_min"]:g} m away); {st["duration"]:g} s per encounter. Zig-zag, '
       f'pursuit and random obstacles turn at up to psi_dot_o,max = {ctx.p["psi_dot_o_max"]:g} '
       "rad/s. The campaign seed fixes everything; the JSON gives each encounter's seed.\n")
+    nm, ps = MISS_RANGES['near-miss'], MISS_RANGES['passing']
+    if any(f in HARMLESS_FAMILIES for f in ctx.families):
+        w('**Harmless families.** In *near-miss* (a constant-velocity obstacle from any angle '
+          'whose straight path relative to the robot, which follows its mission, passes '
+          f'{nm[0]:g}-{nm[1]:g} m to either side) and *passing* (a parallel lane {ps[0]:g}-'
+          f"{ps[1]:g} m to either side, the robot's way or the opposite way) no avoidance stays "
+          'outside T by construction: with closest approach d and relative speed w the loom of a '
+          'straight passage peaks at -w / (2 d), and the sampling keeps d >= 1.25 max(r, '
+          'w tau_safe / 2) plus the 0.3 m the tracking law lets the robot lag behind its target '
+          '(with these gains it never has to raise the drawn offset). Any T entry there is caused '
+          'by the avoidance: harm.\n')
     w('**"The theorem applies"** to an encounter when its true initial state is outside A '
       '(`regions.in_avoidance_set`), the simulated obstacle stays within V_o,max, '
       "psi_dot_o,max and a_o,max at every step, and the robot's speed stays in "
       f'[V_r,min, V_r,max]. With a_o,max = {ctx.p["a_o_max"]:g} m/s^2 (the largest value eq. '
       'kgain admits with k = 1 is 0.0027) any accelerating obstacle breaks the assumptions: '
       'the random family (which accelerates at 0.5 m/s^2) never qualifies; the constant-speed '
-      'families (head-on, crossing, overtaking, zig-zag, pursuit) do whenever they start '
-      'outside A.\n')
+      'families (head-on, crossing, overtaking, zig-zag, pursuit, near-miss, passing) do '
+      'whenever they start outside A.\n')
 
     return out
 
@@ -283,7 +305,8 @@ def _section_results(ctx: _Ctx) -> list[str]:
             rows.append([
                 family, CONTROLLER_TITLES[name], str(agg['n']),
                 str(agg['theorem_applies_n']), pct(agg['collision_rate']),
-                rate_ci(agg), fmt(agg['rho_min']['p1']), fmt(agg['rho_min']['p5']),
+                rate_ci(agg), harm_ci(agg), fmt(agg['rho_min']['p1']),
+                fmt(agg['rho_min']['p5']),
                 fmt(agg['rho_min']['p50'], '.2f'),
                 '-' if is_ref else fmt(agg['max_abs_u_ca']['p50'], '.1f'),
                 '-' if is_ref else pct(agg['saturated_time_fraction_mean']),
@@ -292,11 +315,14 @@ def _section_results(ctx: _Ctx) -> list[str]:
                     f' ({agg["rejoin_time_p50"]:.1f} s)' if agg['rejoin_time_p50'] is not None
                     else '')])
     w(table(['family', 'controller', 'n', 'theorem applies', 'collision', 'enters T [95 % CI]',
-              'rho_min p1 [m]', 'p5', 'p50', 'peak abs(u_ca) p50 [rad/s]',
-              'time saturated', 'max tracking error p50 [m]', 'rejoined (median time)'],
+              'harm [95 % CI] (count)', 'rho_min p1 [m]', 'p5', 'p50',
+              'peak abs(u_ca) p50 [rad/s]', 'time saturated', 'max tracking error p50 [m]',
+              'rejoined (median time)'],
              rows) + '\n')
-    w('*Time saturated: mean fraction of the run with |u_tr + u_ca| above the turn-rate '
-      'limit. Max tracking error: distance to the virtual target. Rejoined: the tracking error '
+    w('*Harm: share of the encounters in which no avoidance stays outside T and this '
+      'controller enters T. Time saturated: mean fraction of the run with |u_tr + u_ca| above '
+      'the turn-rate limit. Max tracking error: distance to the virtual target. Rejoined: the '
+      'tracking error '
       f'is back within {st["rejoin_tolerance"]:g} m for good by the end of the run (median '
       'time after the closest approach); the robot has only V_r,max - mission speed = '
       f'{ctx.p["v_r_max"] - st["mission_speed"]:.1f} m/s to catch up with.*\n')
@@ -304,8 +330,8 @@ def _section_results(ctx: _Ctx) -> list[str]:
     rows = []
     for family in ctx.families:
         r = ctx.ref_applies(family)
-        for name in ('none', 'paper', 'node'):
-            agg = ctx.fam[family][name]
+        for name in ('none', 'paper', 'node', 'hysteresis'):
+            agg = ctx.fam[family].get(name, {})
             if not agg.get('theorem_applies_n'):
                 continue
             rows.append([family, CONTROLLER_TITLES[name], str(agg['theorem_applies_n']),
@@ -321,6 +347,7 @@ def _section_results(ctx: _Ctx) -> list[str]:
                          pct(0.0, 2)])
     w(table(['family', 'controller', 'n (theorem applies)', 'collision', 'enters T [95 % CI]',
               'of which avoidable', 'enters T where avoidable'], rows) + '\n')
+    out += _harm_table(ctx)
     w('### Figures\n')
     for key, caption in (
             ('collision_vs_speed', 'Collision rate against obstacle speed, per family.'),
@@ -473,6 +500,71 @@ def _unavoidable_story(cxs: Sequence[Mapping[str, Any]],
             'V_r,max, yet eq. kgain lets V_o,max exceed V_r,max.')
 
 
+
+
+def _harm_bullet(ctx: _Ctx) -> str:
+    """The "In short" line on harm: avoidance entering T where no avoidance stays out."""
+    names = [n for n in ('paper', 'node', 'hysteresis') if n in ctx.ctl]
+    text = (f'* **Avoidance can cause the conflict (harm).** No avoidance stays outside T in '
+            f'{ctx.ctl["none"]["none_safe_n"]} of the {ctx.total} encounters; entering T where '
+            'no avoidance would not have is '
+            + ', '.join(f'{harm_ci(ctx.ctl[n])} of all encounters for the '
+                        f'{CONTROLLER_TITLES[n]}' for n in names) + '.')
+    harmless = [f for f in ctx.families if f in HARMLESS_FAMILIES]
+    if harmless:
+        text += (' On the families where no avoidance is safe by construction ('
+                 + ', '.join(harmless) + ') every T entry is harm: '
+                 + '; '.join(f'{f}: ' + ', '.join(
+                     f'{CONTROLLER_TITLES[n]} {harm_ci(ctx.fam[f][n])}' for n in names)
+                     for f in harmless) + '.')
+    return text
+
+
+def _harm_table(ctx: _Ctx) -> list[str]:
+    """Harm and deviation per family and controller (empty without no avoidance)."""
+    rows = []
+    for family in ctx.families:
+        for name, agg in ctx.fam[family].items():
+            if name == 'none' or 'harm_n' not in agg:
+                continue
+            safe, unsafe = agg['deviation']['none_safe'], agg['deviation']['none_unsafe']
+            rows.append([family, CONTROLLER_TITLES[name], str(agg['n']),
+                         str(agg['none_safe_n']), rate_ci(agg), harm_ci(agg),
+                         fmt(safe['p50'], '.2f'), fmt(safe['p99'], '.2f'),
+                         fmt(unsafe['p50'], '.2f'), fmt(unsafe['p99'], '.2f')])
+    if not rows:
+        return []
+    return ['### Harm: what the avoidance itself causes\n',
+            'Harm counts the encounters in which no avoidance stays outside T and the '
+            'controller enters T (share of all the encounters, 95 % Wilson interval, count). '
+            'Deviation is the largest distance to the virtual target [m]: where no avoidance '
+            'was safe it is the price of avoiding nothing; where it was not, the price of the '
+            'escape.\n',
+            table(['family', 'controller', 'n', 'no avoidance outside T', 'enters T [95 % CI]',
+                   'harm [95 % CI] (count)', 'deviation p50 (no avoidance safe)', 'p99',
+                   'deviation p50 (not safe)', 'p99'], rows) + '\n']
+
+
+def headline_table(result: CampaignResult) -> str:
+    """The README's table: share entering T per controller, and harm next to it."""
+    doc = result.to_dict(encounters=False)
+    ctl = doc['controllers']
+    names = [n for n in ('none', 'paper', 'node', 'hysteresis', 'reference') if n in ctl]
+    total = ctl[names[0]]['n']
+    applies = ctl['node']['theorem_applies_n'] if 'node' in ctl else 0
+    avoidable = ctl.get('reference', {}).get('avoidable_theorem_applies_n')
+    rows = [[f'enters T, all {total:,}'] + [pct(ctl[n]['anti_target_rate']) for n in names],
+            [f"enters T where the theorem's assumptions hold ({applies:,})"]
+            + [pct(ctl[n].get('theorem_applies_anti_target_rate')) for n in names]]
+    if avoidable is not None:
+        rows.append([f'... and the encounter is avoidable at all ({avoidable:,})']
+                    + [pct(ctl[n].get('avoidable_theorem_applies_anti_target_rate'))
+                       if n != 'reference' else pct(0.0) for n in names])
+    if 'harm_n' in ctl.get('node', {}):
+        rows.append([f'harm: enters T where no avoidance stays out '
+                     f'({ctl["none"]["none_safe_n"]:,} safe without avoidance)']
+                    + [pct(ctl[n].get('harm_rate')) for n in names])
+    return table(['share of encounters'] + [CONTROLLER_TITLES[n] for n in names], rows) + '\n'
 
 
 def render_report(result: CampaignResult, noisy: CampaignResult | None,

@@ -52,7 +52,7 @@ def run_family(family: str, settings: CampaignSettings, law: Law,
     entered) are re-run with ideal actuators when ``settings.ideal_check``.
     """
     seeds = tuple(encounter_seed(settings.seed, family, i) for i in range(settings.n))
-    swept = tuple(sample_encounter(family, s, settings, law.params.v_o_max) for s in seeds)
+    swept = tuple(sample_encounter(family, s, settings, law.params) for s in seeds)
     spec = build_spec(family, seeds, settings, law)
     configs = controller_configs(law.controller)
     run = FamilyRun(family, seeds, swept, {})
@@ -94,10 +94,13 @@ def run_campaign(settings: CampaignSettings, log: Log = _quiet) -> CampaignResul
     has_ref = 'reference' in settings.controllers
     ref_all = (BatchSummary.concatenate([r.results['reference'] for r in runs])
                if has_ref else None)
+    none_all = (BatchSummary.concatenate([r.results['none'] for r in runs])
+                if 'none' in settings.controllers else None)
     overall = {name: aggregate(BatchSummary.concatenate([r.results[name] for r in runs]),
-                               reference=ref_all)
+                               reference=ref_all, baseline=none_all)
                for name in settings.controllers}
-    by_family = {run.family: {name: aggregate(r, reference=run.results.get('reference'))
+    by_family = {run.family: {name: aggregate(r, reference=run.results.get('reference'),
+                                              baseline=run.results.get('none'))
                               for name, r in run.results.items()} for run in runs}
     return CampaignResult(settings, law, runs, overall, by_family, counterexamples(runs),
                           created, time.perf_counter() - started)
@@ -126,10 +129,12 @@ def run_variants(result: CampaignResult, n: int, log: Log = _quiet) -> dict[str,
     settings = dataclasses.replace(result.settings, n=n)
     law = result.law
     pooled: dict[str, list[BatchSummary]] = {name: [] for name in VARIANTS}
-    applies, avoidable = [], []
+    applies, avoidable, baselines = [], [], []
     for run in result.runs:
         spec = build_spec(run.family, run.seeds[:n], settings, law)
         applies.append(run.results['node'].theorem_applies[:n])
+        none = run.results.get('none')
+        baselines.append(none.take(np.arange(min(n, none.n))) if none is not None else None)
         ref = run.results.get('reference')
         avoidable.append(~ref.entered_anti_target[:n] if ref is not None
                          else np.ones(spec.n, dtype=bool))
@@ -143,14 +148,16 @@ def run_variants(result: CampaignResult, n: int, log: Log = _quiet) -> dict[str,
             log(f'  variant {name:36s} {run.family:10s} {time.perf_counter() - start:5.1f} s')
     mask_applies = np.concatenate(applies)
     mask_avoidable = np.concatenate(avoidable)
+    baseline = (BatchSummary.concatenate(baselines)
+                if all(b is not None for b in baselines) else None)
     rows = {}
     for name, parts in pooled.items():
         merged = BatchSummary.concatenate(parts)
         ctl_changes, law_changes = VARIANTS[name]
         rows[name] = {'controller_changes': ctl_changes, 'param_changes': law_changes,
-                      'all': aggregate(merged),
+                      'all': aggregate(merged, baseline=baseline),
                       'theorem_applies': aggregate(merged, mask_applies),
                       'avoidable': aggregate(merged, mask_avoidable),
-                      'by_family': {run.family: aggregate(part)
-                                    for run, part in zip(result.runs, parts)}}
+                      'by_family': {run.family: aggregate(part, baseline=b)
+                                    for run, part, b in zip(result.runs, parts, baselines)}}
     return {'n_per_family': n, 'rows': rows}

@@ -15,7 +15,16 @@ from ..core.params import AvoidanceParams
 from ..core.tracking import TrackingGains
 from . import CONTROLLERS, FAMILIES
 
-__all__ = ['CampaignSettings', 'Law', 'load_law_parts', 'controller_configs', 'controller_dict']
+__all__ = ['HYSTERESIS', 'CampaignSettings', 'Law', 'load_law_parts', 'controller_configs',
+           'controller_dict']
+
+HYSTERESIS = ControllerConfig(
+    engagement='hysteresis', engage_ttc=8.0, release_ttc=16.0, release_hold=1.0,
+    side_rule='hold', side_fade=0.3, speed_policy='max', turn_rate_limit=4.0,
+    perception_timeout=0.3, odometry_timeout=0.3)
+"""The ``hysteresis`` controller: the nodes' default tuning of 2026-12 (engage at TTC <= 8 s,
+release once TTC > 16 s has held 1 s, held side faded over 0.3 rad, V_r,max while engaged,
+4 rad/s saturation), spelled out so it stays fixed when the nodes' defaults change."""
 
 
 @dataclass(frozen=True)
@@ -151,12 +160,13 @@ def controller_configs(node: ControllerConfig) -> dict[str, ControllerConfig]:
 
     ``paper``: eq. ``ca_control`` as printed -- always on, alpha_0 = sign(psi - lambda) every
     step, no side hold, the tracking law's speed; only the robot's turn-rate saturation is kept.
-    ``node``: what the avoidance node runs (its defaults, or the params file's). ``none`` runs
-    the node's tuning with avoidance disabled.
+    ``node``: what the avoidance node runs (its defaults, or the params file's).
+    ``hysteresis``: :data:`HYSTERESIS` whatever the node runs. ``none`` runs the node's tuning
+    with avoidance disabled.
     """
     paper = node.replace(engagement='always', side_rule='raw', side_fade=0.0,
                          speed_policy='tracking', release_hold=0.0)
-    return {'none': node, 'paper': paper, 'node': node}
+    return {'none': node, 'paper': paper, 'node': node, 'hysteresis': HYSTERESIS}
 
 
 def controller_dict(cfg: ControllerConfig) -> dict[str, Any]:

@@ -10,7 +10,7 @@ import numpy as np
 
 from ..core.batch import BatchSummary
 
-__all__ = ['num', 'wilson', 'quantiles', 'aggregate', 'significant']
+__all__ = ['num', 'wilson', 'quantiles', 'aggregate', 'harm', 'significant']
 
 
 def num(value: Any, digits: int = 6) -> Any:
@@ -47,13 +47,16 @@ def _rate(hit: np.ndarray, sub: np.ndarray) -> float:
 
 
 def aggregate(summary: BatchSummary, mask: np.ndarray | None = None,
-              reference: BatchSummary | None = None) -> dict[str, Any]:
+              reference: BatchSummary | None = None,
+              baseline: BatchSummary | None = None) -> dict[str, Any]:
     """Rates and quantiles of one controller over (a subset of) encounters.
 
     Args:
         summary: The controller's per-encounter metrics.
         mask: Encounters to include (default all).
         reference: The reference's metrics, to also report the rate over avoidable encounters.
+        baseline: No avoidance's metrics on the same encounters, to also report harm
+            (:func:`harm`) and the deviation split by whether no avoidance was safe.
     """
     mask = np.ones(summary.n, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
     n = int(np.count_nonzero(mask))
@@ -97,7 +100,35 @@ def aggregate(summary: BatchSummary, mask: np.ndarray | None = None,
             out['avoidable_theorem_applies_n'] = int(np.count_nonzero(both))
             if out['avoidable_theorem_applies_n']:
                 out['avoidable_theorem_applies_anti_target_rate'] = _rate(entered, both)
+    if baseline is not None:
+        out.update(harm(summary, baseline, mask))
     return out
+
+
+def harm(summary: BatchSummary, baseline: BatchSummary,
+         mask: np.ndarray | None = None) -> dict[str, Any]:
+    """What the avoidance itself caused, over (a subset of) encounters.
+
+    Harm: the encounter is one where no avoidance (``baseline``) stays outside T and this
+    controller enters T. Returns ``none_safe_n`` (encounters no avoidance keeps outside T),
+    ``harm_n``, ``harm_rate`` = harm_n / n (share of all the encounters) with its 95 % Wilson
+    interval ``harm_ci95``, and ``deviation``: the max tracking error [m] (n, p50, p99, max)
+    where no avoidance was safe -- the price paid for nothing -- and where it was not.
+    """
+    mask = np.ones(summary.n, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
+    n = int(np.count_nonzero(mask))
+    safe = mask & ~baseline.entered_anti_target
+    unsafe = mask & baseline.entered_anti_target
+    k = int(np.count_nonzero(safe & summary.entered_anti_target))
+    error = summary.max_tracking_error
+    return {
+        'none_safe_n': int(np.count_nonzero(safe)), 'harm_n': k,
+        'harm_rate': k / n if n else None,
+        'harm_ci95': [num(x) for x in wilson(k, n)],
+        'deviation': {
+            'none_safe': {'n': int(np.count_nonzero(safe)), **quantiles(error[safe])},
+            'none_unsafe': {'n': int(np.count_nonzero(unsafe)), **quantiles(error[unsafe])}},
+    }
 
 
 def significant(a: Mapping[str, Any], b: Mapping[str, Any], key: str = 'anti_target') -> int:
