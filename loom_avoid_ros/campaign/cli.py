@@ -46,6 +46,11 @@ def _common_arguments(p: argparse.ArgumentParser) -> None:
                         '(default: %(default)s)')
     p.add_argument('--no-ideal-check', action='store_true',
                    help='do not re-run counterexamples with ideal actuators')
+    p.add_argument('--workers', type=int, default=1,
+                   help='local processes running chunks of encounters at once; the results '
+                        'do not depend on it (default: %(default)s)')
+    p.add_argument('--chunk', type=int, default=1000,
+                   help='encounters of a family simulated together (default: %(default)s)')
 
 
 def configure_campaign(parser: argparse.ArgumentParser) -> None:
@@ -94,7 +99,8 @@ def run_campaign(args: argparse.Namespace) -> int:
     from .run import run_campaign as run
 
     controllers = tuple(c.strip() for c in args.controllers.split(',') if c.strip())
-    result = run(_settings(args, _families(args.family), args.n, controllers), log=_log)
+    result = run(_settings(args, _families(args.family), args.n, controllers), log=_log,
+                 workers=args.workers, chunk=args.chunk)
     folder = args.counterexamples or args.json.parent / 'counterexamples'
     cxs = result.counterexamples
     if cxs:
@@ -143,19 +149,20 @@ def _simulate_report(args: argparse.Namespace
 
     settings = _settings(args, FAMILIES, args.n)
     _log(f'campaign: {len(FAMILIES)} families x {args.n} encounters, seed {args.seed}')
-    result = run_campaign(settings, _log)
+    result = run_campaign(settings, _log, workers=args.workers, chunk=args.chunk)
     noisy = None
     if args.noisy_n > 0:
         noisy_settings = dataclasses.replace(
             settings, n=min(args.noisy_n, args.n), perception=dict(NOISY_CAMERA),
             controllers=('paper', 'node'), ideal_check=False)
         _log(f'noisy camera: {len(FAMILIES)} families x {noisy_settings.n} encounters')
-        noisy = run_campaign(noisy_settings, _log)
+        noisy = run_campaign(noisy_settings, _log, workers=args.workers, chunk=args.chunk)
     variants = None
     if args.variants_n > 0:
         _log(f'variants: {len(VARIANTS)} x {len(FAMILIES)} families x '
              f'{min(args.variants_n, args.n)} encounters')
-        variants = run_variants(result, min(args.variants_n, args.n), _log)
+        variants = run_variants(result, min(args.variants_n, args.n), _log,
+                                workers=args.workers, chunk=args.chunk)
     return result, noisy, variants
 
 

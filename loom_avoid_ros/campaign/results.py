@@ -109,6 +109,22 @@ class FamilyRun:
         return records
 
     @classmethod
+    def concatenate(cls, parts: Sequence[FamilyRun]) -> FamilyRun:
+        """One run from consecutive chunks of the same family (timings add up)."""
+        first = parts[0]
+        timing: dict[str, float] = {}
+        for part in parts:
+            for key, value in part.timing.items():
+                timing[key] = timing.get(key, 0.0) + value
+        return cls(first.family, tuple(s for p in parts for s in p.seeds),
+                   tuple(s for p in parts for s in p.swept),
+                   {name: BatchSummary.concatenate([p.results[name] for p in parts])
+                    for name in first.results},
+                   tuple(m for p in parts for m in p.manoeuvres),
+                   {name: np.concatenate([p.ideal[name] for p in parts]) for name in first.ideal},
+                   timing)
+
+    @classmethod
     def from_records(cls, family: str, records: Sequence[Mapping[str, Any]],
                      timing: Mapping[str, float] | None = None) -> FamilyRun:
         """Inverse of :meth:`records`; metrics the records do not hold are nan (-1, False)."""

@@ -4,24 +4,31 @@ from __future__ import annotations
 
 import dataclasses
 import datetime
+import multiprocessing
 import time
-from collections.abc import Callable, Sequence
-from typing import Any
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any, TypeVar
 
 import numpy as np
 
 from ..core.batch import BatchSummary, run_spec
 from ..core.controller import ControllerConfig
+from ..core.errors import ParameterError
 from ..core.reference import run_reference
 from .results import CampaignResult, FamilyRun, counterexamples
 from .sampling import build_spec, encounter_seed, sample_encounter
 from .settings import CampaignSettings, Law, controller_configs, load_law_parts
 from .stats import aggregate
 
-__all__ = ['IDEAL_LIMITS', 'IDEAL_RATE', 'VARIANTS', 'run_family', 'run_campaign',
-           'run_variants']
+__all__ = ['IDEAL_LIMITS', 'IDEAL_RATE', 'DEFAULT_CHUNK', 'VARIANTS', 'run_chunk', 'run_family',
+           'run_campaign', 'run_variants']
 
 Log = Callable[[str], None]
+T = TypeVar('T')
+
+DEFAULT_CHUNK = 1000
+"""Encounters of a family simulated together by default."""
 
 IDEAL_LIMITS = {'v_max': 100.0, 'w_max': 1e6, 'a_max': 1e6, 'alpha_max': 1e9}
 """Robot limits of the ideal-actuator re-check ([m/s], [rad/s], [m/s^2], [rad/s^2])."""
@@ -44,20 +51,21 @@ def _ideal_entered(family: str, seeds: Sequence[int], settings: CampaignSettings
                     rejoin_tolerance=settings.rejoin_tolerance).entered_anti_target
 
 
-def run_family(family: str, settings: CampaignSettings, law: Law,
-               log: Log = _quiet) -> FamilyRun:
-    """Run every controller of the settings on the family's encounters.
+def run_chunk(family: str, settings: CampaignSettings, law: Law, start: int,
+              stop: int) -> FamilyRun:
+    """Run every controller of the settings on encounters ``start`` to ``stop`` of a family.
 
     Counterexamples of the paper's law and the node's controller (theorem applies, T
-    entered) are re-run with ideal actuators when ``settings.ideal_check``.
+    entered) are re-run with ideal actuators when ``settings.ideal_check``. Every encounter
+    depends on its own seed only, so chunks can run in any order, anywhere.
     """
-    seeds = tuple(encounter_seed(settings.seed, family, i) for i in range(settings.n))
+    seeds = tuple(encounter_seed(settings.seed, family, i) for i in range(start, stop))
     swept = tuple(sample_encounter(family, s, settings, law.params) for s in seeds)
     spec = build_spec(family, seeds, settings, law)
     configs = controller_configs(law.controller)
     run = FamilyRun(family, seeds, swept, {})
     for name in settings.controllers:
-        start = time.perf_counter()
+        began = time.perf_counter()
         if name == 'reference':
             ref = run_reference(spec, rejoin_tolerance=settings.rejoin_tolerance)
             run.results[name] = ref.summary
@@ -66,31 +74,84 @@ def run_family(family: str, settings: CampaignSettings, law: Law,
             run.results[name] = run_spec(spec, avoidance=name != 'none',
                                          controller=configs[name],
                                          rejoin_tolerance=settings.rejoin_tolerance)
-        run.timing[name] = time.perf_counter() - start
-        log(f'  {family:10s} {name:9s} {run.timing[name]:6.1f} s  '
-            f'T entered {np.mean(run.results[name].entered_anti_target):6.1%}')
+        run.timing[name] = time.perf_counter() - began
     if settings.ideal_check:
         for name in ('paper', 'node'):
             r = run.results.get(name)
             if r is None:
                 continue
             bad = np.flatnonzero(r.theorem_applies & r.entered_anti_target)
-            out = np.full(settings.n, np.nan)
+            out = np.full(spec.n, np.nan)
             if bad.size:
-                start = time.perf_counter()
+                began = time.perf_counter()
                 out[bad] = _ideal_entered(family, [seeds[i] for i in bad], settings, law,
                                           configs[name])
-                run.timing[f'ideal_{name}'] = time.perf_counter() - start
+                run.timing[f'ideal_{name}'] = time.perf_counter() - began
             run.ideal[name] = out
     return run
 
 
-def run_campaign(settings: CampaignSettings, log: Log = _quiet) -> CampaignResult:
-    """Run a campaign: every family, every controller, aggregates and counterexamples."""
+def _chunks(n: int, chunk: int) -> list[tuple[int, int]]:
+    if not (isinstance(chunk, int) and chunk >= 1):
+        raise ParameterError('chunk', f'must be a positive integer, got {chunk!r}')
+    return [(lo, min(lo + chunk, n)) for lo in range(0, n, chunk)]
+
+
+def _ordered_results(fn: Callable[..., T], tasks: Sequence[tuple[Any, ...]],
+                     workers: int) -> Iterator[T]:
+    """``fn(*task)`` for every task, in order; in ``workers`` local processes if > 1."""
+    if not (isinstance(workers, int) and workers >= 1):
+        raise ParameterError('workers', f'must be a positive integer, got {workers!r}')
+    if workers == 1 or len(tasks) <= 1:
+        for task in tasks:
+            yield fn(*task)
+        return
+    context = multiprocessing.get_context('spawn')
+    with ProcessPoolExecutor(max_workers=min(workers, len(tasks)),
+                             mp_context=context) as pool:
+        futures = [pool.submit(fn, *task) for task in tasks]
+        for future in futures:
+            yield future.result()
+
+
+def _log_run(run: FamilyRun, log: Log) -> None:
+    for name, summary in run.results.items():
+        log(f'  {run.family:10s} {name:9s} {run.timing[name]:6.1f} s  '
+            f'T entered {np.mean(summary.entered_anti_target):6.1%}')
+
+
+def run_family(family: str, settings: CampaignSettings, law: Law, log: Log = _quiet, *,
+               chunk: int = DEFAULT_CHUNK) -> FamilyRun:
+    """Run every controller on a family's encounters, ``chunk`` encounters at a time."""
+    run = FamilyRun.concatenate([run_chunk(family, settings, law, lo, hi)
+                                 for lo, hi in _chunks(settings.n, chunk)])
+    _log_run(run, log)
+    return run
+
+
+def run_campaign(settings: CampaignSettings, log: Log = _quiet, *, workers: int = 1,
+                 chunk: int = DEFAULT_CHUNK) -> CampaignResult:
+    """Run a campaign: every family, every controller, aggregates and counterexamples.
+
+    Args:
+        settings: What to sample and run.
+        log: Receives one progress line per family and controller.
+        workers: Local processes running chunks at once (1: in this process). The results
+            do not depend on it, nor on ``chunk``: each encounter depends on its own seed only.
+        chunk: Encounters simulated together (built, run and merged one chunk at a time).
+    """
     law = load_law_parts(settings.params_file)
     created = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec='seconds')
     started = time.perf_counter()
-    runs = [run_family(family, settings, law, log) for family in settings.families]
+    tasks = [(family, settings, law, lo, hi) for family in settings.families
+             for lo, hi in _chunks(settings.n, chunk)]
+    parts: dict[str, list[FamilyRun]] = {family: [] for family in settings.families}
+    runs = []
+    for part in _ordered_results(run_chunk, tasks, workers):
+        parts[part.family].append(part)
+        if sum(p.n for p in parts[part.family]) == settings.n:
+            runs.append(FamilyRun.concatenate(parts.pop(part.family)))
+            _log_run(runs[-1], log)
     has_ref = 'reference' in settings.controllers
     ref_all = (BatchSummary.concatenate([r.results['reference'] for r in runs])
                if has_ref else None)
@@ -120,32 +181,53 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, float]]] = {
 parameter changes)."""
 
 
-def run_variants(result: CampaignResult, n: int, log: Log = _quiet) -> dict[str, Any]:
+def _variant_run(family: str, seeds: Sequence[int], settings: CampaignSettings, law: Law,
+                 name: str) -> tuple[BatchSummary, float]:
+    """Variant ``name`` on the given encounters of a family, and the wall time [s] it took."""
+    began = time.perf_counter()
+    ctl_changes, law_changes = VARIANTS[name]
+    controller = law.controller.replace(**ctl_changes)
+    spec = build_spec(family, seeds, settings, law)
+    variant = dataclasses.replace(spec, params=law.params.replace(**law_changes),
+                                  controller=controller)
+    summary = run_spec(variant, controller=controller,
+                       rejoin_tolerance=settings.rejoin_tolerance)
+    return summary, time.perf_counter() - began
+
+
+def run_variants(result: CampaignResult, n: int, log: Log = _quiet, *, workers: int = 1,
+                 chunk: int = DEFAULT_CHUNK) -> dict[str, Any]:
     """Run :data:`VARIANTS` on the first ``n`` encounters of each family of a campaign.
 
     Rates are pooled over families, over all those encounters, over those where the theorem's
-    assumptions hold for the default gains, and over those the reference avoids.
+    assumptions hold for the default gains, and over those the reference avoids. ``workers``
+    and ``chunk`` as :func:`run_campaign` (the results do not depend on them).
     """
     settings = dataclasses.replace(result.settings, n=n)
     law = result.law
-    pooled: dict[str, list[BatchSummary]] = {name: [] for name in VARIANTS}
+    tasks, keys = [], []
     applies, avoidable, baselines = [], [], []
     for run in result.runs:
-        spec = build_spec(run.family, run.seeds[:n], settings, law)
+        seeds = run.seeds[:n]
         applies.append(run.results['node'].theorem_applies[:n])
         none = run.results.get('none')
         baselines.append(none.take(np.arange(min(n, none.n))) if none is not None else None)
         ref = run.results.get('reference')
         avoidable.append(~ref.entered_anti_target[:n] if ref is not None
-                         else np.ones(spec.n, dtype=bool))
-        for name, (ctl_changes, law_changes) in VARIANTS.items():
-            start = time.perf_counter()
-            controller = law.controller.replace(**ctl_changes)
-            variant = dataclasses.replace(spec, params=law.params.replace(**law_changes),
-                                          controller=controller)
-            pooled[name].append(run_spec(variant, controller=controller,
-                                         rejoin_tolerance=settings.rejoin_tolerance))
-            log(f'  variant {name:36s} {run.family:10s} {time.perf_counter() - start:5.1f} s')
+                         else np.ones(len(seeds), dtype=bool))
+        for name in VARIANTS:
+            for lo, hi in _chunks(len(seeds), chunk):
+                tasks.append((run.family, seeds[lo:hi], settings, law, name))
+                keys.append((run.family, name))
+    done: dict[tuple[str, str], list[BatchSummary]] = {}
+    spent: dict[tuple[str, str], float] = {}
+    for key, (summary, seconds) in zip(keys, _ordered_results(_variant_run, tasks, workers)):
+        done.setdefault(key, []).append(summary)
+        spent[key] = spent.get(key, 0.0) + seconds
+        if sum(part.n for part in done[key]) == min(n, result.run(key[0]).n):
+            log(f'  variant {key[1]:36s} {key[0]:10s} {spent[key]:5.1f} s')
+    pooled = {name: [BatchSummary.concatenate(done[(run.family, name)]) for run in result.runs]
+              for name in VARIANTS}
     mask_applies = np.concatenate(applies)
     mask_avoidable = np.concatenate(avoidable)
     baseline = (BatchSummary.concatenate(baselines)
