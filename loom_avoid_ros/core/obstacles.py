@@ -62,7 +62,9 @@ class ObstacleModel(Protocol):
 
     A model class may set ``stackable: ClassVar[bool] = True`` when :func:`stack_models` can
     merge models of that class with different parameters into one batch model (the batch
-    simulator then groups them by class); without it only equal models share a batch.
+    simulator then groups them by class); without it only equal models share a batch. A class
+    may set ``reactive: ClassVar[bool] = False`` when :meth:`step` ignores ``robot_xy`` (the
+    full-information reference then steps the obstacle once for all its candidate escapes).
     """
 
     def max_speed(self) -> float:
@@ -115,6 +117,7 @@ class ConstantVelocity:
         accel: Speed ramp [m/s^2] when starting (inf: instantaneous).
     """
 
+    reactive: ClassVar[bool] = False  # ignores the robot
     stackable: ClassVar[bool] = True  # parameters stack into arrays
     speed: ArrayLike
     start_time: ArrayLike = 0.0
@@ -151,6 +154,7 @@ class WaypointFollower:
         tolerance: A waypoint is reached within this distance [m].
     """
 
+    reactive: ClassVar[bool] = False  # ignores the robot
     stackable: ClassVar[bool] = False  # waypoints cannot be arrays
     points: tuple[tuple[float, float], ...]
     speed: float
@@ -205,6 +209,7 @@ class ZigZag:
         accel: Speed ramp [m/s^2].
     """
 
+    reactive: ClassVar[bool] = False  # ignores the robot
     stackable: ClassVar[bool] = True  # parameters stack into arrays
     speed: ArrayLike
     base_heading: ArrayLike
@@ -247,6 +252,7 @@ class Pursuit:
         accel: Speed ramp [m/s^2].
     """
 
+    reactive: ClassVar[bool] = True  # steers toward the robot
     stackable: ClassVar[bool] = True  # parameters stack into arrays
     speed: ArrayLike
     turn_rate: ArrayLike
@@ -291,6 +297,7 @@ class BoundedRandom:
         start_time: Parked before this time [s].
     """
 
+    reactive: ClassVar[bool] = False  # ignores the robot
     stackable: ClassVar[bool] = True  # stacks into a BoundedRandomBatch
     speed_min: float
     speed_max: float
@@ -348,6 +355,8 @@ class BoundedRandomBatch:
         start_time: Parked before this time, per element [s].
         speed_max: Highest target speed per element [m/s].
     """
+
+    reactive: ClassVar[bool] = False  # ignores the robot
 
     rates: np.ndarray
     speeds: np.ndarray

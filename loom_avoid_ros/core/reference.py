@@ -37,7 +37,8 @@ from .batch import BatchSpec, BatchSummary, run_spec
 from .errors import ParameterError
 from .obstacles import ObstacleState
 from .params import AvoidanceParams
-from .unicycle import RobotLimits, UnicycleState
+from .tracking import tracking_command
+from .unicycle import RobotLimits, UnicycleState, robot_step
 
 __all__ = ['TRACK', 'TURN_AND_RUN', 'DODGE', 'EscapeGrid', 'EscapePlan', 'ReferenceResult',
            'reference_key', 'run_reference']
@@ -174,12 +175,31 @@ class EscapePlan:
                           np.where(dodging, dodge_heading, away))
         steer = ((kind == TURN_AND_RUN) & (t >= self.start)) | (
             (kind == DODGE) & (dodging | self.flee))
-        error = np.asarray(wrap_angle(target - yaw))
-        # Fastest turn that can still stop on the heading: |w| <= sqrt(2 alpha_max |error|).
-        rate = np.minimum(np.minimum(limits.w_max, np.sqrt(2.0 * limits.alpha_max
-                                                           * np.abs(error))),
-                          np.abs(error) / dt)
+        error, rate = _turn_toward(target, yaw, limits, dt)
         return (np.where(steer, self.speed, v), np.where(steer, np.sign(error) * rate, omega))
+
+    def turn_and_run_command(self, t: float, robot: UnicycleState, v: np.ndarray,
+                             omega: np.ndarray, limits: RobotLimits,
+                             dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`command` for plans of TURN_AND_RUN elements only.
+
+        The same numbers, cheaper: no obstacle geometry.
+        """
+        error, rate = _turn_toward(self.heading, np.asarray(robot.yaw, dtype=float), limits,
+                                   dt)
+        steer = t >= self.start
+        return (np.where(steer, self.speed, v), np.where(steer, np.sign(error) * rate, omega))
+
+
+def _turn_toward(target: np.ndarray, yaw: np.ndarray, limits: RobotLimits,
+                 dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Heading error [rad] and the fastest turn rate [rad/s] that can still stop on it."""
+    error = np.asarray(wrap_angle(target - yaw))
+    # |w| <= sqrt(2 alpha_max |error|): the turn decelerates onto the heading.
+    rate = np.minimum(np.minimum(limits.w_max, np.sqrt(2.0 * limits.alpha_max
+                                                       * np.abs(error))),
+                      np.abs(error) / dt)
+    return error, rate
 
 
 def reference_key(summary: BatchSummary) -> np.ndarray:
@@ -188,9 +208,14 @@ def reference_key(summary: BatchSummary) -> np.ndarray:
     Lexicographic: no collision first, then outside T; among collisions the larger rho_min
     [m], otherwise the larger anti-target margin min_margin [m].
     """
-    collided = summary.collided
-    grade = np.where(collided, 0.0, np.where(summary.entered_anti_target, 1.0, 2.0))
-    second = np.where(collided, summary.rho_min, summary.min_margin)
+    return _key(summary.collided, summary.entered_anti_target, summary.rho_min,
+                summary.min_margin)
+
+
+def _key(collided: np.ndarray, entered: np.ndarray, rho_min: np.ndarray,
+         margin: np.ndarray) -> np.ndarray:
+    grade = np.where(collided, 0.0, np.where(entered, 1.0, 2.0))
+    second = np.where(collided, rho_min, margin)
     second = np.clip(np.nan_to_num(second, nan=-1e3, neginf=-1e3, posinf=1e3), -1e3, 1e3)
     return grade * 1e4 + second
 
@@ -217,9 +242,157 @@ class ReferenceResult:
         return ~self.summary.entered_anti_target
 
 
+_GROUP = 256
+"""Searched encounters whose candidates are ranked together (bounds the obstacle tracks)."""
+_RECEDING = 1e-3   # [m/s] range rate above which a straight passage is over for good
+_SETTLED = 1e-9    # [rad], [rad/s], [m/s] a turn-and-run robot this close has settled
+_FINISH_EVERY = 25  # steps between retirements of finished candidates
+
+
+@dataclass(frozen=True)
+class _Track:
+    """A non-reactive obstacle's states at every step, one column per encounter."""
+
+    x: np.ndarray
+    y: np.ndarray
+    heading: np.ndarray
+    speed: np.ndarray
+    vx: np.ndarray
+    vy: np.ndarray
+    straight_from: np.ndarray   # (g,) first step from which it moves in a straight line
+
+    @classmethod
+    def of(cls, spec: BatchSpec) -> _Track:
+        """Step the batch's obstacle alone (it does not react to the robot)."""
+        rows = []
+        state = spec.obstacle_start
+        robot_xy = spec.robot_start.position_xy()   # not used by a non-reactive model
+        for i in range(spec.steps):
+            vxy = state.velocity_xy()
+            rows.append((state.x, state.y, state.heading, state.speed, vxy[..., 0],
+                         vxy[..., 1]))
+            state = spec.obstacle.step(state, i * spec.dt, spec.dt, robot_xy)
+        x, y, heading, speed, vx, vy = (np.array(col, dtype=float) for col in zip(*rows))
+        changed = np.vstack([np.ones((1, spec.n), dtype=bool),
+                             (heading[1:] != heading[:-1]) | (speed[1:] != speed[:-1])])
+        last = spec.steps - 1 - np.argmax(changed[::-1], axis=0)
+        return cls(x, y, heading, speed, vx, vy, last)
+
+
+def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarray, *,
+          tracking_until: float, turn_and_run: bool) -> np.ndarray:
+    """:func:`reference_key` of every element's outcome, ranking metrics only.
+
+    Runs what ``run_spec(spec, tracking_only=True, override=plan)`` runs, with the same
+    operations on the same numbers (so the same keys), but skips what the ranking does not
+    read: the tracking command once every element steers for good (``tracking_until`` [s]:
+    fleeing dodges from the start, turn-and-run from its start time), the obstacle's own steps
+    when ``track`` holds them (``enc``: each element's column), the other metrics; and it
+    retires a turn-and-run element once nothing can change its key: the robot holds its
+    heading and speed, the obstacle moves straight, and the range grows.
+    """
+    p, dt, limits = spec.params, spec.dt, spec.limits
+    n = spec.n
+    keys = np.zeros(n)
+    alive = np.arange(n)
+    robot, obstacle = spec.robot_start, spec.obstacle_start
+    v_prev = np.asarray(robot.v, dtype=float).copy()
+    rho_min, margin_min = np.full(n, np.inf), np.full(n, np.inf)
+    collided, entered = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+    for i in range(spec.steps):
+        t = i * dt
+        rx, ry = np.asarray(robot.x, dtype=float), np.asarray(robot.y, dtype=float)
+        rvx = np.multiply(robot.v, np.cos(robot.yaw))
+        rvy = np.multiply(robot.v, np.sin(robot.yaw))
+        if track is not None:
+            obstacle = ObstacleState(track.x[i][enc], track.y[i][enc],
+                                     track.heading[i][enc], track.speed[i][enc])
+            ovx, ovy = track.vx[i][enc], track.vy[i][enc]
+        else:
+            ovxy = obstacle.velocity_xy()
+            ovx, ovy = ovxy[..., 0], ovxy[..., 1]
+        # batch._range_and_rate and batch._Metrics.update, operation for operation
+        dx, dy = np.asarray(obstacle.x, dtype=float) - rx, np.asarray(obstacle.y) - ry
+        dvx, dvy = ovx - rvx, ovy - rvy
+        rho = np.hypot(dx, dy)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            rho_dot = np.where(rho > 0.0, (dx * dvx + dy * dvy) / rho, np.nan)
+            loom = np.where(rho > 0.0, np.minimum(rho_dot / rho, 0.0), -np.inf)
+            margin = np.where(np.isfinite(rho_dot),
+                              rho - np.maximum(p.r, -p.tau_safe * rho_dot), -p.r)
+        rho_min = np.where(rho < rho_min, rho, rho_min)
+        np.minimum(margin_min, margin, out=margin_min)
+        hit = rho <= p.r
+        collided |= hit
+        entered |= hit | (loom <= -1.0 / p.tau_safe)
+        if (track is not None and turn_and_run and t >= tracking_until
+                and i % _FINISH_EVERY == 0):
+            # The state at t is in the metrics. A robot that already holds its heading and
+            # speed keeps them, the obstacle keeps a straight course, and the range (convex
+            # along a straight relative path) only grows: rho_min, margin and T are final.
+            error = np.abs(np.asarray(wrap_angle(plan.heading - robot.yaw)))
+            done = ((error <= _SETTLED) & (np.abs(robot.w) <= _SETTLED)
+                    & (np.abs(robot.v - plan.speed) <= _SETTLED) & (rho_dot > _RECEDING)
+                    & (i >= track.straight_from[enc]))
+            if done.any():
+                keys[alive[done]] = _key(collided[done], entered[done], rho_min[done],
+                                         margin_min[done])
+                keep = ~done
+                alive, enc, plan = alive[keep], enc[keep], plan.take(np.flatnonzero(keep))
+                robot = UnicycleState(*(np.asarray(getattr(robot, f.name))[keep]
+                                        for f in fields(UnicycleState)))
+                v_prev, rho_min, margin_min = v_prev[keep], rho_min[keep], margin_min[keep]
+                collided, entered = collided[keep], entered[keep]
+                if not alive.size:
+                    return keys
+        if t < tracking_until:
+            target = spec.trajectory.position(t)
+            omega, v = tracking_command(spec.tracking, p, x=robot.x, y=robot.y,
+                                        heading=robot.yaw, target=target, v_prev=v_prev,
+                                        dt=dt)
+        else:
+            v, omega = v_prev, v_prev   # every element steers: overridden below
+        if turn_and_run:
+            v, omega = plan.turn_and_run_command(t, robot, v, omega, limits, dt)
+        else:
+            v, omega = plan.command(t, robot, obstacle, v, omega, limits, p, dt)
+        v_prev = np.asarray(v, dtype=float)
+        if track is None:
+            next_obstacle = spec.obstacle.step(obstacle, t, dt, np.stack([rx, ry], axis=-1))
+        robot = robot_step(robot, v, omega, dt, limits)
+        if track is None:
+            obstacle = next_obstacle
+    keys[alive] = _key(collided, entered, rho_min, margin_min)
+    return keys
+
+
+def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan) -> np.ndarray:
+    """Keys (len(which), size - 1) of every escape candidate, by :func:`_rank`."""
+    m = len(candidates.kind) - 1
+    keys = np.zeros((which.size, m))
+    blocks = [(np.flatnonzero((candidates.kind == TURN_AND_RUN) & (candidates.start == t)),
+               float(t), True) for t in np.unique(candidates.start[candidates.kind
+                                                                    == TURN_AND_RUN])]
+    dodge = candidates.kind == DODGE
+    blocks += [(np.flatnonzero(dodge & candidates.flee), 0.0, False),   # always steer
+               (np.flatnonzero(dodge & ~candidates.flee), math.inf, False)]
+    for lo in range(0, which.size, _GROUP):
+        rows = np.arange(lo, min(lo + _GROUP, which.size))
+        group = spec.take(which[rows])
+        track = None if getattr(type(group.obstacle), 'reactive', True) else _Track.of(group)
+        for block, until, turn_and_run in blocks:
+            if not block.size:
+                continue
+            enc = np.repeat(np.arange(rows.size), block.size)
+            ranked = _rank(group.take(enc), candidates.take(np.tile(block, rows.size)), track,
+                           enc, tracking_until=until, turn_and_run=turn_and_run)
+            keys[rows[:, None], block[None, :] - 1] = ranked.reshape(rows.size, block.size)
+    return keys
+
+
 def run_reference(spec: BatchSpec, grid: EscapeGrid | None = None, *,
                   search: np.ndarray | None = None, rejoin_tolerance: float = 0.5,
-                  chunk_size: int = 16384) -> ReferenceResult:
+                  chunk_size: int = 16384, exhaustive: bool = False) -> ReferenceResult:
     """Search the escape grid for every encounter of a batch.
 
     Args:
@@ -229,13 +402,17 @@ def run_reference(spec: BatchSpec, grid: EscapeGrid | None = None, *,
             encounters in which tracking only enters T (elsewhere it is already outside T).
         rejoin_tolerance: As :func:`~.batch.run_spec`.
         chunk_size: Elements simulated together.
+        exhaustive: Run every candidate through ``run_spec`` with all its metrics (the
+            reference implementation of the search); by default candidates are ranked with
+            the ranking metrics only (:func:`_rank`) and only the chosen ones are run in full,
+            which chooses the same manoeuvres (a test compares) several times faster.
 
     Returns:
         The chosen manoeuvre and its metrics per encounter.
     """
     grid = grid or EscapeGrid()
     base = run_spec(spec, avoidance=False, tracking_only=True,
-                       rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
+                    rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
     if search is None:
         search = base.entered_anti_target
     search = np.asarray(search, dtype=bool)
@@ -247,18 +424,32 @@ def run_reference(spec: BatchSpec, grid: EscapeGrid | None = None, *,
     which = np.flatnonzero(search)
     m = grid.size - 1                          # escapes only; candidate 0 is `base`
     if which.size and m:
-        tiled = spec.take(np.repeat(which, m))
-        plan = candidates.take(np.tile(np.arange(1, grid.size), which.size))
-        runs = run_spec(tiled, avoidance=False, tracking_only=True, override=plan,
-                           rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
-        keys = np.concatenate([reference_key(base)[which][:, None],
-                               reference_key(runs).reshape(which.size, m)], axis=1)
+        if exhaustive:
+            tiled = spec.take(np.repeat(which, m))
+            plan = candidates.take(np.tile(np.arange(1, grid.size), which.size))
+            runs = run_spec(tiled, avoidance=False, tracking_only=True, override=plan,
+                            rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
+            escape_keys = reference_key(runs).reshape(which.size, m)
+        else:
+            escape_keys = _search_fast(spec, which, candidates)
+        keys = np.concatenate([reference_key(base)[which][:, None], escape_keys], axis=1)
         best = np.argmax(keys, axis=1)         # first maximum: tracking only wins ties
         escaped = best > 0
-        flat = np.arange(which.size) * m + np.maximum(best - 1, 0)
+        if exhaustive:
+            chosen = runs.take(np.arange(which.size) * m + np.maximum(best - 1, 0))
+        else:
+            chosen = base.take(which)
+            if escaped.any():
+                winners = run_spec(spec.take(which[escaped]), avoidance=False,
+                                   tracking_only=True, override=candidates.take(best[escaped]),
+                                   rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
+                metrics = chosen.metrics()
+                for key, value in winners.metrics().items():
+                    metrics[key][escaped] = value
+                chosen = BatchSummary.from_metrics(metrics)
         metrics = {k: v.copy() for k, v in base.metrics().items()}
-        for key, chosen in runs.metrics().items():
-            metrics[key][which] = np.where(escaped, chosen[flat], metrics[key][which])
+        for key, value in chosen.metrics().items():
+            metrics[key][which] = np.where(escaped, value, metrics[key][which])
         summary = BatchSummary.from_metrics(metrics)
         best_all[which] = best
     return ReferenceResult(summary, candidates.take(best_all), search, grid.size)

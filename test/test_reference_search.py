@@ -1,0 +1,48 @@
+"""The fast escape search chooses what the exhaustive one chooses, with the same metrics."""
+
+import numpy as np
+import pytest
+
+from loom_avoid_ros.campaign.sampling import build_spec, encounter_seed
+from loom_avoid_ros.campaign.settings import CampaignSettings, load_law_parts
+from loom_avoid_ros.core.batch import run_spec
+from loom_avoid_ros.core.reference import (EscapeGrid, _search_fast, reference_key,
+                                           run_reference)
+
+PLAN_FIELDS = ('kind', 'start', 'heading', 'speed', 'trigger', 'side', 'flee')
+
+
+def family_spec(family, n, duration=20.0, seed=1):
+    settings = CampaignSettings(n=n, duration=duration)
+    seeds = [encounter_seed(seed, family, i) for i in range(n)]
+    return build_spec(family, seeds, settings, load_law_parts(None))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('family', ['head-on', 'crossing', 'overtaking', 'zig-zag', 'pursuit',
+                                    'random', 'near-miss'])
+def test_fast_search_makes_the_exhaustive_choices(family):
+    spec = family_spec(family, 8)
+    search = np.ones(spec.n, dtype=bool)   # search every encounter, not only the lost ones
+    grid = EscapeGrid(start_times=(0.0, 2.0), headings=6, triggers=(1.0, 2.5))
+    slow = run_reference(spec, grid, search=search, exhaustive=True)
+    fast = run_reference(spec, grid, search=search)
+    for name in PLAN_FIELDS:
+        np.testing.assert_array_equal(getattr(fast.plan, name), getattr(slow.plan, name))
+    for key, value in slow.summary.metrics().items():
+        np.testing.assert_array_equal(getattr(fast.summary, key), value, err_msg=key)
+    assert np.any(fast.plan.kind != 0) or family == 'near-miss'
+
+
+def test_every_candidates_ranking_key_is_the_full_runs():
+    # Not only the winners: the key of each candidate, retired early or not, is the key of
+    # its full run (head-on: straight obstacles, so candidates retire; pursuit: they do not).
+    for family in ('head-on', 'pursuit'):
+        spec = family_spec(family, 3, duration=15.0, seed=4)
+        candidates = EscapeGrid(headings=4, triggers=(1.5,)).plan(spec.params)
+        which = np.arange(spec.n)
+        m = len(candidates.kind) - 1
+        full = run_spec(spec.take(np.repeat(which, m)), avoidance=False, tracking_only=True,
+                        override=candidates.take(np.tile(np.arange(1, m + 1), spec.n)))
+        np.testing.assert_array_equal(_search_fast(spec, which, candidates),
+                                      reference_key(full).reshape(spec.n, m), err_msg=family)
