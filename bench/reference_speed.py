@@ -5,7 +5,9 @@ Usage: .venv/bin/python bench/reference_speed.py [--n 300] [--families head-on,p
 For each family: the campaign's encounters (paper's gains, 30 s), ``run_reference`` with
 ``exhaustive=True`` (every candidate run with all its metrics) and by default (ranking metrics
 only, early retirement, only the winners run in full), measured side by side in one run;
-prints both times, the ratio and whether the choices and the chosen metrics are identical.
+prints both CPU times of this process (``time.process_time``: less sensitive than the wall
+clock to other processes sharing the cores), the ratio and whether the choices and the chosen
+metrics are identical.
 """
 
 import argparse
@@ -37,19 +39,20 @@ def main():
         spec = build_spec(family, seeds, settings, law)
         times, results = {}, {}
         for name, exhaustive in (('exhaustive', True), ('fast', False)):
-            start = time.perf_counter()
+            start = time.process_time()
             results[name] = run_reference(spec, exhaustive=exhaustive)
-            times[name] = time.perf_counter() - start
+            times[name] = time.process_time() - start
             total[name] += times[name]
         a, b = results['exhaustive'], results['fast']
         same_plan = all(np.array_equal(getattr(a.plan, f), getattr(b.plan, f)) for f in PLAN)
         same_metrics = all(np.array_equal(x, getattr(b.summary, k), equal_nan=True)
                            for k, x in a.summary.metrics().items())
         print(f'{family:10s} searched {int(a.searched.sum()):5d}: exhaustive '
-              f'{times["exhaustive"]:7.1f} s, fast {times["fast"]:7.1f} s, '
+              f'{times["exhaustive"]:7.1f} s CPU, fast {times["fast"]:7.1f} s CPU, '
               f'{times["exhaustive"] / times["fast"]:4.1f}x; same choices {same_plan}, '
               f'same metrics {same_metrics}', flush=True)
-    print(f'all families: exhaustive {total["exhaustive"]:.1f} s, fast {total["fast"]:.1f} s, '
+    print(f'all families: exhaustive {total["exhaustive"]:.1f} s CPU, '
+          f'fast {total["fast"]:.1f} s CPU, '
           f'{total["exhaustive"] / total["fast"]:.2f}x; load now {os.getloadavg()[0]:.2f}')
 
 

@@ -164,8 +164,32 @@ class EscapePlan:
         ovx, ovy = o_speed * np.cos(o_heading), o_speed * np.sin(o_heading)
         with np.errstate(invalid='ignore', divide='ignore'):
             rho_dot = np.where(rho > 0, (dx * (ovx - rvx) + dy * (ovy - rvy)) / rho, 0.0)
+        return self.steer(t, yaw, dx, dy, rho, rho_dot, o_heading, np.cos(o_heading),
+                          np.sin(o_heading), v, omega, limits, dt)
+
+    def steer(self, t: float, yaw: np.ndarray, dx: np.ndarray, dy: np.ndarray,
+              rho: np.ndarray, rho_dot: np.ndarray, o_heading: np.ndarray, cos_h: np.ndarray,
+              sin_h: np.ndarray, v: np.ndarray, omega: np.ndarray, limits: RobotLimits,
+              dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`command` given the true geometry.
+
+        Args:
+            t: Time [s].
+            yaw: Robot heading [rad].
+            dx: Obstacle x - robot x [m].
+            dy: Obstacle y - robot y [m].
+            rho: Range [m].
+            rho_dot: Range rate [m/s] (any value that is not negative where rho = 0).
+            o_heading: Obstacle heading [rad]; cos_h, sin_h its cosine and sine.
+            cos_h: cos(o_heading).
+            sin_h: sin(o_heading).
+            v: Speed command to replace [m/s].
+            omega: Turn-rate command to replace [rad/s].
+            limits: Robot limits.
+            dt: Control period [s].
+        """
         # Which side of the obstacle's course the robot is on (+1: its left).
-        lateral = np.sign(np.cos(o_heading) * -dy - np.sin(o_heading) * -dx)
+        lateral = np.sign(cos_h * -dy - sin_h * -dx)
         side = np.where(self.side == 0.0, np.where(lateral == 0.0, 1.0, lateral), self.side)
         dodge_heading = o_heading + side * (math.pi / 2.0)
         away = np.arctan2(-dy, -dx)
@@ -259,6 +283,8 @@ class _Track:
     speed: np.ndarray
     vx: np.ndarray
     vy: np.ndarray
+    cos_h: np.ndarray
+    sin_h: np.ndarray
     straight_from: np.ndarray   # (g,) first step from which it moves in a straight line
 
     @classmethod
@@ -276,7 +302,7 @@ class _Track:
         changed = np.vstack([np.ones((1, spec.n), dtype=bool),
                              (heading[1:] != heading[:-1]) | (speed[1:] != speed[:-1])])
         last = spec.steps - 1 - np.argmax(changed[::-1], axis=0)
-        return cls(x, y, heading, speed, vx, vy, last)
+        return cls(x, y, heading, speed, vx, vy, np.cos(heading), np.sin(heading), last)
 
 
 def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarray, *,
@@ -305,14 +331,15 @@ def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarr
         rvx = np.multiply(robot.v, np.cos(robot.yaw))
         rvy = np.multiply(robot.v, np.sin(robot.yaw))
         if track is not None:
-            obstacle = ObstacleState(track.x[i][enc], track.y[i][enc],
-                                     track.heading[i][enc], track.speed[i][enc])
+            ox, oy, o_heading = track.x[i][enc], track.y[i][enc], track.heading[i][enc]
             ovx, ovy = track.vx[i][enc], track.vy[i][enc]
-        else:
-            ovxy = obstacle.velocity_xy()
-            ovx, ovy = ovxy[..., 0], ovxy[..., 1]
+        else:   # ObstacleState.velocity_xy, keeping the cosine and sine for the command
+            ox, oy = np.asarray(obstacle.x, dtype=float), np.asarray(obstacle.y, dtype=float)
+            o_heading = np.asarray(obstacle.heading, dtype=float)
+            cos_h, sin_h = np.cos(obstacle.heading), np.sin(obstacle.heading)
+            ovx, ovy = np.multiply(obstacle.speed, cos_h), np.multiply(obstacle.speed, sin_h)
         # batch._range_and_rate and batch._Metrics.update, operation for operation
-        dx, dy = np.asarray(obstacle.x, dtype=float) - rx, np.asarray(obstacle.y) - ry
+        dx, dy = ox - rx, oy - ry
         dvx, dvy = ovx - rvx, ovy - rvy
         rho = np.hypot(dx, dy)
         with np.errstate(divide='ignore', invalid='ignore'):
@@ -354,8 +381,11 @@ def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarr
             v, omega = v_prev, v_prev   # every element steers: overridden below
         if turn_and_run:
             v, omega = plan.turn_and_run_command(t, robot, v, omega, limits, dt)
-        else:
-            v, omega = plan.command(t, robot, obstacle, v, omega, limits, p, dt)
+        else:   # the geometry computed above is the command's (same bits)
+            if track is not None:
+                cos_h, sin_h = track.cos_h[i][enc], track.sin_h[i][enc]
+            v, omega = plan.steer(t, np.asarray(robot.yaw, dtype=float), dx, dy, rho, rho_dot,
+                                  o_heading, cos_h, sin_h, v, omega, limits, dt)
         v_prev = np.asarray(v, dtype=float)
         if track is None:
             next_obstacle = spec.obstacle.step(obstacle, t, dt, np.stack([rx, ry], axis=-1))
@@ -376,8 +406,7 @@ def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan) -> 
     dodge = candidates.kind == DODGE
     blocks += [(np.flatnonzero(dodge & candidates.flee), 0.0, False),   # always steer
                (np.flatnonzero(dodge & ~candidates.flee), math.inf, False)]
-    for lo in range(0, which.size, _GROUP):
-        rows = np.arange(lo, min(lo + _GROUP, which.size))
+    for rows in np.array_split(np.arange(which.size), -(-which.size // _GROUP)):
         group = spec.take(which[rows])
         track = None if getattr(type(group.obstacle), 'reactive', True) else _Track.of(group)
         for block, until, turn_and_run in blocks:
