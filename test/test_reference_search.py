@@ -34,15 +34,22 @@ def test_fast_search_makes_the_exhaustive_choices(family):
     assert np.any(fast.plan.kind != 0) or family == 'near-miss'
 
 
-def test_every_candidates_ranking_key_is_the_full_runs():
-    # Not only the winners: the key of each candidate, retired early or not, is the key of
-    # its full run (head-on: straight obstacles, so candidates retire; pursuit: they do not).
+def test_every_candidate_that_could_win_is_ranked_with_its_full_runs_key():
+    # Head-on: straight obstacles, so settled candidates retire; pursuit: they cannot. A key
+    # below tracking only's (the floor, which wins ties) may be an upper bound, but below too.
     for family in ('head-on', 'pursuit'):
         spec = family_spec(family, 3, duration=15.0, seed=4)
         candidates = EscapeGrid(headings=4, triggers=(1.5,)).plan(spec.params)
         which = np.arange(spec.n)
         m = len(candidates.kind) - 1
+        base = run_spec(spec, avoidance=False, tracking_only=True)
+        floor = reference_key(base)
         full = run_spec(spec.take(np.repeat(which, m)), avoidance=False, tracking_only=True,
                         override=candidates.take(np.tile(np.arange(1, m + 1), spec.n)))
-        np.testing.assert_array_equal(_search_fast(spec, which, candidates),
-                                      reference_key(full).reshape(spec.n, m), err_msg=family)
+        exact = reference_key(full).reshape(spec.n, m)
+        fast = _search_fast(spec, which, candidates, floor)
+        could_win = exact >= floor[:, None]
+        assert could_win.any() and (~could_win).any(), family
+        np.testing.assert_array_equal(fast[could_win], exact[could_win], err_msg=family)
+        assert np.all(fast[~could_win] < floor[:, None].repeat(m, axis=1)[~could_win])
+        assert np.all(fast[~could_win] >= exact[~could_win])

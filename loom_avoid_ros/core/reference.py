@@ -35,7 +35,7 @@ import numpy as np
 from .angles import wrap_angle
 from .batch import BatchSpec, BatchSummary, run_spec
 from .errors import ParameterError
-from .obstacles import ObstacleState
+from .obstacles import ObstacleState, take_model, take_state
 from .params import AvoidanceParams
 from .tracking import tracking_command
 from .unicycle import RobotLimits, UnicycleState, robot_step
@@ -305,9 +305,12 @@ class _Track:
         return cls(x, y, heading, speed, vx, vy, np.cos(heading), np.sin(heading), last)
 
 
-def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarray, *,
-          tracking_until: float, turn_and_run: bool) -> np.ndarray:
+def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarray,
+          floor: np.ndarray, *, tracking_until: float, turn_and_run: bool) -> np.ndarray:
     """:func:`reference_key` of every element's outcome, ranking metrics only.
+
+    Exact for every element whose key reaches ``floor`` (per element: its encounter's tracking
+    only key, which wins ties); below it, an upper bound that is below ``floor`` too.
 
     Runs what ``run_spec(spec, tracking_only=True, override=plan)`` runs, with the same
     operations on the same numbers (so the same keys), but skips what the ranking does not
@@ -321,8 +324,9 @@ def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarr
     n = spec.n
     keys = np.zeros(n)
     alive = np.arange(n)
-    robot, obstacle = spec.robot_start, spec.obstacle_start
+    robot, obstacle, model = spec.robot_start, spec.obstacle_start, spec.obstacle
     v_prev = np.asarray(robot.v, dtype=float).copy()
+    floor = np.asarray(floor, dtype=float)
     rho_min, margin_min = np.full(n, np.inf), np.full(n, np.inf)
     collided, entered = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
     for i in range(spec.steps):
@@ -352,26 +356,37 @@ def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarr
         hit = rho <= p.r
         collided |= hit
         entered |= hit | (loom <= -1.0 / p.tau_safe)
-        if (track is not None and turn_and_run and t >= tracking_until
-                and i % _FINISH_EVERY == 0):
-            # The state at t is in the metrics. A robot that already holds its heading and
-            # speed keeps them, the obstacle keeps a straight course, and the range (convex
-            # along a straight relative path) only grows: rho_min, margin and T are final.
-            error = np.abs(np.asarray(wrap_angle(plan.heading - robot.yaw)))
-            done = ((error <= _SETTLED) & (np.abs(robot.w) <= _SETTLED)
-                    & (np.abs(robot.v - plan.speed) <= _SETTLED) & (rho_dot > _RECEDING)
-                    & (i >= track.straight_from[enc]))
+        if i % _FINISH_EVERY == 0:
+            # The key only falls as the run goes on (rho_min and the margin fall, collided and
+            # entered turn on), so one already below the floor (tracking only's key) never
+            # wins: drop it. The state at t is in the metrics. A turn-and-run robot that
+            # holds its heading and speed keeps them; with the obstacle on a straight course
+            # the range (convex along a straight relative path) only grows: its key is final.
+            key_now = _key(collided, entered, rho_min, margin_min)
+            done = key_now < floor
+            if track is not None and turn_and_run and t >= tracking_until:
+                error = np.abs(np.asarray(wrap_angle(plan.heading - robot.yaw)))
+                done |= ((error <= _SETTLED) & (np.abs(robot.w) <= _SETTLED)
+                         & (np.abs(robot.v - plan.speed) <= _SETTLED) & (rho_dot > _RECEDING)
+                         & (i >= track.straight_from[enc]))
             if done.any():
-                keys[alive[done]] = _key(collided[done], entered[done], rho_min[done],
-                                         margin_min[done])
+                keys[alive[done]] = key_now[done]
                 keep = ~done
-                alive, enc, plan = alive[keep], enc[keep], plan.take(np.flatnonzero(keep))
+                alive, enc, floor = alive[keep], enc[keep], floor[keep]
+                plan = plan.take(np.flatnonzero(keep))
                 robot = UnicycleState(*(np.asarray(getattr(robot, f.name))[keep]
                                         for f in fields(UnicycleState)))
                 v_prev, rho_min, margin_min = v_prev[keep], rho_min[keep], margin_min[keep]
                 collided, entered = collided[keep], entered[keep]
                 if not alive.size:
                     return keys
+                kept = np.flatnonzero(keep)   # this step's geometry, for the command
+                dx, dy, rho, rho_dot, o_heading, rx, ry = (
+                    a[kept] for a in (dx, dy, rho, rho_dot, o_heading, rx, ry))
+                if track is None:
+                    cos_h, sin_h = cos_h[kept], sin_h[kept]
+                    obstacle = take_state(obstacle, kept)
+                    model = take_model(spec.obstacle, alive, spec.n)
         if t < tracking_until:
             target = spec.trajectory.position(t)
             omega, v = tracking_command(spec.tracking, p, x=robot.x, y=robot.y,
@@ -388,7 +403,7 @@ def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarr
                                   o_heading, cos_h, sin_h, v, omega, limits, dt)
         v_prev = np.asarray(v, dtype=float)
         if track is None:
-            next_obstacle = spec.obstacle.step(obstacle, t, dt, np.stack([rx, ry], axis=-1))
+            next_obstacle = model.step(obstacle, t, dt, np.stack([rx, ry], axis=-1))
         robot = robot_step(robot, v, omega, dt, limits)
         if track is None:
             obstacle = next_obstacle
@@ -396,8 +411,12 @@ def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarr
     return keys
 
 
-def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan) -> np.ndarray:
-    """Keys (len(which), size - 1) of every escape candidate, by :func:`_rank`."""
+def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan,
+                 floor: np.ndarray) -> np.ndarray:
+    """Keys (len(which), size - 1) of every escape candidate, by :func:`_rank`.
+
+    ``floor``: tracking only's key of each searched encounter; keys below it are upper bounds.
+    """
     m = len(candidates.kind) - 1
     keys = np.zeros((which.size, m))
     blocks = [(np.flatnonzero((candidates.kind == TURN_AND_RUN) & (candidates.start == t)),
@@ -414,7 +433,8 @@ def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan) -> 
                 continue
             enc = np.repeat(np.arange(rows.size), block.size)
             ranked = _rank(group.take(enc), candidates.take(np.tile(block, rows.size)), track,
-                           enc, tracking_until=until, turn_and_run=turn_and_run)
+                           enc, floor[rows][enc], tracking_until=until,
+                           turn_and_run=turn_and_run)
             keys[rows[:, None], block[None, :] - 1] = ranked.reshape(rows.size, block.size)
     return keys
 
@@ -460,7 +480,7 @@ def run_reference(spec: BatchSpec, grid: EscapeGrid | None = None, *,
                             rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
             escape_keys = reference_key(runs).reshape(which.size, m)
         else:
-            escape_keys = _search_fast(spec, which, candidates)
+            escape_keys = _search_fast(spec, which, candidates, reference_key(base)[which])
         keys = np.concatenate([reference_key(base)[which][:, None], escape_keys], axis=1)
         best = np.argmax(keys, axis=1)         # first maximum: tracking only wins ties
         escaped = best > 0
