@@ -34,9 +34,9 @@ def test_fast_search_makes_the_exhaustive_choices(family):
     assert np.any(fast.plan.kind != 0) or family == 'near-miss'
 
 
-def test_every_candidate_that_could_win_is_ranked_with_its_full_runs_key():
-    # Head-on: straight obstacles, so settled candidates retire; pursuit: they cannot. A key
-    # below tracking only's (the floor, which wins ties) may be an upper bound, but below too.
+def test_every_candidate_key_bounds_the_full_runs_and_the_best_is_exact():
+    # Head-on: straight obstacles, so settled candidates retire; pursuit: they cannot. A
+    # candidate that cannot be chosen may keep an upper bound of its key.
     for family in ('head-on', 'pursuit'):
         spec = family_spec(family, 3, duration=15.0, seed=4)
         candidates = EscapeGrid(headings=4, triggers=(1.5,)).plan(spec.params)
@@ -46,10 +46,9 @@ def test_every_candidate_that_could_win_is_ranked_with_its_full_runs_key():
         floor = reference_key(base)
         full = run_spec(spec.take(np.repeat(which, m)), avoidance=False, tracking_only=True,
                         override=candidates.take(np.tile(np.arange(1, m + 1), spec.n)))
-        exact = reference_key(full).reshape(spec.n, m)
-        fast = _search_fast(spec, which, candidates, floor)
-        could_win = exact >= floor[:, None]
-        assert could_win.any() and (~could_win).any(), family
-        np.testing.assert_array_equal(fast[could_win], exact[could_win], err_msg=family)
-        assert np.all(fast[~could_win] < floor[:, None].repeat(m, axis=1)[~could_win])
-        assert np.all(fast[~could_win] >= exact[~could_win])
+        exact = np.column_stack([floor, reference_key(full).reshape(spec.n, m)])
+        fast = np.column_stack([floor, _search_fast(spec, which, candidates, floor)])
+        assert np.all(fast >= exact), family
+        np.testing.assert_array_equal(np.argmax(fast, axis=1), np.argmax(exact, axis=1))
+        np.testing.assert_array_equal(fast.max(axis=1), exact.max(axis=1))
+        assert np.any(fast != exact), f'{family}: expected some candidates to be dropped'

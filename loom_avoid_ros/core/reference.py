@@ -309,8 +309,10 @@ def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarr
           floor: np.ndarray, *, tracking_until: float, turn_and_run: bool) -> np.ndarray:
     """:func:`reference_key` of every element's outcome, ranking metrics only.
 
-    Exact for every element whose key reaches ``floor`` (per element: its encounter's tracking
-    only key, which wins ties); below it, an upper bound that is below ``floor`` too.
+    ``floor[e]`` is a key some earlier candidate of encounter ``e`` reaches (tracking only's,
+    or the best found so far; earlier candidates win ties); it rises as candidates of this
+    batch finish. A key is exact unless it fell below its encounter's floor, where it is an
+    upper bound (keys only fall as the run goes on) -- such a candidate cannot be chosen.
 
     Runs what ``run_spec(spec, tracking_only=True, override=plan)`` runs, with the same
     operations on the same numbers (so the same keys), but skips what the ranking does not
@@ -326,7 +328,7 @@ def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarr
     alive = np.arange(n)
     robot, obstacle, model = spec.robot_start, spec.obstacle_start, spec.obstacle
     v_prev = np.asarray(robot.v, dtype=float).copy()
-    floor = np.asarray(floor, dtype=float)
+    floor = np.array(floor, dtype=float)   # own copy: it rises
     rho_min, margin_min = np.full(n, np.inf), np.full(n, np.inf)
     collided, entered = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
     for i in range(spec.steps):
@@ -363,16 +365,19 @@ def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarr
             # holds its heading and speed keeps them; with the obstacle on a straight course
             # the range (convex along a straight relative path) only grows: its key is final.
             key_now = _key(collided, entered, rho_min, margin_min)
-            done = key_now < floor
+            pruned = key_now < floor[enc]
+            done = pruned
             if track is not None and turn_and_run and t >= tracking_until:
                 error = np.abs(np.asarray(wrap_angle(plan.heading - robot.yaw)))
-                done |= ((error <= _SETTLED) & (np.abs(robot.w) <= _SETTLED)
-                         & (np.abs(robot.v - plan.speed) <= _SETTLED) & (rho_dot > _RECEDING)
-                         & (i >= track.straight_from[enc]))
+                done = pruned | ((error <= _SETTLED) & (np.abs(robot.w) <= _SETTLED)
+                                 & (np.abs(robot.v - plan.speed) <= _SETTLED)
+                                 & (rho_dot > _RECEDING) & (i >= track.straight_from[enc]))
             if done.any():
                 keys[alive[done]] = key_now[done]
+                final = done & ~pruned   # exact keys: the encounter's best is at least that
+                np.maximum.at(floor, enc[final], key_now[final])
                 keep = ~done
-                alive, enc, floor = alive[keep], enc[keep], floor[keep]
+                alive, enc = alive[keep], enc[keep]
                 plan = plan.take(np.flatnonzero(keep))
                 robot = UnicycleState(*(np.asarray(getattr(robot, f.name))[keep]
                                         for f in fields(UnicycleState)))
@@ -415,7 +420,8 @@ def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan,
                  floor: np.ndarray) -> np.ndarray:
     """Keys (len(which), size - 1) of every escape candidate, by :func:`_rank`.
 
-    ``floor``: tracking only's key of each searched encounter; keys below it are upper bounds.
+    ``floor``: tracking only's key of each searched encounter. Keys of candidates that cannot be
+    chosen (below tracking only's or an earlier candidate's) are upper bounds, the others exact.
     """
     m = len(candidates.kind) - 1
     keys = np.zeros((which.size, m))
@@ -428,14 +434,16 @@ def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan,
     for rows in np.array_split(np.arange(which.size), -(-which.size // _GROUP)):
         group = spec.take(which[rows])
         track = None if getattr(type(group.obstacle), 'reactive', True) else _Track.of(group)
+        best = floor[rows].copy()
         for block, until, turn_and_run in blocks:
             if not block.size:
                 continue
             enc = np.repeat(np.arange(rows.size), block.size)
             ranked = _rank(group.take(enc), candidates.take(np.tile(block, rows.size)), track,
-                           enc, floor[rows][enc], tracking_until=until,
-                           turn_and_run=turn_and_run)
-            keys[rows[:, None], block[None, :] - 1] = ranked.reshape(rows.size, block.size)
+                           enc, best, tracking_until=until,
+                           turn_and_run=turn_and_run).reshape(rows.size, block.size)
+            keys[rows[:, None], block[None, :] - 1] = ranked
+            best = np.maximum(best, ranked.max(axis=1))   # exact where it rises
     return keys
 
 
