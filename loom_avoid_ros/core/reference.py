@@ -429,8 +429,10 @@ def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan,
                float(t), True) for t in np.unique(candidates.start[candidates.kind
                                                                     == TURN_AND_RUN])]
     dodge = candidates.kind == DODGE
-    blocks += [(np.flatnonzero(dodge & candidates.flee), 0.0, False),   # always steer
-               (np.flatnonzero(dodge & ~candidates.flee), math.inf, False)]
+    # Fleeing dodges (which always steer) first: they often find the best escape, and the
+    # floor it sets drops the hopeless candidates of the later blocks early.
+    blocks = ([(np.flatnonzero(dodge & candidates.flee), 0.0, False)] + blocks
+              + [(np.flatnonzero(dodge & ~candidates.flee), math.inf, False)])
     for rows in np.array_split(np.arange(which.size), -(-which.size // _GROUP)):
         group = spec.take(which[rows])
         track = None if getattr(type(group.obstacle), 'reactive', True) else _Track.of(group)
