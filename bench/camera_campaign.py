@@ -27,8 +27,9 @@ import multiprocessing
 import time
 from pathlib import Path
 
-from loom_avoid_ros.campaign import (FAMILIES, CampaignSettings, encounter_mapping_for,
-                                     encounter_seed, load_law_parts)
+from loom_avoid_ros.campaign import FAMILIES
+from loom_avoid_ros.campaign.sampling import encounter_mapping_for, encounter_seed
+from loom_avoid_ros.campaign.settings import CampaignSettings, load_law_parts
 from loom_avoid_ros.core import scenario_from_mapping, simulate
 from loom_avoid_ros.core.camera import CameraConfig
 from loom_avoid_ros.core.camera_estimation import CameraPerception

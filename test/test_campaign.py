@@ -13,8 +13,10 @@ import pytest
 from conftest import KnownLimitError, known_limit
 from test_closed_loop import caught_fleeing
 from loom_avoid_ros import campaign
+from loom_avoid_ros.campaign import cli, sampling
+from loom_avoid_ros.campaign.settings import CampaignSettings, controller_configs, load_law_parts
 from loom_avoid_ros.core import LoomAvoidError, load_scenario, simulate
-from loom_avoid_ros.core.batch import simulate_batch
+from loom_avoid_ros.core.batch import run_spec, simulate_batch
 from loom_avoid_ros.core.encounters import FAMILIES
 from loom_avoid_ros.launcher import node_parameters
 
@@ -31,53 +33,98 @@ def parse(configure, argv):
 @pytest.fixture(scope='module')
 def small(tmp_path_factory):
     out = tmp_path_factory.mktemp('campaign')
-    args = parse(campaign.configure_campaign, [
+    args = parse(cli.configure_campaign, [
         '--family', 'head-on,pursuit', '--n', '5', '--seed', '7', '--duration', '12',
         '--json', str(out / 'c.json'), '--png', str(out / 'png')])
-    assert campaign.run_campaign(args) == 0
+    assert cli.run_campaign(args) == 0
     return json.loads((out / 'c.json').read_text()), out
 
 
-def test_families_are_the_cores_and_the_module_does_not_import_numpy():
+def test_families_are_the_cores_and_the_command_line_does_not_import_numpy():
     assert campaign.FAMILIES == FAMILIES
-    code = 'import sys, loom_avoid_ros.campaign; print("numpy" in sys.modules)'
+    code = ('import sys, loom_avoid_ros.campaign.cli; '
+            'print("numpy" in sys.modules, "matplotlib" in sys.modules)')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          check=True)
-    assert out.stdout.strip() == 'False'
+    assert out.stdout.strip() == 'False False'
+    help_run = subprocess.run([sys.executable, '-m', 'loom_avoid_ros', 'report', '--help'],
+                              capture_output=True, text=True, check=True)
+    assert '--from-json' in help_run.stdout
 
 
 def test_encounters_are_sampled_within_the_sweep_from_their_own_seed():
-    settings = campaign.CampaignSettings()
-    law = campaign.load_law_parts(None)
+    settings = CampaignSettings()
+    law = load_law_parts(None)
     v_o_max = law.params.v_o_max
     seen = set()
     for family in FAMILIES:
-        lo, hi = campaign.ANGLE_RANGES[family]
+        lo, hi = sampling.ANGLE_RANGES[family]
         for i in range(150):
-            seed = campaign.encounter_seed(1, family, i)
-            assert seed == campaign.encounter_seed(1, family, i)
+            seed = sampling.encounter_seed(1, family, i)
+            assert seed == sampling.encounter_seed(1, family, i)
             seen.add(seed)
-            s = campaign.sample_encounter(family, seed, settings, v_o_max)
-            assert s == campaign.sample_encounter(family, seed, settings, v_o_max)
+            s = sampling.sample_encounter(family, seed, settings, law.params)
+            assert s == sampling.sample_encounter(family, seed, settings, law.params)
             low = 0.6 if family == 'overtaking' else 0.1
-            assert low - 1e-12 <= s['speed'] <= v_o_max + 1e-12
-            assert lo - 1e-9 <= abs(math.degrees(s['angle'])) <= hi + 1e-9
-            assert abs(s['miss']) <= 1.0
-            assert 3.0 <= s['t_conflict'] <= 0.75 * settings.duration
-            if family in ('head-on', 'crossing', 'overtaking', 'zig-zag'):
-                start = campaign.encounter_mapping_for(family, seed, settings,
+            assert low - 1e-12 <= s.speed <= v_o_max + 1e-12
+            assert lo - 1e-9 <= abs(math.degrees(s.angle)) <= hi + 1e-9
+            if family in campaign.HARMLESS_FAMILIES:
+                m_lo, m_hi = sampling.MISS_RANGES[family]
+                assert m_lo <= abs(s.miss) <= m_hi   # the guard never raises the paper's
+            else:
+                assert abs(s.miss) <= 1.0
+            if family == 'passing':
+                assert s.angle in (0.0, math.pi)
+            assert 3.0 <= s.t_conflict <= 0.75 * settings.duration
+            if family != 'pursuit' and family != 'random':
+                start = sampling.encounter_mapping_for(family, seed, settings,
                                                        law)['obstacle']['start']
-                assert math.hypot(start['x'], start['y']) >= 2.5 - 1e-9
+                at_least = (min(2.5, abs(s.miss)) if family in campaign.HARMLESS_FAMILIES
+                            else 2.5)
+                assert math.hypot(start['x'], start['y']) >= at_least - 1e-9
     assert len(seen) == 150 * len(FAMILIES)
+
+
+def test_harmless_families_stay_outside_t_without_avoidance():
+    # By construction (core.encounters): a straight relative path with closest approach
+    # >= 0.8 m at <= 2.4 m/s peaks at loom 1.5 1/s < 1/tau_safe = 2 1/s. Checked here on the
+    # sampled encounters; docs/safety.md reports the rate on the report's 2,000 per family.
+    settings = CampaignSettings(n=120, duration=20.0)
+    law = load_law_parts(None)
+    for family in campaign.HARMLESS_FAMILIES:
+        seeds = [sampling.encounter_seed(3, family, i) for i in range(settings.n)]
+        none = run_spec(sampling.build_spec(family, seeds, settings, law), avoidance=False)
+        assert not none.entered_anti_target.any(), family
+        assert none.min_margin.min() > 0.1, family
+        assert none.max_tracking_error.max() <= sampling.TRACKING_LAG, family
+        miss = np.array([abs(sampling.sample_encounter(family, s, settings, law.params).miss)
+                         for s in seeds])
+        # The closest approach is the aim offset, up to the robot's lag behind its target.
+        assert np.all(np.abs(none.rho_min - miss) <= sampling.TRACKING_LAG), family
+
+
+def test_harmless_miss_tightens_the_sampling_where_the_gains_need_it():
+    law = load_law_parts(None)
+    settings = CampaignSettings()
+    # tau_safe 2 s: a 2 m/s obstacle head-on needs 1.25 * 2.4 * 2 / 2 = 3 m, beyond the sweep.
+    slow_camera = law.params.replace(tau_safe=2.0)
+    seed = next(s for s in (sampling.encounter_seed(1, 'passing', i) for i in range(200))
+                if sampling.sample_encounter('passing', s, settings, law.params).angle
+                == math.pi and sampling.sample_encounter(
+                    'passing', s, settings, law.params).speed > 1.9)
+    s = sampling.sample_encounter('passing', seed, settings, slow_camera)
+    w = s.speed + settings.mission_speed
+    assert abs(s.miss) == pytest.approx(1.25 * 0.5 * w * 2.0)
+    assert abs(s.miss) > sampling.MISS_RANGES['passing'][1]
 
 
 def test_settings_are_validated():
     with pytest.raises(LoomAvoidError):
-        campaign.CampaignSettings(families=('sideways',))
+        CampaignSettings(families=('sideways',))
     with pytest.raises(LoomAvoidError):
-        campaign.CampaignSettings(controllers=('psychic',))
+        CampaignSettings(controllers=('psychic',))
     with pytest.raises(LoomAvoidError):
-        campaign.CampaignSettings(n=0)
+        CampaignSettings(n=0)
 
 
 def test_campaign_json_has_rates_quantiles_and_seeds(small):
@@ -89,10 +136,11 @@ def test_campaign_json_has_rates_quantiles_and_seeds(small):
         assert 0.0 <= agg['collision_rate'] <= agg['anti_target_rate'] <= 1.0
         assert agg['rho_min']['p1'] <= agg['rho_min']['p5'] <= agg['rho_min']['p50']
     assert len(doc['encounters']) == 10
-    settings = campaign.CampaignSettings(seed=7, n=5, duration=12.0)
+    settings = CampaignSettings(seed=7, n=5, duration=12.0)
+    law = load_law_parts(None)
     for e in doc['encounters']:
-        swept = campaign.sample_encounter(e['family'], e['seed'], settings, 2.0)
-        assert e['speed'] == pytest.approx(swept['speed'], rel=1e-5)
+        swept = sampling.sample_encounter(e['family'], e['seed'], settings, law.params)
+        assert e['speed'] == pytest.approx(swept.speed, rel=1e-5)
         assert set(e['results']) == set(campaign.CONTROLLERS)
         for r in e['results'].values():
             assert set(RESULT_KEYS) <= set(r)
@@ -112,10 +160,10 @@ def test_full_information_reference_is_never_worse_per_encounter(small):
 
 def test_campaign_is_deterministic_for_a_seed(small, tmp_path):
     doc, _ = small
-    args = parse(campaign.configure_campaign, [
+    args = parse(cli.configure_campaign, [
         '--family', 'head-on,pursuit', '--n', '5', '--seed', '7', '--duration', '12',
         '--no-ideal-check', '--json', str(tmp_path / 'again.json')])
-    assert campaign.run_campaign(args) == 0
+    assert cli.run_campaign(args) == 0
     again = json.loads((tmp_path / 'again.json').read_text())
     assert again['encounters'] == doc['encounters']
     assert again['controllers'] == doc['controllers']
@@ -125,7 +173,7 @@ def test_counterexamples_replay_through_the_pure_core_sim_with_the_same_outcome(
     doc, _ = small
     cxs = doc['counterexamples']
     assert cxs, 'seed 7 has fast pursuers: expected counterexamples'
-    configs = campaign.controller_configs(campaign.load_law_parts(None).controller)
+    configs = controller_configs(load_law_parts(None).controller)
     for cx in {c['controller']: c for c in cxs}.values():   # one per controller
         scenario = load_scenario(cx['file'])
         assert scenario.controller == configs[cx['controller']]
@@ -133,7 +181,7 @@ def test_counterexamples_replay_through_the_pure_core_sim_with_the_same_outcome(
         assert summary['entered_anti_target']
         assert summary['collided'] == cx['collided']
         assert summary['rho_min'] == pytest.approx(cx['rho_min'], rel=1e-5, abs=1e-9)
-        assert bool(simulate_batch([scenario]).summary['theorem_applies'][0])
+        assert bool(simulate_batch([scenario]).theorem_applies[0])
         # The ROS loop accepts it: the demo turns it into node parameters.
         params = node_parameters(scenario, cx['file'])
         assert params['avoidance']['engagement'] == scenario.controller.engagement.value
@@ -141,11 +189,11 @@ def test_counterexamples_replay_through_the_pure_core_sim_with_the_same_outcome(
 
 def test_report_renders_from_saved_results(small, tmp_path):
     doc, out = small
-    args = parse(campaign.configure_report, [
+    args = parse(cli.configure_report, [
         '--from-json', str(out / 'c.json'), '--out', str(tmp_path / 'safety.md'),
         '--figures', str(tmp_path / 'figures'),
         '--counterexamples', str(tmp_path / 'cx')])
-    assert campaign.run_report(args) == 0
+    assert cli.run_report(args) == 0
     text = (tmp_path / 'safety.md').read_text()
     for heading in ('## In short', '## Results', '## Counterexamples',
                     '## What this means when you choose gains for your robot'):
@@ -204,3 +252,56 @@ def test_law_as_printed_escapes_a_pursuer_slower_than_the_robot():
     alone = simulate(scenario, avoidance=False).summary
     assert not alone['entered_anti_target'] and alone['rho_min'] > 0.5, alone
     known_limit(not summary['entered_anti_target'], summary)
+
+
+@pytest.fixture(scope='module')
+def harmless(tmp_path_factory):
+    out = tmp_path_factory.mktemp('harmless')
+    args = parse(cli.configure_campaign, [
+        '--family', 'near-miss,passing,head-on', '--n', '6', '--seed', '4', '--duration', '14',
+        '--no-ideal-check', '--json', str(out / 'c.json')])
+    assert cli.run_campaign(args) == 0
+    return json.loads((out / 'c.json').read_text()), out
+
+
+def test_harm_is_t_entry_where_no_avoidance_stays_out(harmless):
+    doc, _ = harmless
+    assert doc['controller_configs']['hysteresis']['config'] == {
+        'engagement': 'hysteresis', 'engage_ttc': 8.0, 'release_ttc': 16.0,
+        'release_hold': 1.0, 'side_rule': 'hold', 'side_fade': 0.3, 'speed_policy': 'max',
+        'turn_rate_limit': 4.0, 'perception_timeout': 0.3, 'odometry_timeout': 0.3}
+    for family in ('near-miss', 'passing', 'head-on'):
+        recs = [e for e in doc['encounters'] if e['family'] == family]
+        safe = [not e['results']['none']['anti_target'] for e in recs]
+        if family != 'head-on':
+            assert all(safe), family   # harmless by construction
+        for name, agg in doc['by_family'][family].items():
+            entered = [e['results'][name]['anti_target'] for e in recs]
+            k = sum(s and t for s, t in zip(safe, entered))
+            assert agg['harm_n'] == k and agg['none_safe_n'] == sum(safe), (family, name)
+            assert agg['harm_rate'] == pytest.approx(k / len(recs))
+            lo, hi = agg['harm_ci95']
+            assert lo <= agg['harm_rate'] <= hi
+            dev = agg['deviation']
+            assert dev['none_safe']['n'] + dev['none_unsafe']['n'] == len(recs)
+            errors = [e['results'][name]['max_tracking_error'] for e, s in zip(recs, safe) if s]
+            assert dev['none_safe']['max'] == pytest.approx(max(errors), rel=1e-5)
+    assert doc['controllers']['none']['harm_n'] == 0
+    assert doc['controllers']['reference']['harm_n'] == 0   # never worse than no avoidance
+
+
+def test_report_shows_harm_and_the_new_families(harmless, tmp_path):
+    _, out = harmless
+    args = parse(cli.configure_report, [
+        '--from-json', str(out / 'c.json'), '--out', str(tmp_path / 'safety.md'),
+        '--figures', str(tmp_path / 'figures'), '--counterexamples', str(tmp_path / 'cx')])
+    assert cli.run_report(args) == 0
+    text = (tmp_path / 'safety.md').read_text()
+    assert 'Avoidance can cause the conflict (harm)' in text
+    assert '### Harm: what the avoidance itself causes' in text
+    assert 'harm [95 % CI] (count)' in text
+    assert '**Harmless families.**' in text and '*the hysteresis controller*' in text
+    for family in ('near-miss', 'passing'):
+        assert f'| {family} | hysteresis controller (fixed) |' in text
+    readme = (tmp_path / 'figures' / 'readme_table.md').read_text()
+    assert readme.splitlines()[-1].startswith('| harm: enters T where no avoidance stays out')

@@ -33,11 +33,12 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from .angles import wrap_angle
-from .batch import BATCH_SUMMARY_KEYS, BatchSpec, run_spec
+from .batch import BatchSpec, BatchSummary, run_spec
 from .errors import ParameterError
-from .obstacles import ObstacleState
+from .obstacles import ObstacleState, take_model, take_state
 from .params import AvoidanceParams
-from .unicycle import RobotLimits, UnicycleState
+from .tracking import tracking_command
+from .unicycle import RobotLimits, UnicycleState, robot_step
 
 __all__ = ['TRACK', 'TURN_AND_RUN', 'DODGE', 'EscapeGrid', 'EscapePlan', 'ReferenceResult',
            'reference_key', 'run_reference']
@@ -163,8 +164,32 @@ class EscapePlan:
         ovx, ovy = o_speed * np.cos(o_heading), o_speed * np.sin(o_heading)
         with np.errstate(invalid='ignore', divide='ignore'):
             rho_dot = np.where(rho > 0, (dx * (ovx - rvx) + dy * (ovy - rvy)) / rho, 0.0)
+        return self.steer(t, yaw, dx, dy, rho, rho_dot, o_heading, np.cos(o_heading),
+                          np.sin(o_heading), v, omega, limits, dt)
+
+    def steer(self, t: float, yaw: np.ndarray, dx: np.ndarray, dy: np.ndarray,
+              rho: np.ndarray, rho_dot: np.ndarray, o_heading: np.ndarray, cos_h: np.ndarray,
+              sin_h: np.ndarray, v: np.ndarray, omega: np.ndarray, limits: RobotLimits,
+              dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`command` given the true geometry.
+
+        Args:
+            t: Time [s].
+            yaw: Robot heading [rad].
+            dx: Obstacle x - robot x [m].
+            dy: Obstacle y - robot y [m].
+            rho: Range [m].
+            rho_dot: Range rate [m/s] (any value that is not negative where rho = 0).
+            o_heading: Obstacle heading [rad]; cos_h, sin_h its cosine and sine.
+            cos_h: cos(o_heading).
+            sin_h: sin(o_heading).
+            v: Speed command to replace [m/s].
+            omega: Turn-rate command to replace [rad/s].
+            limits: Robot limits.
+            dt: Control period [s].
+        """
         # Which side of the obstacle's course the robot is on (+1: its left).
-        lateral = np.sign(np.cos(o_heading) * -dy - np.sin(o_heading) * -dx)
+        lateral = np.sign(cos_h * -dy - sin_h * -dx)
         side = np.where(self.side == 0.0, np.where(lateral == 0.0, 1.0, lateral), self.side)
         dodge_heading = o_heading + side * (math.pi / 2.0)
         away = np.arctan2(-dy, -dx)
@@ -174,23 +199,47 @@ class EscapePlan:
                           np.where(dodging, dodge_heading, away))
         steer = ((kind == TURN_AND_RUN) & (t >= self.start)) | (
             (kind == DODGE) & (dodging | self.flee))
-        error = np.asarray(wrap_angle(target - yaw))
-        # Fastest turn that can still stop on the heading: |w| <= sqrt(2 alpha_max |error|).
-        rate = np.minimum(np.minimum(limits.w_max, np.sqrt(2.0 * limits.alpha_max
-                                                           * np.abs(error))),
-                          np.abs(error) / dt)
+        error, rate = _turn_toward(target, yaw, limits, dt)
+        return (np.where(steer, self.speed, v), np.where(steer, np.sign(error) * rate, omega))
+
+    def turn_and_run_command(self, t: float, robot: UnicycleState, v: np.ndarray,
+                             omega: np.ndarray, limits: RobotLimits,
+                             dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`command` for plans of TURN_AND_RUN elements only.
+
+        The same numbers, cheaper: no obstacle geometry.
+        """
+        error, rate = _turn_toward(self.heading, np.asarray(robot.yaw, dtype=float), limits,
+                                   dt)
+        steer = t >= self.start
         return (np.where(steer, self.speed, v), np.where(steer, np.sign(error) * rate, omega))
 
 
-def reference_key(summary: dict[str, np.ndarray]) -> np.ndarray:
+def _turn_toward(target: np.ndarray, yaw: np.ndarray, limits: RobotLimits,
+                 dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Heading error [rad] and the fastest turn rate [rad/s] that can still stop on it."""
+    error = np.asarray(wrap_angle(target - yaw))
+    # |w| <= sqrt(2 alpha_max |error|): the turn decelerates onto the heading.
+    rate = np.minimum(np.minimum(limits.w_max, np.sqrt(2.0 * limits.alpha_max
+                                                       * np.abs(error))),
+                      np.abs(error) / dt)
+    return error, rate
+
+
+def reference_key(summary: BatchSummary) -> np.ndarray:
     """Ranking of outcomes in one float, larger is better.
 
     Lexicographic: no collision first, then outside T; among collisions the larger rho_min
     [m], otherwise the larger anti-target margin min_margin [m].
     """
-    collided = summary['collided']
-    grade = np.where(collided, 0.0, np.where(summary['entered_anti_target'], 1.0, 2.0))
-    second = np.where(collided, summary['rho_min'], summary['min_margin'])
+    return _key(summary.collided, summary.entered_anti_target, summary.rho_min,
+                summary.min_margin)
+
+
+def _key(collided: np.ndarray, entered: np.ndarray, rho_min: np.ndarray,
+         margin: np.ndarray) -> np.ndarray:
+    grade = np.where(collided, 0.0, np.where(entered, 1.0, 2.0))
+    second = np.where(collided, rho_min, margin)
     second = np.clip(np.nan_to_num(second, nan=-1e3, neginf=-1e3, posinf=1e3), -1e3, 1e3)
     return grade * 1e4 + second
 
@@ -200,13 +249,13 @@ class ReferenceResult:
     """The reference's outcome per encounter.
 
     Attributes:
-        summary: Metrics of the chosen manoeuvre (keys of ``BATCH_SUMMARY_KEYS``).
+        summary: Metrics of the chosen manoeuvre.
         plan: The chosen manoeuvre per encounter (kind TRACK: tracking only was best).
         searched: Whether the escape grid was searched for the encounter.
         candidates: Number of candidates per searched encounter.
     """
 
-    summary: dict[str, np.ndarray]
+    summary: BatchSummary
     plan: EscapePlan
     searched: np.ndarray
     candidates: int
@@ -214,12 +263,195 @@ class ReferenceResult:
     @property
     def avoidable(self) -> np.ndarray:
         """The chosen manoeuvre stays outside the anti-target set T."""
-        return ~self.summary['entered_anti_target']
+        return ~self.summary.entered_anti_target
+
+
+_GROUP = 256
+"""Searched encounters whose candidates are ranked together (bounds the obstacle tracks)."""
+_RECEDING = 1e-3   # [m/s] range rate above which a straight passage is over for good
+_SETTLED = 1e-9    # [rad], [rad/s], [m/s] a turn-and-run robot this close has settled
+_FINISH_EVERY = 25  # steps between retirements of finished candidates
+
+
+@dataclass(frozen=True)
+class _Track:
+    """A non-reactive obstacle's states at every step, one column per encounter."""
+
+    x: np.ndarray
+    y: np.ndarray
+    heading: np.ndarray
+    speed: np.ndarray
+    vx: np.ndarray
+    vy: np.ndarray
+    cos_h: np.ndarray
+    sin_h: np.ndarray
+    straight_from: np.ndarray   # (g,) first step from which it moves in a straight line
+
+    @classmethod
+    def of(cls, spec: BatchSpec) -> _Track:
+        """Step the batch's obstacle alone (it does not react to the robot)."""
+        rows = []
+        state = spec.obstacle_start
+        robot_xy = spec.robot_start.position_xy()   # not used by a non-reactive model
+        for i in range(spec.steps):
+            vxy = state.velocity_xy()
+            rows.append((state.x, state.y, state.heading, state.speed, vxy[..., 0],
+                         vxy[..., 1]))
+            state = spec.obstacle.step(state, i * spec.dt, spec.dt, robot_xy)
+        x, y, heading, speed, vx, vy = (np.array(col, dtype=float) for col in zip(*rows))
+        changed = np.vstack([np.ones((1, spec.n), dtype=bool),
+                             (heading[1:] != heading[:-1]) | (speed[1:] != speed[:-1])])
+        last = spec.steps - 1 - np.argmax(changed[::-1], axis=0)
+        return cls(x, y, heading, speed, vx, vy, np.cos(heading), np.sin(heading), last)
+
+
+def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarray,
+          floor: np.ndarray, *, tracking_until: float, turn_and_run: bool) -> np.ndarray:
+    """:func:`reference_key` of every element's outcome, ranking metrics only.
+
+    ``floor[e]`` is a key some earlier candidate of encounter ``e`` reaches (tracking only's,
+    or the best found so far; earlier candidates win ties); it rises as candidates of this
+    batch finish. A key is exact unless it fell below its encounter's floor, where it is an
+    upper bound (keys only fall as the run goes on) -- such a candidate cannot be chosen.
+
+    Runs what ``run_spec(spec, tracking_only=True, override=plan)`` runs, with the same
+    operations on the same numbers (so the same keys), but skips what the ranking does not
+    read: the tracking command once every element steers for good (``tracking_until`` [s]:
+    fleeing dodges from the start, turn-and-run from its start time), the obstacle's own steps
+    when ``track`` holds them (``enc``: each element's column), the other metrics; and it
+    retires a turn-and-run element once nothing can change its key: the robot holds its
+    heading and speed, the obstacle moves straight, and the range grows.
+    """
+    p, dt, limits = spec.params, spec.dt, spec.limits
+    n = spec.n
+    keys = np.zeros(n)
+    alive = np.arange(n)
+    robot, obstacle, model = spec.robot_start, spec.obstacle_start, spec.obstacle
+    v_prev = np.asarray(robot.v, dtype=float).copy()
+    floor = np.array(floor, dtype=float)   # own copy: it rises
+    rho_min, margin_min = np.full(n, np.inf), np.full(n, np.inf)
+    collided, entered = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+    for i in range(spec.steps):
+        t = i * dt
+        rx, ry = np.asarray(robot.x, dtype=float), np.asarray(robot.y, dtype=float)
+        rvx = np.multiply(robot.v, np.cos(robot.yaw))
+        rvy = np.multiply(robot.v, np.sin(robot.yaw))
+        if track is not None:
+            ox, oy, o_heading = track.x[i][enc], track.y[i][enc], track.heading[i][enc]
+            ovx, ovy = track.vx[i][enc], track.vy[i][enc]
+        else:   # ObstacleState.velocity_xy, keeping the cosine and sine for the command
+            ox, oy = np.asarray(obstacle.x, dtype=float), np.asarray(obstacle.y, dtype=float)
+            o_heading = np.asarray(obstacle.heading, dtype=float)
+            cos_h, sin_h = np.cos(obstacle.heading), np.sin(obstacle.heading)
+            ovx, ovy = np.multiply(obstacle.speed, cos_h), np.multiply(obstacle.speed, sin_h)
+        # batch._range_and_rate and batch._Metrics.update, operation for operation
+        dx, dy = ox - rx, oy - ry
+        dvx, dvy = ovx - rvx, ovy - rvy
+        rho = np.hypot(dx, dy)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            rho_dot = np.where(rho > 0.0, (dx * dvx + dy * dvy) / rho, np.nan)
+            loom = np.where(rho > 0.0, np.minimum(rho_dot / rho, 0.0), -np.inf)
+            margin = np.where(np.isfinite(rho_dot),
+                              rho - np.maximum(p.r, -p.tau_safe * rho_dot), -p.r)
+        rho_min = np.where(rho < rho_min, rho, rho_min)
+        np.minimum(margin_min, margin, out=margin_min)
+        hit = rho <= p.r
+        collided |= hit
+        entered |= hit | (loom <= -1.0 / p.tau_safe)
+        if i % _FINISH_EVERY == 0:
+            # The key only falls as the run goes on (rho_min and the margin fall, collided and
+            # entered turn on), so one already below the floor (tracking only's key) never
+            # wins: drop it. The state at t is in the metrics. A turn-and-run robot that
+            # holds its heading and speed keeps them; with the obstacle on a straight course
+            # the range (convex along a straight relative path) only grows: its key is final.
+            key_now = _key(collided, entered, rho_min, margin_min)
+            pruned = key_now < floor[enc]
+            done = pruned
+            if track is not None and turn_and_run and t >= tracking_until:
+                error = np.abs(np.asarray(wrap_angle(plan.heading - robot.yaw)))
+                done = pruned | ((error <= _SETTLED) & (np.abs(robot.w) <= _SETTLED)
+                                 & (np.abs(robot.v - plan.speed) <= _SETTLED)
+                                 & (rho_dot > _RECEDING) & (i >= track.straight_from[enc]))
+            if done.any():
+                keys[alive[done]] = key_now[done]
+                final = done & ~pruned   # exact keys: the encounter's best is at least that
+                np.maximum.at(floor, enc[final], key_now[final])
+                keep = ~done
+                alive, enc = alive[keep], enc[keep]
+                plan = plan.take(np.flatnonzero(keep))
+                robot = UnicycleState(*(np.asarray(getattr(robot, f.name))[keep]
+                                        for f in fields(UnicycleState)))
+                v_prev, rho_min, margin_min = v_prev[keep], rho_min[keep], margin_min[keep]
+                collided, entered = collided[keep], entered[keep]
+                if not alive.size:
+                    return keys
+                kept = np.flatnonzero(keep)   # this step's geometry, for the command
+                dx, dy, rho, rho_dot, o_heading, rx, ry = (
+                    a[kept] for a in (dx, dy, rho, rho_dot, o_heading, rx, ry))
+                if track is None:
+                    cos_h, sin_h = cos_h[kept], sin_h[kept]
+                    obstacle = take_state(obstacle, kept)
+                    model = take_model(spec.obstacle, alive, spec.n)
+        if t < tracking_until:
+            target = spec.trajectory.position(t)
+            omega, v = tracking_command(spec.tracking, p, x=robot.x, y=robot.y,
+                                        heading=robot.yaw, target=target, v_prev=v_prev,
+                                        dt=dt)
+        else:
+            v, omega = v_prev, v_prev   # every element steers: overridden below
+        if turn_and_run:
+            v, omega = plan.turn_and_run_command(t, robot, v, omega, limits, dt)
+        else:   # the geometry computed above is the command's (same bits)
+            if track is not None:
+                cos_h, sin_h = track.cos_h[i][enc], track.sin_h[i][enc]
+            v, omega = plan.steer(t, np.asarray(robot.yaw, dtype=float), dx, dy, rho, rho_dot,
+                                  o_heading, cos_h, sin_h, v, omega, limits, dt)
+        v_prev = np.asarray(v, dtype=float)
+        if track is None:
+            next_obstacle = model.step(obstacle, t, dt, np.stack([rx, ry], axis=-1))
+        robot = robot_step(robot, v, omega, dt, limits)
+        if track is None:
+            obstacle = next_obstacle
+    keys[alive] = _key(collided, entered, rho_min, margin_min)
+    return keys
+
+
+def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan,
+                 floor: np.ndarray) -> np.ndarray:
+    """Keys (len(which), size - 1) of every escape candidate, by :func:`_rank`.
+
+    ``floor``: tracking only's key of each searched encounter. Keys of candidates that cannot be
+    chosen (below tracking only's or an earlier candidate's) are upper bounds, the others exact.
+    """
+    m = len(candidates.kind) - 1
+    keys = np.zeros((which.size, m))
+    blocks = [(np.flatnonzero((candidates.kind == TURN_AND_RUN) & (candidates.start == t)),
+               float(t), True) for t in np.unique(candidates.start[candidates.kind
+                                                                    == TURN_AND_RUN])]
+    dodge = candidates.kind == DODGE
+    # Fleeing dodges (which always steer) first: they often find the best escape, and the
+    # floor it sets drops the hopeless candidates of the later blocks early.
+    blocks = ([(np.flatnonzero(dodge & candidates.flee), 0.0, False)] + blocks
+              + [(np.flatnonzero(dodge & ~candidates.flee), math.inf, False)])
+    for rows in np.array_split(np.arange(which.size), -(-which.size // _GROUP)):
+        group = spec.take(which[rows])
+        track = None if getattr(type(group.obstacle), 'reactive', True) else _Track.of(group)
+        best = floor[rows].copy()
+        for block, until, turn_and_run in blocks:
+            if not block.size:
+                continue
+            enc = np.repeat(np.arange(rows.size), block.size)
+            ranked = _rank(group.take(enc), candidates.take(np.tile(block, rows.size)), track,
+                           enc, best, tracking_until=until,
+                           turn_and_run=turn_and_run).reshape(rows.size, block.size)
+            keys[rows[:, None], block[None, :] - 1] = ranked
+            best = np.maximum(best, ranked.max(axis=1))   # exact where it rises
+    return keys
 
 
 def run_reference(spec: BatchSpec, grid: EscapeGrid | None = None, *,
                   search: np.ndarray | None = None, rejoin_tolerance: float = 0.5,
-                  chunk_size: int = 16384) -> ReferenceResult:
+                  chunk_size: int = 16384, exhaustive: bool = False) -> ReferenceResult:
     """Search the escape grid for every encounter of a batch.
 
     Args:
@@ -229,34 +461,54 @@ def run_reference(spec: BatchSpec, grid: EscapeGrid | None = None, *,
             encounters in which tracking only enters T (elsewhere it is already outside T).
         rejoin_tolerance: As :func:`~.batch.run_spec`.
         chunk_size: Elements simulated together.
+        exhaustive: Run every candidate through ``run_spec`` with all its metrics (the
+            reference implementation of the search); by default candidates are ranked with
+            the ranking metrics only (:func:`_rank`) and only the chosen ones are run in full,
+            which chooses the same manoeuvres (a test compares) several times faster.
 
     Returns:
         The chosen manoeuvre and its metrics per encounter.
     """
     grid = grid or EscapeGrid()
-    base, _ = run_spec(spec, avoidance=False, tracking_only=True,
-                       rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
+    base = run_spec(spec, avoidance=False, tracking_only=True,
+                    rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
     if search is None:
-        search = base['entered_anti_target']
+        search = base.entered_anti_target
     search = np.asarray(search, dtype=bool)
     if search.shape != (spec.n,):
         raise ParameterError('search', f'expected a mask of {spec.n} encounters')
     candidates = grid.plan(spec.params)
-    summary = {k: v.copy() for k, v in base.items()}
+    summary = base
     best_all = np.zeros(spec.n, dtype=np.intp)
     which = np.flatnonzero(search)
     m = grid.size - 1                          # escapes only; candidate 0 is `base`
     if which.size and m:
-        tiled = spec.take(np.repeat(which, m))
-        plan = candidates.take(np.tile(np.arange(1, grid.size), which.size))
-        runs, _ = run_spec(tiled, avoidance=False, tracking_only=True, override=plan,
-                           rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
-        keys = np.concatenate([reference_key(base)[which][:, None],
-                               reference_key(runs).reshape(which.size, m)], axis=1)
+        if exhaustive:
+            tiled = spec.take(np.repeat(which, m))
+            plan = candidates.take(np.tile(np.arange(1, grid.size), which.size))
+            runs = run_spec(tiled, avoidance=False, tracking_only=True, override=plan,
+                            rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
+            escape_keys = reference_key(runs).reshape(which.size, m)
+        else:
+            escape_keys = _search_fast(spec, which, candidates, reference_key(base)[which])
+        keys = np.concatenate([reference_key(base)[which][:, None], escape_keys], axis=1)
         best = np.argmax(keys, axis=1)         # first maximum: tracking only wins ties
         escaped = best > 0
-        flat = np.arange(which.size) * m + np.maximum(best - 1, 0)
-        for key in BATCH_SUMMARY_KEYS:
-            summary[key][which] = np.where(escaped, runs[key][flat], base[key][which])
+        if exhaustive:
+            chosen = runs.take(np.arange(which.size) * m + np.maximum(best - 1, 0))
+        else:
+            chosen = base.take(which)
+            if escaped.any():
+                winners = run_spec(spec.take(which[escaped]), avoidance=False,
+                                   tracking_only=True, override=candidates.take(best[escaped]),
+                                   rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
+                metrics = chosen.metrics()
+                for key, value in winners.metrics().items():
+                    metrics[key][escaped] = value
+                chosen = BatchSummary.from_metrics(metrics)
+        metrics = {k: v.copy() for k, v in base.metrics().items()}
+        for key, value in chosen.metrics().items():
+            metrics[key][which] = np.where(escaped, value, metrics[key][which])
+        summary = BatchSummary.from_metrics(metrics)
         best_all[which] = best
     return ReferenceResult(summary, candidates.take(best_all), search, grid.size)
