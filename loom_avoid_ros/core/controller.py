@@ -28,8 +28,10 @@ from .arrays import clip, fit
 from .errors import ParameterError
 from .law import _magnitude
 from .params import AvoidanceParams
+from .threat import ThreatGeometry, escape_side, threat_geometry
 
-__all__ = ['Engagement', 'SideRule', 'SpeedPolicy', 'Mode', 'ControllerConfig', 'check_limits',
+__all__ = ['Engagement', 'SideRule', 'SpeedPolicy', 'Mode', 'ControllerConfig', 'PRESETS',
+           'check_limits',
            'ControllerState', 'ControlInputs', 'ControlOutput', 'initial_state',
            'controller_step']
 
@@ -41,6 +43,7 @@ class Engagement(str, enum.Enum):
     APPROACHING = 'approaching'  # on while l < 0
     CONFLICT = 'conflict'        # on while l <= -beta/gamma (the conflict region's threshold)
     HYSTERESIS = 'hysteresis'    # on at l <= -1/engage_ttc, off at l > -1/release_ttc
+    THREAT = 'threat'            # on for a predicted near pass (core.threat), off once it misses
 
 
 class SideRule(str, enum.Enum):
@@ -48,6 +51,7 @@ class SideRule(str, enum.Enum):
 
     RAW = 'raw'    # as printed: sign of wrap(psi - lambda), every step
     HOLD = 'hold'  # chosen at engagement, kept through psi = lambda, faded near |psi-lambda|=pi
+    ESCAPE = 'escape'  # widen the miss / pass behind / starboard; steer to an escape heading
 
 
 class SpeedPolicy(str, enum.Enum):
@@ -55,6 +59,7 @@ class SpeedPolicy(str, enum.Enum):
 
     TRACKING = 'tracking'  # the tracking law's V_r (the paper)
     MAX = 'max'            # V_r,max: flee at full speed
+    ADAPTIVE = 'adaptive'  # V_r,min while heading toward the obstacle's side, else V_r,max
 
 
 class Mode(enum.IntEnum):
@@ -73,14 +78,26 @@ class Mode(enum.IntEnum):
 class ControllerConfig:
     """Tuning of the controller layer (not part of the paper's law).
 
+    The defaults are the ``threat`` controller (:data:`PRESETS` ``'threat'``): engage only for
+    a predicted near pass (:mod:`.threat`, distance-free), steer to an escape heading that
+    widens the miss or passes behind the obstacle (starboard where psi = lambda exactly), and
+    choose the speed (V_r,min toward the obstacle, V_r,max away). The controller the nodes ran
+    before it is :data:`PRESETS` ``'hysteresis'`` (loom hysteresis 8 s / 16 s, held side, the
+    law's u_ca, flee at V_r,max); ``ControllerConfig.preset('hysteresis')`` or those field
+    values in a params file select it. The law as printed is ``engagement='always'``,
+    ``side_rule='raw'``, ``side_fade=0``, ``speed_policy='tracking'``, ``release_hold=0``.
+
     Attributes:
         engagement: Engagement rule.
-        engage_ttc: Hysteresis: engage when the time-to-collision drops to this [s].
+        engage_ttc: Hysteresis: engage when the time-to-collision drops to this [s]. Threat:
+            engage only when the closest approach is at most this far ahead [s].
         release_ttc: Hysteresis: release when it rises above this [s]; inf releases only once
-            the obstacle stops approaching (l = 0).
+            the obstacle stops approaching (l = 0). Threat: release when the closest approach
+            is further ahead than this [s].
         release_hold: The release condition must hold this long before avoidance is released
             [s], so the robot's own change of speed and heading at release cannot toggle it.
-        side_rule: Side rule for alpha_0.
+        side_rule: Side rule for alpha_0 (``escape`` also replaces the law's u_ca by a turn to
+            the escape heading lambda + alpha_0 (pi/2 + escape_angle)).
         side_fade: HOLD: width [rad] of the band below |psi - lambda| = pi over which alpha_0
             fades linearly to 0, so the robot holds "straight away" without chattering.
             0 disables the fade.
@@ -88,18 +105,44 @@ class ControllerConfig:
         turn_rate_limit: |u| saturation [rad/s] (the robot's turn-rate limit).
         perception_timeout: While engaged, perception older than this stops the robot [s].
         odometry_timeout: Odometry older than this stops the robot [s].
+        threat_miss: Threat: engage when the pessimistic miss distance (slowest obstacle
+            consistent with the measurement, :func:`.threat.threat_geometry`) is below this [m].
+        threat_ttc: Threat: engage when the pass's smallest time-to-collision (twice the miss
+            time) is below this [s].
+        release_margin: Threat: release only when both quantities exceed their engage
+            threshold times this (>= 1), or the obstacle recedes.
+        side_rate: Escape: |lambda_dot| [rad/s] from which the LOS counts as turning (the
+            side then widens that miss).
+        side_angle: Escape: |sin(psi - lambda)| from which a constant-bearing obstacle is
+            passed behind; below it and below side_rate: starboard.
+        side_flip_rate: Escape: while engaged, the side is re-chosen when lambda_dot turns
+            against it faster than this [rad/s] (the obstacle changed course); inf: never.
+        escape_angle: Escape: the escape heading is this much beyond perpendicular to the
+            LOS, away from the obstacle [rad].
+        escape_gain: Escape: turn rate per heading error toward the escape heading [1/s].
+        threat_filter: Threat: time constant [s] of the low-pass of loom and LOS rate the
+            threat rule and the escape side use (0: the raw measurement).
     """
 
-    engagement: Engagement = Engagement.HYSTERESIS
-    engage_ttc: float = 8.0
-    release_ttc: float = 16.0
-    release_hold: float = 1.0
-    side_rule: SideRule = SideRule.HOLD
+    engagement: Engagement = Engagement.THREAT
+    engage_ttc: float = 5.0
+    release_ttc: float = 10.0
+    release_hold: float = 0.5
+    side_rule: SideRule = SideRule.ESCAPE
     side_fade: float = 0.3
     speed_policy: SpeedPolicy = SpeedPolicy.MAX
     turn_rate_limit: float = 4.0
     perception_timeout: float = 0.3
     odometry_timeout: float = 0.3
+    threat_miss: float = 0.5
+    threat_ttc: float = 2.5
+    release_margin: float = 1.3
+    side_rate: float = 0.01
+    side_angle: float = 0.1
+    side_flip_rate: float = 0.1
+    escape_angle: float = 0.3
+    escape_gain: float = 4.0
+    threat_filter: float = 0.0
 
     def __post_init__(self) -> None:
         try:
@@ -109,7 +152,8 @@ class ControllerConfig:
         except ValueError as exc:
             raise ParameterError('controller', str(exc)) from None
         positive = ('engage_ttc', 'release_ttc', 'turn_rate_limit', 'perception_timeout',
-                    'odometry_timeout')
+                    'odometry_timeout', 'threat_miss', 'threat_ttc', 'side_rate',
+                    'side_flip_rate', 'escape_gain')
         for name in positive:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
@@ -125,6 +169,18 @@ class ControllerConfig:
                 0.0 <= fade <= math.pi / 2):
             raise ParameterError('side_fade', f'must be in [0, pi/2] rad, got {fade!r}')
         object.__setattr__(self, 'side_fade', float(fade))
+        margin = self.release_margin
+        if isinstance(margin, bool) or not isinstance(margin, (int, float)) or not (
+                1.0 <= margin < math.inf):
+            raise ParameterError('release_margin', f'must be finite and >= 1, got {margin!r}')
+        object.__setattr__(self, 'release_margin', float(margin))
+        for name, high in (('side_angle', 1.0), ('escape_angle', math.pi / 2),
+                           ('threat_filter', 10.0)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+                    0.0 <= value <= high):
+                raise ParameterError(name, f'must be in [0, {high:g}], got {value!r}')
+            object.__setattr__(self, name, float(value))
         if not self.release_ttc > self.engage_ttc:
             raise ParameterError('release_ttc', f'must exceed engage_ttc '
                                                 f'({self.release_ttc:g} <= {self.engage_ttc:g} s)')
@@ -132,6 +188,34 @@ class ControllerConfig:
     def replace(self, **changes: object) -> ControllerConfig:
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)
+
+    @classmethod
+    def preset(cls, name: str, **changes: object) -> ControllerConfig:
+        """A named tuning of :data:`PRESETS` (``threat``, ``hysteresis``, ``paper``), changed.
+
+        Raises:
+            ParameterError: Unknown name.
+        """
+        if name not in _PRESET_FIELDS:
+            raise ParameterError('preset', f'unknown controller {name!r} (known: '
+                                           f'{", ".join(_PRESET_FIELDS)})')
+        return cls(**{**_PRESET_FIELDS[name], **changes})
+
+
+_PRESET_FIELDS: dict[str, dict[str, object]] = {
+    'threat': {},
+    # The nodes' default before the threat controller, field for field.
+    'hysteresis': dict(engagement='hysteresis', engage_ttc=8.0, release_ttc=16.0,
+                       release_hold=1.0, side_rule='hold', side_fade=0.3, speed_policy='max'),
+    # Eq. ca_control as printed; only the turn-rate saturation is added.
+    'paper': dict(engagement='always', engage_ttc=8.0, release_ttc=16.0, release_hold=0.0,
+                  side_rule='raw', side_fade=0.0, speed_policy='tracking'),
+}
+
+PRESETS: dict[str, ControllerConfig] = {name: ControllerConfig(**fields)
+                                        for name, fields in _PRESET_FIELDS.items()}
+"""Named controller tunings: ``threat`` (the default), ``hysteresis`` (the nodes' controller
+before it), ``paper`` (the law as printed)."""
 
 
 def check_limits(params: AvoidanceParams, config: ControllerConfig) -> None:
@@ -160,6 +244,8 @@ class ControllerState:
         loom: Latest loom [1/s].
         los: Latest LOS angle [rad].
         los_rate: Latest LOS rate [rad/s].
+        smooth_loom: Threat rule: loom low-passed over threat_filter [1/s] (None: not kept).
+        smooth_los_rate: Threat rule: LOS rate low-passed over threat_filter [rad/s].
     """
 
     engaged: np.ndarray
@@ -170,6 +256,8 @@ class ControllerState:
     loom: np.ndarray
     los: np.ndarray
     los_rate: np.ndarray
+    smooth_loom: np.ndarray | None = None
+    smooth_los_rate: np.ndarray | None = None
 
 
 def initial_state(shape: tuple[int, ...] = ()) -> ControllerState:
@@ -178,7 +266,8 @@ def initial_state(shape: tuple[int, ...] = ()) -> ControllerState:
         engaged=np.zeros(shape, dtype=bool), side=np.ones(shape),
         release_since=np.full(shape, np.inf),
         has_measurement=np.zeros(shape, dtype=bool), stamp=np.full(shape, -np.inf),
-        loom=np.zeros(shape), los=np.zeros(shape), los_rate=np.zeros(shape))
+        loom=np.zeros(shape), los=np.zeros(shape), los_rate=np.zeros(shape),
+        smooth_loom=np.zeros(shape), smooth_los_rate=np.zeros(shape))
 
 
 @dataclass(frozen=True)
@@ -245,13 +334,29 @@ class ControlOutput:
     mode: np.ndarray
 
 
+def _threat(config: ControllerConfig, loom: np.ndarray, geo: ThreatGeometry, rel: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """(on, off) of the threat rule: a predicted near pass ahead / a miss or a receding one."""
+    approaching = loom < 0.0
+    near = (geo.slow_miss < config.threat_miss) | (2.0 * geo.miss_time < config.threat_ttc)
+    on = approaching & (geo.time_to_cpa <= config.engage_ttc) & near
+    k = config.release_margin
+    clear = ((geo.slow_miss >= k * config.threat_miss)
+             & (2.0 * geo.miss_time >= k * config.threat_ttc))
+    off = ~approaching | clear | (geo.time_to_cpa > config.release_ttc)
+    return on, off
+
+
 def _engagement(config: ControllerConfig, params: AvoidanceParams, state: ControllerState,
-                loom: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(engaged, release_since) decided from the loom, before freshness and enable."""
+                loom: np.ndarray, t: np.ndarray, geo: ThreatGeometry | None = None,
+                rel: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(engaged, release_since) decided from the measurement, before freshness and enable."""
     rule = config.engagement
     if rule is Engagement.ALWAYS:
         return np.ones_like(state.engaged), state.release_since
-    if rule is Engagement.APPROACHING:
+    if rule is Engagement.THREAT:
+        on, off = _threat(config, loom, geo, rel)
+    elif rule is Engagement.APPROACHING:
         on = loom < 0.0
         off = ~on
     elif rule is Engagement.CONFLICT:
@@ -293,14 +398,39 @@ def controller_step(config: ControllerConfig, params: AvoidanceParams, state: Co
     raw = np.where(rel >= 0.0, 1.0, -1.0)                            # alpha_0 as printed
     enabled = np.asarray(inputs.enabled, dtype=bool)
 
+    escape = config.side_rule is SideRule.ESCAPE
+    geo = None
+    smooth_loom, smooth_rate = state.smooth_loom, state.smooth_los_rate
+    if config.engagement is Engagement.THREAT:
+        # First-order low-pass of loom and LOS rate over the measurement stamps (the first
+        # measurement initialises it): the threat quantities divide by w^2 and amplify noise.
+        if smooth_loom is None or smooth_rate is None:
+            smooth_loom, smooth_rate = np.zeros_like(loom), np.zeros_like(los_rate)
+        with np.errstate(invalid='ignore', over='ignore'):
+            gap = np.where(state.has_measurement, stamp - state.stamp, np.inf)
+            gain = np.where(new, -np.expm1(-np.maximum(gap, 0.0) / config.threat_filter)
+                            if config.threat_filter > 0.0 else 1.0, 0.0)
+        gain = np.where(new & ~state.has_measurement, 1.0, gain)
+        smooth_loom = np.minimum(smooth_loom + gain * (loom - smooth_loom), 0.0)
+        smooth_rate = smooth_rate + gain * (los_rate - smooth_rate)
+        geo = threat_geometry(smooth_loom, smooth_rate, rel, inputs.speed)
     # Engagement is decided on measurements only; without fresh perception it is kept, so the
     # stale-perception stop below can act while engaged.
-    decided, since = _engagement(config, params, state, loom, t)
+    decided, since = _engagement(config, params, state, loom, t, geo, rel)
     engaged = np.where(fresh, decided, state.engaged) & has & enabled
     release_since = np.where(fresh & engaged, since, np.where(engaged, state.release_since,
                                                               np.inf))
     starting = engaged & ~state.engaged
-    if config.side_rule is SideRule.HOLD:
+    if escape:
+        # Chosen at engagement (core.threat.escape_side) and held; re-chosen only when the LOS
+        # turns against it faster than side_flip_rate (the obstacle changed course).
+        rate = los_rate if smooth_rate is None else smooth_rate
+        chosen = escape_side(rate, rel, rate_threshold=config.side_rate,
+                             angle_threshold=config.side_angle)
+        against = (rate * state.side) > config.side_flip_rate
+        side = np.where(starting | (engaged & against), chosen, state.side)
+        alpha_0 = side
+    elif config.side_rule is SideRule.HOLD:
         # The side is kept through psi = lambda (|rel| small), where the raw sign chatters;
         # it follows the raw sign through |rel| = pi, where alpha_0 has faded to 0 anyway.
         side = np.where(starting | (engaged & (raw != state.side) & (np.abs(rel) >= np.pi / 2)),
@@ -311,21 +441,32 @@ def controller_step(config: ControllerConfig, params: AvoidanceParams, state: Co
     else:
         side = raw
         alpha_0 = raw
-    magnitude = _magnitude(params, rel, loom, los_rate, inputs.speed, inputs.accel)
-    u_ca = np.where(engaged, alpha_0 * magnitude + los_rate, 0.0)
-
     u_tr = np.asarray(inputs.u_tr, dtype=float)
     v_tr = np.asarray(inputs.v_tr, dtype=float)
+    if escape:
+        # Turn to the escape heading lambda + alpha_0 (pi/2 + phi); u_ca is what that adds to
+        # the tracking command, so u_tr + u_ca is the turn toward it.
+        error = wrap_angle(los + side * (0.5 * np.pi + config.escape_angle) - heading)
+        u_ca = np.where(engaged, config.escape_gain * np.asarray(error, dtype=float) - u_tr,
+                        0.0)
+    else:
+        magnitude = _magnitude(params, rel, loom, los_rate, inputs.speed, inputs.accel)
+        u_ca = np.where(engaged, alpha_0 * magnitude + los_rate, 0.0)
     u_sum = u_tr + u_ca
     limit = config.turn_rate_limit
     omega = np.where(engaged, clip(u_sum, -limit, limit), u_tr)
     saturated = engaged & (np.abs(u_sum) > limit)
     v = v_tr
-    if config.speed_policy is SpeedPolicy.MAX:
-        # Flee at V_r,max, reached within the acceleration bound the theorem assumes.
+    if config.speed_policy is not SpeedPolicy.TRACKING:
+        # MAX: flee at V_r,max; ADAPTIVE: V_r,min while the robot heads toward the obstacle's
+        # side of the LOS normal (let it pass, turn tight), V_r,max otherwise. Either is
+        # reached within the acceleration bound the theorem assumes.
+        goal = params.v_r_max
+        if config.speed_policy is SpeedPolicy.ADAPTIVE:
+            goal = np.where(np.cos(rel) > 0.0, params.v_r_min, params.v_r_max)
         v_prev = np.asarray(inputs.v_prev, dtype=float)
         step = params.a_r_max * inputs.dt
-        v_flee = clip(v_prev + clip(params.v_r_max - v_prev, -step, step),
+        v_flee = clip(v_prev + clip(goal - v_prev, -step, step),
                        params.v_r_min, params.v_r_max)
         v = np.where(engaged, v_flee, v_tr)
 
@@ -348,7 +489,8 @@ def controller_step(config: ControllerConfig, params: AvoidanceParams, state: Co
 
     new_state = ControllerState(engaged=engaged, side=side, release_since=release_since,
                                 has_measurement=has, stamp=stamp,
-                                loom=loom, los=los, los_rate=los_rate)
+                                loom=loom, los=los, los_rate=los_rate,
+                                smooth_loom=smooth_loom, smooth_los_rate=smooth_rate)
     shape = np.broadcast_shapes(np.shape(v), np.shape(omega), np.shape(u_ca), np.shape(u_tr),
                                 np.shape(engaged), np.shape(saturated), np.shape(mode))
     output = ControlOutput(
