@@ -75,14 +75,30 @@
     cmd_vel_type: twist_stamped     # or twist for other robots / older stacks
     cmd_frame_id: base_link
     input_qos: sensor_data
-    # --- controller layer (not the paper's; the node's defaults, written out)
-    engagement: hysteresis
-    engage_ttc: 8.0                 # [s]
-    release_ttc: 16.0               # [s]
-    release_hold: 1.0               # [s]
-    side_rule: hold
-    side_fade: 0.3                  # [rad]
+    # --- controller layer (not the paper's; the node's defaults, written out): the threat
+    # controller. Engage only for a predicted near pass (distance-free: the slowest obstacle
+    # consistent with l, lambda_dot and the robot's own speed misses by < threat_miss, or the
+    # pass's smallest TTC 2|lambda_dot|/(l^2 + lambda_dot^2) < threat_ttc), steer to the escape
+    # heading that widens the miss / passes behind a crossing obstacle / turns to starboard at
+    # psi = lambda, at V_r,max. The controller used before (loom hysteresis, the law's u_ca):
+    #   engagement: hysteresis, engage_ttc: 8.0, release_ttc: 16.0, release_hold: 1.0,
+    #   side_rule: hold, side_fade: 0.3, speed_policy: max
+    engagement: threat
+    engage_ttc: 5.0                 # [s] threat: closest approach at most this far ahead
+    release_ttc: 10.0               # [s] threat: release when it is further ahead
+    release_hold: 0.5               # [s]
+    side_rule: escape
+    side_fade: 0.3                  # [rad] (hold only)
     speed_policy: max
+    threat_miss: 0.5                # [m]
+    threat_ttc: 2.5                 # [s]
+    release_margin: 1.3
+    side_rate: 0.01                 # [rad/s]
+    side_angle: 0.1
+    side_flip_rate: 0.1             # [rad/s]
+    escape_angle: 0.3               # [rad]
+    escape_gain: 4.0                # [1/s]
+    threat_filter: 0.0              # [s]
     perception_timeout: 0.3         # [s] engaged and no perception -> stop
     odometry_timeout: 0.3           # [s] platform/odom/filtered is 50 Hz
     accel_time_constant: 0.1        # [s] low-pass of d(speed)/dt from wheel odometry (noisy)

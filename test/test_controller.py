@@ -1,4 +1,4 @@
-"""The controller layer: engagement, side rule, saturation, fail-safes."""
+"""The controller layer (the hysteresis preset): engagement, side rule, saturation, fail-safes."""
 
 import math
 
@@ -9,6 +9,11 @@ from loom_avoid_ros.core import (PAPER_PARAMS, ControlInputs, ControllerConfig, 
                                  ParameterError, SideRule, controller_step, initial_state, u_ca)
 
 P = PAPER_PARAMS
+
+
+def H(**kw):  # noqa: N802 - reads as the preset name
+    """The nodes' controller before the threat controller (its tests, unchanged)."""
+    return ControllerConfig.preset('hysteresis', **kw)
 
 
 def inputs(**kw):
@@ -24,7 +29,7 @@ def step(config, state=None, **kw):
 
 
 def test_not_engaged_command_is_exactly_the_tracking_command():
-    cfg = ControllerConfig()
+    cfg = H()
     for kw in ({'new_measurement': False}, {'loom': 0.0}, {'loom': -0.1}):
         _, out = step(cfg, **kw)
         assert not out.engaged and out.mode == Mode.TRACKING
@@ -32,19 +37,19 @@ def test_not_engaged_command_is_exactly_the_tracking_command():
 
 
 def test_engaged_adds_raw_law_and_saturates():
-    cfg = ControllerConfig(turn_rate_limit=100.0, side_fade=0.0)
+    cfg = H(turn_rate_limit=100.0, side_fade=0.0)
     _, out = step(cfg, loom=-0.5, heading=0.2)
     expected = u_ca(P, loom=-0.5, los=0.0, los_rate=0.0, heading=0.2, speed=0.4, accel=0.0)
     assert out.engaged and out.mode == Mode.AVOIDING
     assert float(out.u_ca) == pytest.approx(expected)
     assert float(out.omega) == pytest.approx(0.3 + expected)
     assert not out.saturated
-    _, sat = step(ControllerConfig(turn_rate_limit=4.0), loom=-0.5, heading=0.2)
+    _, sat = step(H(turn_rate_limit=4.0), loom=-0.5, heading=0.2)
     assert float(sat.omega) == 4.0 and bool(sat.saturated)
 
 
 def test_hysteresis_band():
-    cfg = ControllerConfig(engagement=Engagement.HYSTERESIS, engage_ttc=3.0, release_ttc=6.0,
+    cfg = H(engagement=Engagement.HYSTERESIS, engage_ttc=3.0, release_ttc=6.0,
                            release_hold=0.0)
     state = initial_state()
     seq = [(-1 / 4.0, False), (-1 / 2.9, True), (-1 / 5.0, True), (-1 / 5.9, True),
@@ -55,7 +60,7 @@ def test_hysteresis_band():
 
 
 def test_release_is_debounced_by_release_hold():
-    cfg = ControllerConfig(engage_ttc=3.0, release_ttc=6.0, release_hold=0.5)
+    cfg = H(engage_ttc=3.0, release_ttc=6.0, release_hold=0.5)
     state, out = step(cfg, t=0.0, stamp=0.0, loom=-1 / 2.0)
     assert out.engaged
     # release condition holds from t = 0.1; a dip back into the band resets the clock
@@ -72,13 +77,13 @@ def test_release_is_debounced_by_release_hold():
     (Engagement.CONFLICT, -0.99, False),
 ])
 def test_single_threshold_rules(rule, loom, engaged):
-    _, out = step(ControllerConfig(engagement=rule), loom=loom)
+    _, out = step(H(engagement=rule), loom=loom)
     assert bool(out.engaged) is engaged
 
 
 def head_on_chatter(side_rule):
     """Heading oscillating by +/-1e-3 rad around the LOS: does u_ca flip sign each step?"""
-    cfg = ControllerConfig(side_rule=side_rule, turn_rate_limit=1e9)
+    cfg = H(side_rule=side_rule, turn_rate_limit=1e9)
     state = initial_state()
     signs = []
     for k in range(20):
@@ -97,7 +102,7 @@ def test_raw_side_chatters_head_on_and_hold_does_not():
 
 
 def test_hold_fades_alpha0_near_facing_away():
-    cfg = ControllerConfig(side_rule=SideRule.HOLD, side_fade=0.3, turn_rate_limit=1e9)
+    cfg = H(side_rule=SideRule.HOLD, side_fade=0.3, turn_rate_limit=1e9)
     _, away = step(cfg, heading=math.pi, los=0.0, los_rate=0.05, u_tr=0.0)
     assert float(away.u_ca) == pytest.approx(0.05)          # alpha_0 = 0: u_ca = x3
     _, mid = step(cfg, heading=math.pi - 0.15, los=0.0, los_rate=0.0, u_tr=0.0)
@@ -107,7 +112,7 @@ def test_hold_fades_alpha0_near_facing_away():
 
 
 def test_hold_side_follows_raw_through_facing_away():
-    cfg = ControllerConfig(side_rule=SideRule.HOLD)
+    cfg = H(side_rule=SideRule.HOLD)
     state, _ = step(cfg, heading=0.5)                       # engage on side +1
     assert float(state.side) == 1.0
     state, _ = step(cfg, state, heading=-0.01)              # crossed psi = lambda: kept
@@ -117,7 +122,7 @@ def test_hold_side_follows_raw_through_facing_away():
 
 
 def test_stale_perception_while_engaged_stops_and_resumes():
-    cfg = ControllerConfig(perception_timeout=0.3)
+    cfg = H(perception_timeout=0.3)
     state, out = step(cfg, t=1.0, stamp=1.0)
     assert out.engaged
     state, out = step(cfg, state, t=1.25, new_measurement=False)
@@ -130,14 +135,14 @@ def test_stale_perception_while_engaged_stops_and_resumes():
 
 
 def test_stale_perception_when_not_engaged_is_plain_tracking():
-    cfg = ControllerConfig()
+    cfg = H()
     state, _ = step(cfg, t=0.0, stamp=0.0, loom=-0.01)
     _, out = step(cfg, state, t=5.0, new_measurement=False)
     assert out.mode == Mode.TRACKING and float(out.v) == 0.35
 
 
 def test_stale_odometry_and_estop_stop():
-    cfg = ControllerConfig(odometry_timeout=0.3)
+    cfg = H(odometry_timeout=0.3)
     _, out = step(cfg, odometry_age=0.31)
     assert out.mode == Mode.STOP_STALE_ODOMETRY and float(out.v) == 0.0
     _, out = step(cfg, estop=True)
@@ -145,7 +150,7 @@ def test_stale_odometry_and_estop_stop():
 
 
 def test_disabled_is_tracking_only():
-    _, out = step(ControllerConfig(), enabled=False, loom=-2.0)
+    _, out = step(H(), enabled=False, loom=-2.0)
     assert out.mode == Mode.TRACKING_AVOIDANCE_DISABLED
     assert not out.engaged and float(out.omega) == 0.3
 
@@ -153,7 +158,7 @@ def test_disabled_is_tracking_only():
 @pytest.mark.parametrize('loom', [-0.5, 0.0], ids=['engaged', 'tracking'])
 @pytest.mark.parametrize('field', ['heading', 'speed', 'u_tr', 'v_tr', 'los_rate'])
 def test_non_finite_inputs_never_reach_the_command(field, loom):
-    _, out = step(ControllerConfig(), loom=loom, **{field: float('nan')})
+    _, out = step(H(), loom=loom, **{field: float('nan')})
     assert np.isfinite(out.v) and np.isfinite(out.omega)
     # a non-finite value that the command depends on stops the robot
     if out.mode == Mode.STOP_INVALID_INPUT:
@@ -163,7 +168,7 @@ def test_non_finite_inputs_never_reach_the_command(field, loom):
 
 
 def test_vectorised_equals_scalar():
-    cfg = ControllerConfig()
+    cfg = H()
     rng = np.random.default_rng(1)
     n = 64
     vals = dict(loom=rng.uniform(-1, 0, n), los=rng.uniform(-3, 3, n),

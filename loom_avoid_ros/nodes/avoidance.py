@@ -65,20 +65,32 @@ from .common import (ThrottledCounter, TrackerSample, describe, latched_qos, rel
 __all__ = ['AvoidanceNode', 'main', 'LAW_PARAMETERS']
 
 _CONTROLLER_TEXT = {
-    'engagement': ('when u_ca is applied: always | approaching | conflict | hysteresis',
+    'engagement': ('when u_ca is applied: always | approaching | conflict | hysteresis | threat',
                    None, None),
     'engage_ttc': ('hysteresis: engage at time-to-collision <= this [s]', 0.01, 1e6),
     'release_ttc': ('hysteresis: release at time-to-collision > this [s] (inf: once receding)',
                     0.01, math.inf),
     'release_hold': ('release only after the release condition held this long [s]', 0.0, 60.0),
-    'side_rule': ('alpha_0 side: raw (as printed) | hold (kept through psi = lambda)',
+    'side_rule': ('alpha_0 side: raw (as printed) | hold (kept through psi = lambda) | escape',
                   None, None),
     'side_fade': ('hold: band below |psi - lambda| = pi where alpha_0 fades to 0 [rad]', 0.0,
                   math.pi / 2),
-    'speed_policy': ('speed while engaged: tracking (paper) | max (V_r,max)', None, None),
+    'speed_policy': ('speed while engaged: tracking (paper) | max (V_r,max) | adaptive', None,
+                     None),
     'turn_rate_limit': ('|u| saturation, the robot turn-rate limit [rad/s]', 1e-3, 100.0),
     'perception_timeout': ('engaged and no perception this long -> stop [s]', 1e-3, 60.0),
     'odometry_timeout': ('no odometry this long -> stop [s]', 1e-3, 60.0),
+    # the threat controller (core.controller.ControllerConfig documents each)
+    'threat_miss': ('threat: engage below this slowest-obstacle miss [m]', 1e-3, 100.0),
+    'threat_ttc': ("threat: engage below this smallest TTC of the pass [s]", 1e-3, 100.0),
+    'release_margin': ('threat: release above the engage thresholds times this', 1.0, 100.0),
+    'side_rate': ('escape: |LOS rate| from which the miss is widened [rad/s]', 1e-6, 10.0),
+    'side_angle': ('escape: |sin(psi - lambda)| from which it passes behind', 0.0, 1.0),
+    'side_flip_rate': ('escape: re-choose the side when the LOS rate opposes it faster [rad/s]',
+                       1e-6, math.inf),
+    'escape_angle': ('escape: heading beyond perpendicular to the LOS [rad]', 0.0, math.pi / 2),
+    'escape_gain': ('escape: turn rate per heading error [1/s]', 1e-3, 100.0),
+    'threat_filter': ('threat: low-pass time constant of loom and LOS rate [s]', 0.0, 10.0),
 }
 _TRACKING_TEXT = {
     'k_heading': ('tracking gain: u_tr = -k_heading sin(psi_e) [rad/s]', 1e-3, 100.0),
