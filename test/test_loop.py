@@ -68,8 +68,8 @@ COUNTEREXAMPLE = Path(__file__).resolve().parents[1] / 'config' / 'counterexampl
     'cx_node_headon_s89314090.yaml'
 
 
-@pytest.mark.parametrize('name', ['crossing_left', str(COUNTEREXAMPLE)],
-                         ids=['crossing_left', 'counterexample'])
+@pytest.mark.parametrize('name', ['harm_crossing_sideswipe', str(COUNTEREXAMPLE)],
+                         ids=['harm_crossing_sideswipe', 'counterexample'])
 def test_loop_matches_the_core_when_engaged_from_step_zero(name, tmp_path):
     # both start engaged: step 0's measurement (stamped 0 s) must reach the controller
     summary, trace, core = loop_and_core(name, tmp_path)
