@@ -213,3 +213,19 @@ def test_threat_controller_vectorised_equals_scalar():
         state, out = step(**{k: float(v[i]) for k, v in vals.items()})
         assert float(out.omega) == out_v.omega[i] and bool(out.engaged) == out_v.engaged[i]
         assert float(out.v) == out_v.v[i] and float(state.side) == state_v.side[i]
+
+
+def test_engage_hold_debounces_the_threat_condition():
+    cfg = CFG.replace(engage_hold=0.1)
+    state, out = step(cfg, t=0.0, stamp=0.0)
+    assert not out.engaged and float(state.threat_since) == 0.0
+    state, out = step(cfg, state, t=0.08, stamp=0.08)
+    assert not out.engaged
+    # a dip out of the condition restarts the clock
+    state, out = step(cfg, state, t=0.1, stamp=0.1, loom=0.0)
+    assert not out.engaged and float(state.threat_since) == math.inf
+    state, out = step(cfg, state, t=0.12, stamp=0.12)
+    state, out = step(cfg, state, t=0.2, stamp=0.2)
+    assert not out.engaged
+    state, out = step(cfg, state, t=0.22, stamp=0.22)
+    assert out.engaged

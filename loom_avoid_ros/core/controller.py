@@ -122,6 +122,8 @@ class ControllerConfig:
         escape_gain: Escape: turn rate per heading error toward the escape heading [1/s].
         threat_filter: Threat: time constant [s] of the low-pass of loom and LOS rate the
             threat rule and the escape side use (0: the raw measurement).
+        engage_hold: Threat: the engage condition must hold this long before avoidance is
+            engaged [s] (noise dips of the miss time); 0: at once.
     """
 
     engagement: Engagement = Engagement.THREAT
@@ -143,6 +145,7 @@ class ControllerConfig:
     escape_angle: float = 0.3
     escape_gain: float = 4.0
     threat_filter: float = 0.0
+    engage_hold: float = 0.0
 
     def __post_init__(self) -> None:
         try:
@@ -175,7 +178,7 @@ class ControllerConfig:
             raise ParameterError('release_margin', f'must be finite and >= 1, got {margin!r}')
         object.__setattr__(self, 'release_margin', float(margin))
         for name, high in (('side_angle', 1.0), ('escape_angle', math.pi / 2),
-                           ('threat_filter', 10.0)):
+                           ('threat_filter', 10.0), ('engage_hold', 10.0)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
                     0.0 <= value <= high):
@@ -246,6 +249,7 @@ class ControllerState:
         los_rate: Latest LOS rate [rad/s].
         smooth_loom: Threat rule: loom low-passed over threat_filter [1/s] (None: not kept).
         smooth_los_rate: Threat rule: LOS rate low-passed over threat_filter [rad/s].
+        threat_since: Threat rule: since when the engage condition has held [s] (inf: not).
     """
 
     engaged: np.ndarray
@@ -258,6 +262,7 @@ class ControllerState:
     los_rate: np.ndarray
     smooth_loom: np.ndarray | None = None
     smooth_los_rate: np.ndarray | None = None
+    threat_since: np.ndarray | None = None
 
 
 def initial_state(shape: tuple[int, ...] = ()) -> ControllerState:
@@ -267,7 +272,8 @@ def initial_state(shape: tuple[int, ...] = ()) -> ControllerState:
         release_since=np.full(shape, np.inf),
         has_measurement=np.zeros(shape, dtype=bool), stamp=np.full(shape, -np.inf),
         loom=np.zeros(shape), los=np.zeros(shape), los_rate=np.zeros(shape),
-        smooth_loom=np.zeros(shape), smooth_los_rate=np.zeros(shape))
+        smooth_loom=np.zeros(shape), smooth_los_rate=np.zeros(shape),
+        threat_since=np.full(shape, np.inf))
 
 
 @dataclass(frozen=True)
@@ -349,13 +355,19 @@ def _threat(config: ControllerConfig, loom: np.ndarray, geo: ThreatGeometry, rel
 
 def _engagement(config: ControllerConfig, params: AvoidanceParams, state: ControllerState,
                 loom: np.ndarray, t: np.ndarray, geo: ThreatGeometry | None = None,
-                rel: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(engaged, release_since) decided from the measurement, before freshness and enable."""
+                rel: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """(engaged, release_since, threat_since) from the measurement, before freshness/enable."""
     rule = config.engagement
+    threat_since = state.threat_since
     if rule is Engagement.ALWAYS:
-        return np.ones_like(state.engaged), state.release_since
+        return np.ones_like(state.engaged), state.release_since, threat_since
     if rule is Engagement.THREAT:
         on, off = _threat(config, loom, geo, rel)
+        # Engage only once the condition has held engage_hold seconds (noise dips).
+        held = state.threat_since if state.threat_since is not None else np.full_like(t, np.inf)
+        threat_since = np.where(on & ~state.engaged, np.minimum(held, t), np.inf)
+        on = on & (t - threat_since >= config.engage_hold)
     elif rule is Engagement.APPROACHING:
         on = loom < 0.0
         off = ~on
@@ -369,7 +381,7 @@ def _engagement(config: ControllerConfig, params: AvoidanceParams, state: Contro
     since = np.where(state.engaged & off, np.minimum(state.release_since, t), np.inf)
     release = off & (t - since >= config.release_hold)
     engaged = np.where(state.engaged, ~release, on)
-    return engaged, np.where(engaged, since, np.inf)
+    return engaged, np.where(engaged, since, np.inf), threat_since
 
 
 def controller_step(config: ControllerConfig, params: AvoidanceParams, state: ControllerState,
@@ -416,7 +428,9 @@ def controller_step(config: ControllerConfig, params: AvoidanceParams, state: Co
         geo = threat_geometry(smooth_loom, smooth_rate, rel, inputs.speed)
     # Engagement is decided on measurements only; without fresh perception it is kept, so the
     # stale-perception stop below can act while engaged.
-    decided, since = _engagement(config, params, state, loom, t, geo, rel)
+    decided, since, threat_since = _engagement(config, params, state, loom, t, geo, rel)
+    if threat_since is not None and state.threat_since is not None:
+        threat_since = np.where(fresh, threat_since, state.threat_since)
     engaged = np.where(fresh, decided, state.engaged) & has & enabled
     release_since = np.where(fresh & engaged, since, np.where(engaged, state.release_since,
                                                               np.inf))
@@ -490,7 +504,8 @@ def controller_step(config: ControllerConfig, params: AvoidanceParams, state: Co
     new_state = ControllerState(engaged=engaged, side=side, release_since=release_since,
                                 has_measurement=has, stamp=stamp,
                                 loom=loom, los=los, los_rate=los_rate,
-                                smooth_loom=smooth_loom, smooth_los_rate=smooth_rate)
+                                smooth_loom=smooth_loom, smooth_los_rate=smooth_rate,
+                                threat_since=threat_since)
     shape = np.broadcast_shapes(np.shape(v), np.shape(omega), np.shape(u_ca), np.shape(u_tr),
                                 np.shape(engaged), np.shape(saturated), np.shape(mode))
     output = ControlOutput(

@@ -82,7 +82,7 @@ _CONTROLLER_TEXT = {
     'odometry_timeout': ('no odometry this long -> stop [s]', 1e-3, 60.0),
     # the threat controller (core.controller.ControllerConfig documents each)
     'threat_miss': ('threat: engage below this slowest-obstacle miss [m]', 1e-3, 100.0),
-    'threat_ttc': ("threat: engage below this smallest TTC of the pass [s]", 1e-3, 100.0),
+    'threat_ttc': ('threat: engage below this smallest TTC of the pass [s]', 1e-3, 100.0),
     'release_margin': ('threat: release above the engage thresholds times this', 1.0, 100.0),
     'side_rate': ('escape: |LOS rate| from which the miss is widened [rad/s]', 1e-6, 10.0),
     'side_angle': ('escape: |sin(psi - lambda)| from which it passes behind', 0.0, 1.0),
@@ -91,6 +91,7 @@ _CONTROLLER_TEXT = {
     'escape_angle': ('escape: heading beyond perpendicular to the LOS [rad]', 0.0, math.pi / 2),
     'escape_gain': ('escape: turn rate per heading error [1/s]', 1e-3, 100.0),
     'threat_filter': ('threat: low-pass time constant of loom and LOS rate [s]', 0.0, 10.0),
+    'engage_hold': ('threat: engage only after the condition held this long [s]', 0.0, 10.0),
 }
 _TRACKING_TEXT = {
     'k_heading': ('tracking gain: u_tr = -k_heading sin(psi_e) [rad/s]', 1e-3, 100.0),
