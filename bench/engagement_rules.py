@@ -2,6 +2,10 @@
 
 Usage: .venv/bin/python bench/engagement_rules.py [--noise] [--quick] [--jobs N]
 
+The hysteresis-family rows take --side-rule / --speed-policy (default hold / max, the
+``hysteresis`` preset); the ``threat`` rows are whole controllers (the nodes' default, and
+variants). ``bench/controller_tuning.py`` compares the controllers on campaign encounters.
+
 Prints, per rule set: collisions, mean engaged time, engagements per encounter (toggling),
 u_ca sign flips per engaged second (chatter), rho_min percentiles and median tracking error.
 The encounter grid: head-on, crossing from 135/90/45 deg, overtaking, pursuit from 120 deg
@@ -35,6 +39,14 @@ RULES = {
                                            release_ttc=math.inf, release_hold=1.0),
     'hysteresis 5 s / 10 s, hold 1 s': dict(engagement='hysteresis', engage_ttc=5,
                                             release_ttc=10, release_hold=1.0),
+    # whole controllers: the threat rule with its escape steering (core.threat)
+    'threat (default)': dict(engagement='threat', side_rule='escape', speed_policy='max'),
+    'threat, engage hold 0.3 s': dict(engagement='threat', side_rule='escape',
+                                      speed_policy='max', engage_hold=0.3),
+    'threat, adaptive speed': dict(engagement='threat', side_rule='escape',
+                                   speed_policy='adaptive'),
+    'threat, law u_ca (side hold)': dict(engagement='threat', side_rule='hold',
+                                         speed_policy='max'),
 }
 
 
@@ -80,7 +92,7 @@ def main():
     with Pool(args.jobs) as pool:
         for name, rule in RULES.items():
             start = time.perf_counter()
-            ctl = dict(rule, speed_policy=args.speed_policy, side_rule=args.side_rule)
+            ctl = {'speed_policy': args.speed_policy, 'side_rule': args.side_rule, **rule}
             res = pool.map(run_one, [(m, ctl) for m in encs])
             s = [r[0] for r in res]
             eng_time = sum(x['engaged_time'] for x in s)

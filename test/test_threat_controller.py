@@ -229,3 +229,20 @@ def test_engage_hold_debounces_the_threat_condition():
     assert not out.engaged
     state, out = step(cfg, state, t=0.22, stamp=0.22)
     assert out.engaged
+
+
+def test_escape_cone_keeps_tracking_inside_the_band_and_turns_outside():
+    cfg = CFG.replace(escape_cone=0.5, turn_rate_limit=100.0)
+    edge = math.pi / 2 + cfg.escape_angle
+    state, _ = step(cfg, los=0.0, heading=0.0, los_rate=0.0)       # side -1 (starboard)
+    assert float(state.side) == -1.0
+    # inside the band (heading -(edge - 0.2)): the mission's turn command, untouched
+    _, inside = step(cfg, state, los=0.0, heading=-(edge - 0.2), los_rate=0.0, u_tr=0.3)
+    assert float(inside.omega) == 0.3 and float(inside.u_ca) == 0.0
+    # short of the band: turned to its near edge
+    _, short = step(cfg, state, los=0.0, heading=-0.2, los_rate=0.0, u_tr=0.3)
+    assert float(short.omega) == pytest.approx(cfg.escape_gain * (-(edge - 0.5) + 0.2))
+    # without a cone (the default) the same heading turns to the escape heading itself
+    _, full = step(CFG.replace(turn_rate_limit=100.0), state, los=0.0, heading=-(edge - 0.2),
+                   los_rate=0.0, u_tr=0.3)
+    assert float(full.omega) == pytest.approx(CFG.escape_gain * -0.2)

@@ -122,6 +122,9 @@ class ControllerConfig:
         escape_gain: Escape: turn rate per heading error toward the escape heading [1/s].
         threat_filter: Threat: time constant [s] of the low-pass of loom and LOS rate the
             threat rule and the escape side use (0: the raw measurement).
+        escape_cone: Escape: width [rad] of the band of headings short of the escape heading
+            (toward the LOS normal) in which the robot keeps tracking its mission; 0: it
+            always turns to the escape heading.
         engage_hold: Threat: the engage condition must hold this long before avoidance is
             engaged [s] (noise dips of the miss time); 0: at once.
     """
@@ -146,6 +149,7 @@ class ControllerConfig:
     escape_gain: float = 4.0
     threat_filter: float = 0.0
     engage_hold: float = 0.0
+    escape_cone: float = 0.0
 
     def __post_init__(self) -> None:
         try:
@@ -178,7 +182,8 @@ class ControllerConfig:
             raise ParameterError('release_margin', f'must be finite and >= 1, got {margin!r}')
         object.__setattr__(self, 'release_margin', float(margin))
         for name, high in (('side_angle', 1.0), ('escape_angle', math.pi / 2),
-                           ('threat_filter', 10.0), ('engage_hold', 10.0)):
+                           ('threat_filter', 10.0), ('engage_hold', 10.0),
+                           ('escape_cone', math.pi)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
                     0.0 <= value <= high):
@@ -460,9 +465,14 @@ def controller_step(config: ControllerConfig, params: AvoidanceParams, state: Co
     if escape:
         # Turn to the escape heading lambda + alpha_0 (pi/2 + phi); u_ca is what that adds to
         # the tracking command, so u_tr + u_ca is the turn toward it.
-        error = wrap_angle(los + side * (0.5 * np.pi + config.escape_angle) - heading)
-        u_ca = np.where(engaged, config.escape_gain * np.asarray(error, dtype=float) - u_tr,
-                        0.0)
+        # With escape_cone > 0 any heading up to escape_cone short of it (toward the LOS
+        # normal) is accepted, and inside that band the robot keeps tracking its mission.
+        hi = 0.5 * np.pi + config.escape_angle
+        a = side * rel                                    # heading off the LOS, escape side
+        target = clip(a, hi - config.escape_cone, hi)
+        turn = config.escape_gain * np.asarray(wrap_angle(side * target - rel), dtype=float)
+        inside = (a >= hi - config.escape_cone) & (a <= hi) & (config.escape_cone > 0.0)
+        u_ca = np.where(engaged, np.where(inside, 0.0, turn - u_tr), 0.0)
     else:
         magnitude = _magnitude(params, rel, loom, los_rate, inputs.speed, inputs.accel)
         u_ca = np.where(engaged, alpha_0 * magnitude + los_rate, 0.0)

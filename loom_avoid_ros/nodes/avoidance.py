@@ -92,6 +92,8 @@ _CONTROLLER_TEXT = {
     'escape_gain': ('escape: turn rate per heading error [1/s]', 1e-3, 100.0),
     'threat_filter': ('threat: low-pass time constant of loom and LOS rate [s]', 0.0, 10.0),
     'engage_hold': ('threat: engage only after the condition held this long [s]', 0.0, 10.0),
+    'escape_cone': ('escape: band short of the escape heading that keeps tracking [rad]', 0.0,
+                    math.pi),
 }
 _TRACKING_TEXT = {
     'k_heading': ('tracking gain: u_tr = -k_heading sin(psi_e) [rad/s]', 1e-3, 100.0),
