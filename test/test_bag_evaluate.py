@@ -62,13 +62,13 @@ def test_evaluate_takes_a_params_file_over_the_bag(bags, tmp_path):
                       'perception_emulator:\n  ros__parameters:\n    los_noise_std: 0.05\n')
     p = run_parameters(bags['paper_scenario_1'], params)
     assert p.controller.turn_rate_limit == 2.0 and p.camera.los_noise_std == 0.05
-    assert p.controller.engage_ttc == 8.0  # the rest still from the bag
+    assert p.controller.engage_ttc == 5.0  # the rest still from the bag (threat controller)
     result = evaluate_run(RunData(bags['paper_scenario_1']), p)
     assert max(abs(result.columns['omega'])) <= 2.0 + 1e-12
     plain = tmp_path / 'plain.yaml'
-    plain.write_text('engage_ttc: 5.0\nseed: 7\n')
+    plain.write_text('engage_ttc: 6.0\nseed: 7\n')
     p = run_parameters(bags['paper_scenario_1'], plain)
-    assert p.controller.engage_ttc == 5.0 and p.seed == 7
+    assert p.controller.engage_ttc == 6.0 and p.seed == 7
 
 
 def test_bad_overrides_are_one_clear_error(bags):

@@ -53,7 +53,8 @@ LIMIT = ('known limit: a pursuer at 0.8 m/s (> V_r,max = 0.5 m/s), constant spee
 
 
 @pytest.mark.xfail(strict=True, reason=LIMIT + (
-    'Default controller: rho_min 0.002 m, min TTC 0.013 s, |u_ca| peak 118 rad/s.'))
+    'Default (threat) controller: rho_min 0.302 m, min TTC 0.85 s; the hysteresis controller: '
+    'rho_min 0.002 m, min TTC 0.013 s, |u_ca| peak 118 rad/s.'))
 def test_known_limit_faster_pursuer():
     summary = run('pursuit_fast')
     assert not summary['collided'], summary

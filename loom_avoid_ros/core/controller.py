@@ -470,7 +470,8 @@ def controller_step(config: ControllerConfig, params: AvoidanceParams, state: Co
         hi = 0.5 * np.pi + config.escape_angle
         a = side * rel                                    # heading off the LOS, escape side
         target = clip(a, hi - config.escape_cone, hi)
-        turn = config.escape_gain * np.asarray(wrap_angle(side * target - rel), dtype=float)
+        turn = config.escape_gain * np.asarray(wrap_angle(los + side * target - heading),
+                                               dtype=float)
         inside = (a >= hi - config.escape_cone) & (a <= hi) & (config.escape_cone > 0.0)
         u_ca = np.where(engaged, np.where(inside, 0.0, turn - u_tr), 0.0)
     else:
