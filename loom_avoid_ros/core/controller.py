@@ -345,6 +345,10 @@ class ControlOutput:
     mode: np.ndarray
 
 
+_TIMER_SLACK = 1e-6
+"""Slack [s] of the threat rule's hold timers (far below a control period)."""
+
+
 def _threat(config: ControllerConfig, loom: np.ndarray, geo: ThreatGeometry, rel: np.ndarray
             ) -> tuple[np.ndarray, np.ndarray]:
     """(on, off) of the threat rule: a predicted near pass ahead / a miss or a receding one."""
@@ -372,7 +376,7 @@ def _engagement(config: ControllerConfig, params: AvoidanceParams, state: Contro
         # Engage only once the condition has held engage_hold seconds (noise dips).
         held = state.threat_since if state.threat_since is not None else np.full_like(t, np.inf)
         threat_since = np.where(on & ~state.engaged, np.minimum(held, t), np.inf)
-        on = on & (t - threat_since >= config.engage_hold)
+        on = on & (t - threat_since >= config.engage_hold - _TIMER_SLACK)
     elif rule is Engagement.APPROACHING:
         on = loom < 0.0
         off = ~on
@@ -382,9 +386,12 @@ def _engagement(config: ControllerConfig, params: AvoidanceParams, state: Contro
     else:
         on = loom <= -1.0 / config.engage_ttc
         off = loom > -1.0 / config.release_ttc
-    # Release is debounced: the release condition must hold for release_hold seconds.
+    # Release is debounced: the release condition must hold for release_hold seconds. The
+    # threat rule's timers allow _TIMER_SLACK, so that the rounding of times (the nodes' stamps
+    # in nanoseconds, the simulators' k dt) cannot move a release by one step.
+    slack = _TIMER_SLACK if rule is Engagement.THREAT else 0.0
     since = np.where(state.engaged & off, np.minimum(state.release_since, t), np.inf)
-    release = off & (t - since >= config.release_hold)
+    release = off & (t - since >= config.release_hold - slack)
     engaged = np.where(state.engaged, ~release, on)
     return engaged, np.where(engaged, since, np.inf), threat_since
 
