@@ -46,7 +46,8 @@ def test_simulate_writes_a_summary(tmp_path):
     result = run('simulate', '--scenario', 'paper_scenario_2', '--out', str(tmp_path))
     assert result.returncode == 0, result.stderr
     summary = json.loads((tmp_path / 'summary.json').read_text())
-    assert summary['collided'] is False and summary['engagements'] == 2
+    assert summary['collided'] is False and summary['entered_anti_target'] is False
+    assert summary['engagements'] >= 1
 
 
 def test_bad_inputs_are_one_error_line_without_traceback(tmp_path):

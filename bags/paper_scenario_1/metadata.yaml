@@ -395,7 +395,7 @@ rosbag2_bagfile_information:
   custom_data:
     loom_avoid_ros.version: 0.1.0
     loom_avoid_ros.params: "sim:\n  ros__parameters:\n    scenario: /work/wt/controller/config/scenarios/paper_scenario_1.yaml\n\
-      \    expected_subscribers: 2\n    summary_path: /tmp/tmp.q7yihbABf9/paper_scenario_1/summary.json\n\
+      \    expected_subscribers: 2\n    summary_path: /tmp/tmp.UJdAyrmsfq/paper_scenario_1/summary.json\n\
       \    trace_path: ''\n    executor: events\nperception_emulator:\n  ros__parameters:\n\
       \    use_sim_time: true\n    lockstep: true\n    pairing: exact\n    executor:\
       \ events\n    tracker_qos: reliable\n    seed: 1\n    los_noise_std: 0.0\n \
@@ -411,9 +411,10 @@ rosbag2_bagfile_information:
       \    perception_timeout: 0.3\n    odometry_timeout: 0.3\n    threat_miss: 0.5\n\
       \    threat_ttc: 2.5\n    release_margin: 1.3\n    side_rate: 0.01\n    side_angle:\
       \ 0.1\n    side_flip_rate: 0.1\n    escape_angle: 0.3\n    escape_gain: 4.0\n\
-      \    threat_filter: 0.0\n    k_heading: 3.0\n    k_speed: 1.5\n    trajectory:\n\
-      \      type: polynomial\n      cx:\n      - -3.0\n      - 0.3\n      cy:\n \
-      \     - -0.8\n      - 0.2\n      - -0.01\n      t_end: 20.0\n"
+      \    threat_filter: 0.0\n    engage_hold: 0.0\n    escape_cone: 0.0\n    k_heading:\
+      \ 3.0\n    k_speed: 1.5\n    trajectory:\n      type: polynomial\n      cx:\n\
+      \      - -3.0\n      - 0.3\n      cy:\n      - -0.8\n      - 0.2\n      - -0.01\n\
+      \      t_end: 20.0\n"
     loom_avoid_ros.scenario: "name: paper_scenario_1\ndescription: >\n  Paper, Scenario\
       \ 1: the robot follows a smooth polynomial across the arena; at t = 3.5 s a\n\
       \  parked obstacle starts moving straight at it, aimed at the robot's virtual\

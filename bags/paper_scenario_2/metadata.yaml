@@ -5,7 +5,7 @@ rosbag2_bagfile_information:
     nanoseconds: 19980000000
   starting_time:
     nanoseconds_since_epoch: 0
-  message_count: 16014
+  message_count: 16016
   topics_with_message_count:
   - topic_metadata:
       name: /avoidance/engaged
@@ -50,7 +50,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
-    message_count: 14
+    message_count: 16
   - topic_metadata:
       name: /avoidance/target
       type: geometry_msgs/msg/PointStamped
@@ -391,11 +391,11 @@ rosbag2_bagfile_information:
       nanoseconds_since_epoch: 0
     duration:
       nanoseconds: 19980000000
-    message_count: 16014
+    message_count: 16016
   custom_data:
     loom_avoid_ros.version: 0.1.0
     loom_avoid_ros.params: "sim:\n  ros__parameters:\n    scenario: /work/wt/controller/config/scenarios/paper_scenario_2.yaml\n\
-      \    expected_subscribers: 2\n    summary_path: /tmp/tmp.q7yihbABf9/paper_scenario_2/summary.json\n\
+      \    expected_subscribers: 2\n    summary_path: /tmp/tmp.SOKQxA4234/paper_scenario_2/summary.json\n\
       \    trace_path: ''\n    executor: events\nperception_emulator:\n  ros__parameters:\n\
       \    use_sim_time: true\n    lockstep: true\n    pairing: exact\n    executor:\
       \ events\n    tracker_qos: reliable\n    seed: 2\n    los_noise_std: 0.0\n \
@@ -411,9 +411,10 @@ rosbag2_bagfile_information:
       \    perception_timeout: 0.3\n    odometry_timeout: 0.3\n    threat_miss: 0.5\n\
       \    threat_ttc: 2.5\n    release_margin: 1.3\n    side_rate: 0.01\n    side_angle:\
       \ 0.1\n    side_flip_rate: 0.1\n    escape_angle: 0.3\n    escape_gain: 4.0\n\
-      \    threat_filter: 0.0\n    k_heading: 3.0\n    k_speed: 1.5\n    trajectory:\n\
-      \      type: polynomial\n      cx:\n      - -3.0\n      - 0.3\n      cy:\n \
-      \     - -0.8\n      - 0.2\n      - -0.01\n      t_end: 20.0\n"
+      \    threat_filter: 0.0\n    engage_hold: 0.0\n    escape_cone: 0.0\n    k_heading:\
+      \ 3.0\n    k_speed: 1.5\n    trajectory:\n      type: polynomial\n      cx:\n\
+      \      - -3.0\n      - 0.3\n      cy:\n      - -0.8\n      - 0.2\n      - -0.01\n\
+      \      t_end: 20.0\n"
     loom_avoid_ros.scenario: "name: paper_scenario_2\ndescription: >\n  Paper, Scenario\
       \ 2: an obstacle zig-zags toward the robot's path (heading swinging +/-0.7 rad\n\
       \  every 2.5 s at the assumed 0.5 rad/s turn-rate bound), inducing two separate\
