@@ -71,7 +71,7 @@ def _law() -> tuple[ParamSpec, ...]:
     c, g = ControllerConfig(), TrackingGains()
     out += [
         ParamSpec('engagement', c.engagement.value, 'when u_ca is applied: always | approaching '
-                  '| conflict | hysteresis', read_only=False),
+                  '| conflict | hysteresis | threat', read_only=False),
         ParamSpec('engage_ttc', c.engage_ttc, 'hysteresis: engage at time-to-collision <= '
                   'this [s]', 0.01, 1e6, False),
         ParamSpec('release_ttc', c.release_ttc, 'hysteresis: release at time-to-collision > '
@@ -79,17 +79,40 @@ def _law() -> tuple[ParamSpec, ...]:
         ParamSpec('release_hold', c.release_hold, 'release only after the release condition '
                   'held this long [s]', 0.0, 60.0, False),
         ParamSpec('side_rule', c.side_rule.value, 'alpha_0 side: raw (as printed) | hold '
-                  '(kept through psi = lambda)', read_only=False),
+                  '(kept through psi = lambda) | escape', read_only=False),
         ParamSpec('side_fade', c.side_fade, 'hold: band below |psi - lambda| = pi where '
                   'alpha_0 fades to 0 [rad]', 0.0, math.pi / 2, False),
         ParamSpec('speed_policy', c.speed_policy.value, 'speed while engaged: tracking (paper) '
-                  '| max (V_r,max)', read_only=False),
+                  '| max (V_r,max) | adaptive', read_only=False),
         ParamSpec('turn_rate_limit', c.turn_rate_limit, '|u| saturation, the robot turn-rate '
                   'limit [rad/s]', 1e-3, 100.0, False),
         ParamSpec('perception_timeout', c.perception_timeout, 'engaged and no perception this '
                   'long -> stop [s]', 1e-3, 60.0, False),
         ParamSpec('odometry_timeout', c.odometry_timeout, 'no odometry this long -> stop [s]',
                   1e-3, 60.0, False),
+    ]
+    # the threat controller's fields (core.controller.ControllerConfig documents each)
+    threat = {
+        'threat_miss': ('threat: engage below this slowest-obstacle miss [m]', 1e-3, 100.0),
+        'threat_ttc': ('threat: engage below this smallest TTC of the pass [s]', 1e-3, 100.0),
+        'release_margin': ('threat: release above the engage thresholds times this', 1.0,
+                           100.0),
+        'side_rate': ('escape: |LOS rate| from which the miss is widened [rad/s]', 1e-6, 10.0),
+        'side_angle': ('escape: |sin(psi - lambda)| from which it passes behind', 0.0, 1.0),
+        'side_flip_rate': ('escape: re-choose the side when the LOS rate opposes it faster '
+                           '[rad/s]', 1e-6, math.inf),
+        'escape_angle': ('escape: heading beyond perpendicular to the LOS [rad]', 0.0,
+                         math.pi / 2),
+        'escape_gain': ('escape: turn rate per heading error [1/s]', 1e-3, 100.0),
+        'threat_filter': ('threat: low-pass time constant of loom and LOS rate [s]', 0.0, 10.0),
+        'engage_hold': ('threat: engage only after the condition held this long [s]', 0.0,
+                        10.0),
+        'escape_cone': ('escape: band short of the escape heading that keeps tracking [rad]',
+                        0.0, math.pi),
+    }
+    out += [ParamSpec(name, float(getattr(c, name)), text, low, high, False)
+            for name, (text, low, high) in threat.items()]
+    out += [
         ParamSpec('k_heading', g.k_heading, 'tracking gain: u_tr = -k_heading sin(psi_e) '
                   '[rad/s]', 1e-3, 100.0, False),
         ParamSpec('k_speed', g.k_speed, 'tracking gain: V_r = k_speed D cos(psi_e) [1/s]', 1e-3,
