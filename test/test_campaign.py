@@ -14,8 +14,9 @@ from conftest import KnownLimitError, known_limit
 from test_closed_loop import caught_fleeing
 from loom_avoid_ros import campaign
 from loom_avoid_ros.campaign import cli, sampling
-from loom_avoid_ros.campaign.settings import CampaignSettings, controller_configs, load_law_parts
-from loom_avoid_ros.core import LoomAvoidError, load_scenario, simulate
+from loom_avoid_ros.campaign.settings import (CampaignSettings, controller_configs,
+                                             controller_dict, load_law_parts)
+from loom_avoid_ros.core import ControllerConfig, LoomAvoidError, load_scenario, simulate
 from loom_avoid_ros.core.batch import run_spec, simulate_batch
 from loom_avoid_ros.core.encounters import FAMILIES
 from loom_avoid_ros.launcher import node_parameters
@@ -266,7 +267,11 @@ def harmless(tmp_path_factory):
 
 def test_harm_is_t_entry_where_no_avoidance_stays_out(harmless):
     doc, _ = harmless
-    assert doc['controller_configs']['hysteresis']['config'] == {
+    hysteresis = doc['controller_configs']['hysteresis']['config']
+    assert hysteresis == controller_dict(ControllerConfig.preset('hysteresis'))
+    assert {k: hysteresis[k] for k in (
+        'engagement', 'engage_ttc', 'release_ttc', 'release_hold', 'side_rule', 'side_fade',
+        'speed_policy', 'turn_rate_limit', 'perception_timeout', 'odometry_timeout')} == {
         'engagement': 'hysteresis', 'engage_ttc': 8.0, 'release_ttc': 16.0,
         'release_hold': 1.0, 'side_rule': 'hold', 'side_fade': 0.3, 'speed_policy': 'max',
         'turn_rate_limit': 4.0, 'perception_timeout': 0.3, 'odometry_timeout': 0.3}

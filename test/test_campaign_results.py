@@ -6,14 +6,16 @@ and ``--family head-on,crossing,zig-zag --n 3 --seed 11 --duration 12 --camera n
 the run-time fields (created, wall_time, timing, counterexample file paths) removed.
 """
 
+import dataclasses
 import json
 from pathlib import Path
 
 import pytest
 
 from loom_avoid_ros.campaign.results import CampaignResult
-from loom_avoid_ros.campaign.run import run_campaign
-from loom_avoid_ros.campaign.settings import CampaignSettings
+from loom_avoid_ros.campaign import run
+from loom_avoid_ros.campaign.settings import CampaignSettings, load_law_parts
+from loom_avoid_ros.core import ControllerConfig
 
 DATA = Path(__file__).resolve().parent / 'data'
 
@@ -36,7 +38,12 @@ def assert_contains(before, after, path=''):
 @pytest.fixture(scope='module', params=['ideal', 'noisy'])
 def before_after(request):
     before = json.loads((DATA / f'campaign_before_{request.param}.json').read_text())
-    result = run_campaign(CampaignSettings.from_dict(before['settings']))
+    # the single module's `node` ran the nodes' default of then, the hysteresis preset; the
+    # nodes' default is the threat controller now, so the comparison pins `node` to that preset
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(run, 'load_law_parts', lambda params_file: dataclasses.replace(
+            load_law_parts(params_file), controller=ControllerConfig.preset('hysteresis')))
+        result = run.run_campaign(CampaignSettings.from_dict(before['settings']))
     return before, result
 
 

@@ -25,7 +25,12 @@ TAU = 0.1  # [s] config/jackal.yaml
 def jackal_bag(tmp_path_factory):
     """A 6 s lockstep run of Paper Scenario 1 with accel_time_constant 0.1 s, recorded."""
     out = tmp_path_factory.mktemp('accel_tau')
-    short = load_scenario(resolve_scenario('paper_scenario_1')).with_changes(duration=6.0)
+    # the hysteresis preset (ControllerConfig.preset): its u_ca (eq. ca_control) weighs the
+    # acceleration; the threat controller's escape steering does not use it
+    short = load_scenario(resolve_scenario('paper_scenario_1')).with_changes(
+        duration=6.0, controller={'engagement': 'hysteresis', 'engage_ttc': 8.0,
+                                  'release_ttc': 16.0, 'release_hold': 1.0, 'side_rule': 'hold',
+                                  'side_fade': 0.3, 'speed_policy': 'max'})
     scenario_file = dump_scenario(short, out / 'short.yaml')
     params = node_parameters(short, scenario_file.resolve(), expected_subscribers=2,
                              summary_path=str(out / 'summary.json'))

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..core.config import load_law
-from ..core.controller import ControllerConfig
+from ..core.controller import PRESETS, ControllerConfig
 from ..core.errors import ParameterError
 from ..core.params import AvoidanceParams
 from ..core.tracking import TrackingGains
@@ -18,10 +18,7 @@ from . import CONTROLLERS, FAMILIES
 __all__ = ['HYSTERESIS', 'CampaignSettings', 'Law', 'load_law_parts', 'controller_configs',
            'controller_dict']
 
-HYSTERESIS = ControllerConfig(
-    engagement='hysteresis', engage_ttc=8.0, release_ttc=16.0, release_hold=1.0,
-    side_rule='hold', side_fade=0.3, speed_policy='max', turn_rate_limit=4.0,
-    perception_timeout=0.3, odometry_timeout=0.3)
+HYSTERESIS = PRESETS['hysteresis']
 """The ``hysteresis`` controller: the nodes' default tuning of 2026-12 (engage at TTC <= 8 s,
 release once TTC > 16 s has held 1 s, held side faded over 0.3 rad, V_r,max while engaged,
 4 rad/s saturation), spelled out so it stays fixed when the nodes' defaults change."""
