@@ -52,7 +52,8 @@ def test_diagnostics_and_markers_are_published(ros):
     spin_until(rig.executor, lambda: len(diag) >= 1 and len(markers) >= 1, 5)
     names = {s.name for s in diag.last.status}
     assert names == {f'avoidance: {n}' for n in ('perception', 'control', 'gains', 'odometry',
-                                                   'inputs')}
+                                                   'inputs', 'estop', 'mission')}
+    assert {s.hardware_id for s in diag.last.status} == {'/'}     # the namespace (root here)
     kinds = {m.id: m for m in markers.last.markers}
     assert kinds[0].type == Marker.ARROW and kinds[0].action == Marker.ADD
     assert kinds[0].header.frame_id == 'map' and len(kinds[0].points) == 2

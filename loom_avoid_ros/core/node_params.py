@@ -127,7 +127,8 @@ _AVOIDANCE_NODE = (
               'frame of equal stamp instead of on a timer'),
     ParamSpec('input_qos', 'sensor_data', 'perception and odometry subscription QoS: '
               'sensor_data or reliable', choices=('sensor_data', 'reliable')),
-    ParamSpec('diagnostics_period', 1.0, 'period of /diagnostics [s]; 0 disables', 0.0, 60.0),
+    ParamSpec('diagnostics_period', 1.0, 'period of diagnostics (relative topic: '
+              '<namespace>/diagnostics) [s]; 0 disables', 0.0, 60.0),
     ParamSpec('marker_rate', 10.0, 'rate of avoidance/markers [Hz]; 0 disables', 0.0, 100.0),
     ParamSpec('marker_los_length', 2.0, 'drawn length of the LOS ray [m] (the node does not '
               'know the range)', 0.1, 100.0),
@@ -139,6 +140,27 @@ _AVOIDANCE_NODE = (
               'simulation); noisy wheel odometry wants ~0.1', 0.0, 10.0),
     ParamSpec('accel_min_dt', 0.005, 'odometry samples closer than this are not '
               'differentiated [s]', 0.0, 1.0),
+    ParamSpec('start_armed', True, 'armed at start (motion allowed); a robot config starts '
+              'disarmed and is armed with the ~/arm service (std_srvs/SetBool)'),
+    ParamSpec('perception_required', False, 'a continuous perception stream is expected '
+              '(trackers): no perception for perception_timeout stops the robot, engaged or '
+              'not, and diagnostics report ERROR'),
+    ParamSpec('stop_at_goal', False, 'stop once the target is at the end of the mission and '
+              'the robot within goal_tolerance of it (mission complete, until a new mission)'),
+    ParamSpec('goal_tolerance', 0.3, 'stop_at_goal: distance to the end of the mission [m]',
+              0.01, 100.0),
+    ParamSpec('freeze_mission_clock', True, 'mission time stands still while the robot is '
+              'stopped (e-stop, stale input, disarmed): on release the target is where it was'),
+    ParamSpec('estop_required', False, 'diagnostics WARN while no e-stop publisher is '
+              'connected (a robot config)'),
+    ParamSpec('idle_zero_commands', 10, 'while disarmed or mission complete: publish this many '
+              'zero commands, then nothing (twist_mux hands over to other inputs)', 0, 10000),
+    ParamSpec('hardware_id', '', "diagnostics hardware_id; '' means the node's namespace"),
+    ParamSpec('tracker_child_frame', '', "with world-frame perception: the robot tracker's "
+              "child_frame_id; a perception frame that matches the odometry frame only by name "
+              "(another child frame) is refused; '' unknown"),
+    ParamSpec('shared_frame', False, "the trackers' world frame and the odometry frame are "
+              'declared one frame (a name match in a robot frame name is then accepted)'),
 )
 
 AVOIDANCE: tuple[ParamSpec, ...] = _law() + _AVOIDANCE_NODE + _MISSION
@@ -202,6 +224,11 @@ PERCEPTION_EMULATOR: tuple[ParamSpec, ...] = (
     ParamSpec('lockstep', False, 'simulation: outputs are transient-local, so a late-matched '
               'subscriber still gets every frame'),
     ParamSpec('seed', 0, 'seed of the noise and dropout streams', 0, 2**31 - 1),
+    ParamSpec('diagnostics_period', 1.0, 'period of diagnostics (input and output rates, '
+              'pairing rejections) [s]; 0 disables', 0.0, 60.0),
+    ParamSpec('hardware_id', '', "diagnostics hardware_id; '' means the node's namespace"),
+    ParamSpec('tilt_limit', 30.0, 'tracker poses tilted more than this warn (not z-up, or not '
+              'mounted flat) [deg]', 1.0, 180.0),
 ) + _CAMERA
 """The perception emulator's parameters (all read-only)."""
 
@@ -291,4 +318,11 @@ def session_from_parameters(values: Mapping[str, Any]) -> AvoidanceSession:
                             mission=mission_from_parameters(v), dt=1.0 / float(v['control_rate']),
                             accel_time_constant=float(v['accel_time_constant']),
                             accel_min_dt=float(v['accel_min_dt']),
-                            max_future_stamp=float(v['max_future_stamp']))
+                            max_future_stamp=float(v['max_future_stamp']),
+                            armed=bool(v['start_armed']),
+                            perception_required=bool(v['perception_required']),
+                            stop_at_goal=bool(v['stop_at_goal']),
+                            goal_tolerance=float(v['goal_tolerance']),
+                            freeze_mission_clock=bool(v['freeze_mission_clock']),
+                            tracker_child_frame=str(v['tracker_child_frame']),
+                            shared_frame=bool(v['shared_frame']))

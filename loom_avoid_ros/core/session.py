@@ -15,6 +15,7 @@ beyond the controller memory), :class:`OdometryDifferentiator`, :class:`HeadingH
 
 from __future__ import annotations
 
+import enum
 import math
 from collections import deque
 from dataclasses import dataclass, replace
@@ -28,10 +29,27 @@ from .controller import ControlInputs, ControllerConfig, ControllerState, Mode, 
 from .errors import ParameterError
 from .pairing import Rejection
 from .perception import Measurement
-from .tracking import Trajectory, WaypointTrajectory, tracking_command
+from .frames import FramePairing, check_frame_pairing
+from .tracking import PolynomialTrajectory, Trajectory, WaypointTrajectory, tracking_command
 
-__all__ = ['Command', 'ControlLoop', 'OdometryDifferentiator', 'HeadingHistory', 'PathMission',
-           'OdometrySample', 'AvoidanceSession', 'WAITING']
+__all__ = ['Command', 'ControlLoop', 'OdometrySample', 'OdometryDifferentiator',
+           'HeadingHistory', 'PathMission', 'AvoidanceSession', 'Hold', 'WAITING',
+           'STOP_MODES', 'mission_end']
+
+
+class Hold(enum.Enum):
+    """Why the session holds the robot still on top of the controller's own modes.
+
+    ``NONE``: the controller's command goes out. ``DISARMED``: not armed (``~/arm``), zero
+    command. ``MISSION_COMPLETE``: the target reached the end of the mission and the robot is
+    within ``goal_tolerance`` of it, zero command until a new mission. ``NO_PERCEPTION``:
+    ``perception_required`` and no perception for ``perception_timeout``, engaged or not.
+    """
+
+    NONE = 'none'
+    DISARMED = 'disarmed'
+    MISSION_COMPLETE = 'mission_complete'
+    NO_PERCEPTION = 'no_perception'
 
 
 @dataclass(frozen=True)
@@ -60,6 +78,7 @@ class Command:
         mode: What produced the command.
         suppressed: The controller's command was not finite and was replaced by zeros.
         target: The mission's virtual target [m], None while waiting.
+        hold: A session-level hold (zero command) on top of ``mode``, see :class:`Hold`.
     """
 
     v: float = 0.0
@@ -72,10 +91,30 @@ class Command:
     mode: Mode = Mode.WAITING
     suppressed: bool = False
     target: tuple[float, float] | None = None
+    hold: Hold = Hold.NONE
+
+    @property
+    def stopped(self) -> bool:
+        """A stop (e-stop, stale input, suppressed command or a hold): the mission clock waits."""
+        return self.mode in STOP_MODES or self.hold is not Hold.NONE
 
 
 WAITING = Command()
 """The zero command while there is no odometry or no mission."""
+
+STOP_MODES = frozenset({Mode.STOP_STALE_PERCEPTION, Mode.STOP_STALE_ODOMETRY, Mode.STOP_ESTOP,
+                        Mode.STOP_INVALID_INPUT})
+"""The controller modes that command a stop."""
+
+
+def mission_end(trajectory: Trajectory) -> float | None:
+    """Mission time [s] at which the target reaches the end of ``trajectory``; None: no end."""
+    if isinstance(trajectory, WaypointTrajectory):
+        length = sum(math.dist(a, b) for a, b in zip(trajectory.points, trajectory.points[1:]))
+        return trajectory.start_time + length / trajectory.speed
+    if isinstance(trajectory, PolynomialTrajectory):
+        return float(trajectory.t_end)
+    return None
 
 
 class OdometryDifferentiator:
@@ -255,6 +294,13 @@ class AvoidanceSession:
     :meth:`resolve`, and call :meth:`step` every control period (timer) or per instant
     (lockstep). A new path replaces a :class:`PathMission` with :meth:`set_path`.
 
+    On top of the controller the session holds the robot still (:class:`Hold`) while it is not
+    armed, once the mission is complete (``stop_at_goal``) and, with ``perception_required``,
+    while there is no perception at all. The mission clock (mission time, which moves the
+    virtual target) is frozen during every stop and hold (``freeze_mission_clock``): after a
+    stop the target is where it was when the robot stopped, not further along the path. A run
+    without stops is unchanged by the freeze.
+
     Args:
         params: Law parameters (:class:`~.params.AvoidanceParams`).
         controller: Controller-layer tuning.
@@ -266,12 +312,28 @@ class AvoidanceSession:
         accel_min_dt: Odometry samples closer than this are not differentiated [s].
         max_future_stamp: Inputs stamped more than this ahead of ``now`` are refused by
             :meth:`check_odometry` and :meth:`check_measurement` [s].
+        armed: Start armed (motion allowed); see :attr:`armed`.
+        perception_required: No perception for the controller's ``perception_timeout`` stops
+            the robot, engaged or not (a continuous perception stream, e.g. trackers).
+        stop_at_goal: Stop for good (until a new mission) once the target is at the end of the
+            mission and the robot within ``goal_tolerance`` of it.
+        goal_tolerance: [m] see ``stop_at_goal``.
+        freeze_mission_clock: Mission time stands still while the robot is stopped.
+        tracker_child_frame: The robot tracker's child frame when perception is in the
+            trackers' world frame (refuses name-accident pairings, see
+            :func:`~.frames.check_frame_pairing`); '' unknown.
+        shared_frame: The trackers' world frame and the odometry frame are declared one frame.
     """
 
     def __init__(self, *, params: Any, controller: ControllerConfig, tracking: Any,
                  mission: Trajectory | PathMission | None, dt: float,
                  accel_time_constant: float = 0.0, accel_min_dt: float = 0.005,
-                 max_future_stamp: float = math.inf) -> None:
+                 max_future_stamp: float = math.inf, armed: bool = True,
+                 perception_required: bool = False, stop_at_goal: bool = False,
+                 goal_tolerance: float = 0.3, freeze_mission_clock: bool = True,
+                 tracker_child_frame: str = '', shared_frame: bool = False) -> None:
+        if not (math.isfinite(goal_tolerance) and goal_tolerance > 0.0):
+            raise ParameterError('goal_tolerance', f'must be > 0 m, got {goal_tolerance!r}')
         self.mission = mission
         self.max_future_stamp = max_future_stamp
         self.last_measurement_stamp = -math.inf
@@ -284,6 +346,18 @@ class AvoidanceSession:
         self.origin: float | None = None
         self.frames: tuple[str, str] = ('', '')
         self.started = False
+        self.armed = bool(armed)
+        self.perception_required = bool(perception_required)
+        self.stop_at_goal = bool(stop_at_goal)
+        self.goal_tolerance = float(goal_tolerance)
+        self.freeze_mission_clock = bool(freeze_mission_clock)
+        self.tracker_child_frame = tracker_child_frame
+        self.shared_frame = bool(shared_frame)
+        self.complete = False
+        self.paused = 0.0  # mission time not run because of stops [s]
+        self._last_step: tuple[float, bool] | None = None  # (now, stopped) of the last step
+        self._pairings: dict[tuple[str, str, str], FramePairing] = {}
+        self.notices: list[str] = []  # one-off remarks for the node's log (frame pairings)
 
     @property
     def trajectory(self) -> Trajectory | None:
@@ -356,25 +430,68 @@ class AvoidanceSession:
         return accel
 
     def mission_time(self, now: float) -> float:
-        """Mission time at ``now`` [s]: time since the first odometry stamp."""
-        return now - (self.origin or 0.0)
+        """Mission time at ``now`` [s]: time since the first odometry stamp, less stopped time.
 
-    def set_path(self, points: tuple[tuple[float, float], ...], now: float) -> None:
+        The time of a stop counts from the step that stopped to the next step.
+        """
+        t = now - (self.origin or 0.0)
+        if self.paused:  # no stop yet: exactly the time since the first odometry stamp
+            t -= self.paused
+        return t
+
+    def set_path(self, points: tuple[tuple[float, float], ...], now: float,
+                 frame_id: str | None = None) -> Rejection | None:
         """A new path [m] replaces the mission; its target starts at ``now`` [s].
+
+        Args:
+            points: The path's points [m], in the odometry frame.
+            now: Current time [s].
+            frame_id: The path's frame; None: not checked. A path must be in the odometry's
+                frame (there is no tf2 here: a map-frame path is not silently taken as odom).
+
+        Returns:
+            None when taken, else why not (the mission is unchanged).
 
         Raises:
             ParameterError: Fewer than two points, or not finite.
         """
+        if frame_id is not None:
+            world = self.frames[0]
+            if self.odometry is None:
+                return Rejection('path_before_odometry', f'path in {frame_id!r} arrived before '
+                                 'any odometry: its frame cannot be checked; publish it again')
+            if frame_id != world:
+                return Rejection('path_frame', f'path in frame {frame_id!r}, odometry in '
+                                 f'{world!r}: a path must be in the odometry frame (no tf2 here: '
+                                 'transform it first)')
         speed = self.mission.speed if isinstance(self.mission, PathMission) else (
             getattr(self.loop.trajectory, 'speed', PathMission().speed))
         start = 0.0 if self.origin is None else max(self.mission_time(now), 0.0)
         self.loop.trajectory = WaypointTrajectory(tuple(points), speed, start)
+        self.complete = False
+        return None
+
+    def _pairing(self, frame: str) -> FramePairing | None:
+        """The frame pairing of a perception frame with the odometry (cached); None: unknown."""
+        world, body = self.frames
+        key = (frame, world, body)
+        if key not in self._pairings:
+            if not (frame and world and body):
+                return None
+            pairing = check_frame_pairing(frame, world, body,
+                                          tracker_child_frame=self.tracker_child_frame or None,
+                                          shared_frame=self.shared_frame)
+            self._pairings[key] = pairing
+            if pairing.accepted and pairing.reason:
+                self.notices.append(pairing.reason)
+        return self._pairings[key]
 
     def resolve(self, measurement: Measurement) -> Measurement | Rejection:
         """The measurement with a world-frame LOS angle, or why it cannot be used.
 
-        A world-frame LOS angle (``frame_id`` the odometry's frame) passes; a bearing
-        in the odometry's child frame is turned with the heading at the measurement's stamp
+        A world-frame LOS angle (``frame_id`` the odometry's frame) passes unless
+        :func:`~.frames.check_frame_pairing` finds the match a name accident; a bearing in the
+        odometry's child frame is turned with the heading at the measurement's stamp
         (interpolated), so the robot's own turn during the transport delay is not mistaken for
         the obstacle's motion.
         """
@@ -383,6 +500,9 @@ class AvoidanceSession:
                              'the LOS angle cannot be related to the heading yet')
         world, body = self.frames
         frame = measurement.frame_id
+        pairing = self._pairing(frame)
+        if pairing is not None and pairing.kind == 'name_accident':
+            return Rejection('perception_frame_name_accident', pairing.reason)
         if frame == world:
             return measurement
         if frame == body and body:
@@ -390,6 +510,25 @@ class AvoidanceSession:
             return replace(measurement, los=los, frame_id=world)
         return Rejection('perception_frame', f'frame {frame!r} is neither the odometry frame '
                                              f'{world!r} nor {body!r}')
+
+    def perception_lost(self, now: float) -> bool:
+        """``perception_required`` and no perception for ``perception_timeout`` at ``now`` [s]."""
+        return (self.perception_required and now - self.last_measurement_stamp
+                > self.loop.controller.perception_timeout)
+
+    def _hold(self, now: float, odom: OdometrySample, target: tuple[float, float],
+              end: float | None) -> Hold:
+        if self.stop_at_goal and not self.complete and end is not None \
+                and self.mission_time(now) >= end \
+                and math.hypot(target[0] - odom.x, target[1] - odom.y) <= self.goal_tolerance:
+            self.complete = True
+        if self.complete:
+            return Hold.MISSION_COMPLETE
+        if not self.armed:
+            return Hold.DISARMED
+        if self.perception_lost(now):
+            return Hold.NO_PERCEPTION
+        return Hold.NONE
 
     def step(self, now: float, measurement: Measurement | None = None, *,
              odometry: OdometrySample | None = None, accel: float | None = None,
@@ -406,8 +545,10 @@ class AvoidanceSession:
             enabled: Avoidance enabled.
 
         Returns:
-            :data:`WAITING` without odometry or mission; otherwise the controller's command,
-            zeros with ``suppressed`` if it was not finite (belt and braces: never NaN out).
+            :data:`WAITING` without odometry or mission; a zero command with ``hold`` set while
+            holding (the controller still takes the measurement, as under an e-stop); otherwise
+            the controller's command, zeros with ``suppressed`` if it was not finite (belt and
+            braces: never NaN out).
         """
         odom = self.odometry if odometry is None else odometry
         trajectory = self.loop.trajectory
@@ -416,12 +557,22 @@ class AvoidanceSession:
         if not self.started:
             self.started = True
             self.loop.v_prev = odom.speed  # slew the speed command from where the robot is
-        target = trajectory.position(self.mission_time(now))
+        if self._last_step is not None and self._last_step[1] and self.freeze_mission_clock:
+            self.paused += max(now - self._last_step[0], 0.0)
+        mission_t = self.mission_time(now)
+        target = trajectory.position(mission_t)
+        end = mission_end(trajectory) if self.stop_at_goal else None
+        xy = (float(target[0]), float(target[1]))
+        hold = self._hold(now, odom, xy, end)
         cmd = self.loop.step(now, measurement=measurement, x=odom.x, y=odom.y,
                              heading=odom.yaw, speed=odom.speed,
                              accel=self.accel if accel is None else accel,
-                             odometry_stamp=odom.stamp, target=target, estop=estop,
-                             enabled=enabled)
+                             odometry_stamp=odom.stamp, target=target,
+                             estop=estop or hold is not Hold.NONE, enabled=enabled)
+        if hold is not Hold.NONE and not estop:
+            mode = Mode.STOP_STALE_PERCEPTION if hold is Hold.NO_PERCEPTION else Mode.WAITING
+            cmd = replace(cmd, mode=mode, hold=hold)
         if not (math.isfinite(cmd.v) and math.isfinite(cmd.omega)):
             cmd = replace(cmd, v=0.0, omega=0.0, suppressed=True)
+        self._last_step = (now, cmd.stopped)
         return cmd

@@ -7,21 +7,25 @@ Subscriptions:
     odom (nav_msgs/Odometry): the robot's own heading, speed (twist.linear.x) and position;
         the acceleration comes from successive speeds. On a Jackal remap to
         platform/odom/filtered.
-    estop (std_msgs/Bool): true forces zero velocity.
+    estop (std_msgs/Bool, best effort: reliable and best-effort publishers both connect):
+        true forces zero velocity. On a Jackal remap to platform/emergency_stop.
     mission/path (nav_msgs/Path, reliable, volatile): the mission when ``trajectory.type`` is
-        ``path`` (the newest path replaces the mission).
+        ``path`` (the newest path replaces the mission); header.frame_id must be the
+        odometry's frame (no tf2: any other path is rejected and logged).
     perception/frame (sensor_msgs/TimeReference): only with ``lockstep`` (simulation).
 
 Publications:
     cmd_vel (geometry_msgs/TwistStamped, or Twist with ``cmd_vel_type: twist``):
         linear.x = V_r [m/s], angular.z = u [rad/s], every control period, stamped with the
-        node clock (the Jazzy diff_drive_controller drops commands older than 0.5 s).
+        node clock (the Jazzy diff_drive_controller drops commands older than 0.5 s); quiet
+        while disarmed or mission complete, see :mod:`.avoidance_outputs`.
     ~/u_ca, ~/u_tr (std_msgs/Float64) [rad/s]; ~/engaged (std_msgs/Bool); ~/target
         (geometry_msgs/PointStamped): the mission's virtual target; ~/state (std_msgs/String,
-        latched): mode and why; /diagnostics, ~/markers: see :mod:`.avoidance_diagnostics`.
-        (``~`` is the node's name: avoidance/...)
+        latched): mode and why; diagnostics (relative: in the robot's namespace), ~/markers:
+        see :mod:`.avoidance_diagnostics`. (``~`` is the node's name: avoidance/...)
 
-Service: ~/enable (std_srvs/SetBool): false -> tracking only.
+Services: ~/arm (std_srvs/SetBool): motion allowed (``start_armed``); ~/enable
+(std_srvs/SetBool): false -> tracking only.
 
 The parameters are the table :data:`~loom_avoid_ros.core.node_params.AVOIDANCE` (declared with
 descriptors: ``ros2 param describe``). engage_ttc must stay below release_ttc: change both with
@@ -39,14 +43,14 @@ import math
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PointStamped, Twist, TwistStamped, Vector3Stamped
+from geometry_msgs.msg import PointStamped, Vector3Stamped
 from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import TimeReference
-from std_msgs.msg import Bool, Float64, Header, String
+from std_msgs.msg import Bool, Header
 from std_srvs.srv import SetBool
 from visualization_msgs.msg import MarkerArray
 
@@ -59,7 +63,8 @@ from ..core.node_params import (AVOIDANCE, LAW_PARAMETERS, law_from_parameters,
 from ..core.pairing import Rejection
 from ..core.perception import Measurement
 from ..core.session import WAITING, Command, ControlLoop, OdometrySample, PathMission
-from .avoidance_diagnostics import diagnostics, markers, state_text
+from .avoidance_diagnostics import diagnostics, hardware_id, markers, state_text
+from .avoidance_outputs import CommandOutputs
 from .common import (ThrottledCounter, declare_table, latched_qos, reliable_qos, run_node,
                      sensor_qos, to_nanoseconds, to_seconds, to_stamp, tracker_from_msg)
 
@@ -73,8 +78,8 @@ class AvoidanceNode(Node):
         super().__init__('avoidance', **kwargs)
         p = declare_table(self, AVOIDANCE)
         self._allow_unproven = p['allow_unproven_gains']
-        self._cmd_type, self._cmd_frame = p['cmd_vel_type'], p['cmd_frame_id']
         self._lockstep = lock = p['lockstep']
+        self._estop_required, self.hardware_id = p['estop_required'], hardware_id(self, p)
         self._los_length = p['marker_los_length']
         try:
             self.session = session = session_from_parameters(p)
@@ -95,7 +100,6 @@ class AvoidanceNode(Node):
         self._pending: Measurement | None = None
         self._lock = LockstepBuffer()
         self._estop, self._enabled = False, True
-        self._state_text = ''
         self._perception_events = EventWindow(2.0)
         self._control_events = EventWindow(2.0)
         self._rejected_reported = 0
@@ -103,7 +107,8 @@ class AvoidanceNode(Node):
         self._marker_every = (max(1, round(p['control_rate'] / marker_rate)) if marker_rate > 0
                               else 0)
         self._unproven = violations
-        self.received = {'odom': 0, 'perception': 0, 'frame': 0, 'estop': 0, 'path': 0}
+        self.received = {'odom': 0, 'perception': 0, 'frame': 0, 'estop': 0, 'path': 0,
+                         'arm': 0}
         self.commands = 0
         self.last, self.last_time = WAITING, math.nan  # the last published command, its time [s]
 
@@ -111,23 +116,25 @@ class AvoidanceNode(Node):
                   if p['input_qos'] == 'reliable' else sensor_qos())
         self.create_subscription(Vector3Stamped, 'perception', self._on_perception, qos_in)
         self.create_subscription(Odometry, 'odom', self._on_odom, qos_in)
-        self.create_subscription(Bool, 'estop', self._on_estop, reliable_qos(1))
+        # best effort: Clearpath publishes platform/emergency_stop best effort (SensorDataQoS);
+        # a reliable subscription would never match it, a best-effort one matches both kinds
+        self.estop_subscription = self.create_subscription(Bool, 'estop', self._on_estop,
+                                                           sensor_qos(10))
         if lock:
             self.create_subscription(TimeReference, 'perception/frame', self._on_frame, qos_in)
         if isinstance(session.mission, PathMission):  # the mission arrives on a topic
             # volatile: matches latched and volatile (e.g. Nav2 /plan) publishers alike
             self.create_subscription(Path, 'mission/path', self._on_path, reliable_qos(1))
         out = latched_qos(100) if lock else reliable_qos(10)
-        cmd_type = TwistStamped if self._cmd_type == 'twist_stamped' else Twist
-        self._pub_cmd = self.create_publisher(cmd_type, 'cmd_vel', out)
-        self._pub_uca = self.create_publisher(Float64, '~/u_ca', out)
-        self._pub_utr = self.create_publisher(Float64, '~/u_tr', out)
-        self._pub_engaged = self.create_publisher(Bool, '~/engaged', out)
+        self._out = CommandOutputs(self, out, stamped=p['cmd_vel_type'] == 'twist_stamped',
+                                   frame_id=p['cmd_frame_id'],
+                                   idle_zero_commands=p['idle_zero_commands'], always=lock)
         self._pub_target = self.create_publisher(PointStamped, '~/target', out)
-        self._pub_state = self.create_publisher(String, '~/state', latched_qos(1))
-        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        # relative: <namespace>/diagnostics, where Clearpath's aggregator listens
+        self._pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
         self._pub_markers = self.create_publisher(MarkerArray, '~/markers', 10)
         self.create_service(SetBool, '~/enable', self._on_enable)
+        self.create_service(SetBool, '~/arm', self._on_arm)
         if lock:
             self.get_logger().info(
                 'lockstep: one command per odometry + perception frame; inputs are '
@@ -136,7 +143,20 @@ class AvoidanceNode(Node):
             self.create_timer(self.dt, lambda: self.control_step(self._now()))
         if p['diagnostics_period'] > 0:
             self.create_timer(p['diagnostics_period'], self._publish_diagnostics)
-        self._publish_state('waiting for odometry')
+        self._out.state('waiting for odometry')
+        if not session.armed:
+            self.get_logger().warn('disarmed: no motion until armed (ros2 service call '
+                                   f'{self.get_fully_qualified_name()}/arm '
+                                   'std_srvs/srv/SetBool "{data: true}")')
+
+    @property
+    def _state_text(self) -> str:
+        return self._out.state_text
+
+    @property
+    def estop_publishers(self) -> int:
+        """Publishers connected to the e-stop subscription."""
+        return self.estop_subscription.get_publisher_count()
 
     @property
     def _loop(self) -> ControlLoop:
@@ -236,8 +256,13 @@ class AvoidanceNode(Node):
         if len(points) < 2 or not all(math.isfinite(c) for p in points for c in p):
             self._rejects.reject('path_invalid', f'{len(points)} poses (need >= 2, finite)')
             return
-        self.session.set_path(points, self._now())
-        self.get_logger().info(f'mission path with {len(points)} poses received')
+        rejection = self.session.set_path(points, self._now(), msg.header.frame_id)
+        if rejection is not None:
+            self.get_logger().error(f'mission path rejected ({rejection.reason}): '
+                                    f'{rejection.detail}')
+            return self._reject(rejection)
+        self.get_logger().info(f'mission path with {len(points)} poses received '
+                               f'(frame {msg.header.frame_id!r})')
 
     def _on_enable(self, request: SetBool.Request, response: SetBool.Response
                    ) -> SetBool.Response:
@@ -245,6 +270,14 @@ class AvoidanceNode(Node):
         response.success = True
         response.message = f'avoidance {"enabled" if self._enabled else "disabled"}'
         self.get_logger().info(response.message)
+        return response
+
+    def _on_arm(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        self.received['arm'] += 1
+        self.session.armed = bool(request.data)
+        response.success = True
+        response.message = 'armed: motion allowed' if request.data else 'disarmed: no motion'
+        self.get_logger().warn(response.message)
         return response
 
     # control -----------------------------------------------------------------------------
@@ -272,6 +305,8 @@ class AvoidanceNode(Node):
         measurement = self.session.resolve(received) if received is not None else None
         if isinstance(measurement, Rejection):
             measurement = self._reject(measurement)
+        while self.session.notices:
+            self.get_logger().warn(self.session.notices.pop(0))
         cmd = self.session.step(now, measurement, odometry=odom, accel=accel, estop=self._estop,
                                 enabled=self._enabled)
         why = state_text(cmd, self.session)
@@ -289,36 +324,15 @@ class AvoidanceNode(Node):
         self._publish(now, cmd, why)
 
     def _publish(self, now: float, cmd: Command, why: str) -> None:
-        if self._cmd_type == 'twist_stamped':
-            msg = TwistStamped()
-            msg.header.stamp = to_stamp(now)
-            msg.header.frame_id = self._cmd_frame
-            twist = msg.twist
-        else:
-            msg = twist = Twist()
-        twist.linear.x, twist.angular.z = cmd.v, cmd.omega
-        self._pub_uca.publish(Float64(data=cmd.u_ca))
-        self._pub_utr.publish(Float64(data=cmd.u_tr))
-        self._pub_engaged.publish(Bool(data=cmd.engaged))
-        self._pub_cmd.publish(msg)
+        self._out.publish(now, cmd)
         self.commands += 1
         self.last, self.last_time = cmd, now
-        self._publish_state(why)
-
-    def _publish_state(self, text: str) -> None:
-        if text != self._state_text:
-            self._state_text = text
-            self._pub_state.publish(String(data=text))
-            # rclpy ties a severity to a call site: one call per severity
-            if text.startswith('STOP'):
-                self.get_logger().error(f'state: {text}')
-            else:
-                self.get_logger().info(f'state: {text}')
+        self._out.state(why)
 
     # observability -----------------------------------------------------------------------
 
     def diagnostics(self, now: float | None = None) -> list[DiagnosticStatus]:
-        """The node's health as diagnostic statuses (also published on /diagnostics)."""
+        """The node's health as diagnostic statuses (also published on diagnostics)."""
         return diagnostics(self, self._now() if now is None else now)
 
     def _publish_diagnostics(self) -> None:
@@ -331,7 +345,7 @@ class AvoidanceNode(Node):
         Without the wait the process could exit before DDS delivered the message.
         """
         self._publish(self._now(), WAITING, 'shut down: zero command sent')
-        if not self._pub_cmd.wait_for_all_acked(Duration(seconds=ack_timeout)):
+        if not self._out.cmd.wait_for_all_acked(Duration(seconds=ack_timeout)):
             self.get_logger().warn(f'final zero command not acknowledged within '
                                    f'{ack_timeout:g} s')
 

@@ -1,8 +1,10 @@
 """What the avoidance node reports about itself: diagnostic statuses, RViz markers, mode texts.
 
-/diagnostics (diagnostic_msgs/DiagnosticArray, every ``diagnostics_period``): perception age and
-rate, control mode, saturation share and loop jitter, the theorem's conditions for the active
-gains, odometry age, rejected inputs.
+diagnostics (diagnostic_msgs/DiagnosticArray, every ``diagnostics_period``; a relative topic, so
+``/<namespace>/diagnostics`` where Clearpath's aggregator listens; ``hardware_id`` from the
+parameter, default the namespace): perception age and rate, control mode, saturation share and
+loop jitter, the theorem's conditions for the active gains, odometry age, rejected inputs, the
+e-stop input (publishers connected) and arming / mission state.
 
 ~/markers (visualization_msgs/MarkerArray, ``marker_rate``): LOS ray (a bearing: its length is
 not a range), heading, safety radius r and the mode, for RViz/Foxglove.
@@ -11,6 +13,7 @@ not a range), heading, safety radius r and the mode, for RViz/Foxglove.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
@@ -19,13 +22,14 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from ..core.controller import Mode
 from ..core.monitor import Level, LoopStats
-from ..core.session import AvoidanceSession, Command, OdometrySample
+from ..core.session import AvoidanceSession, Command, Hold, OdometrySample
 from .common import to_stamp
 
 if TYPE_CHECKING:
     from .avoidance import AvoidanceNode
 
-__all__ = ['MODE_TEXT', 'state_text', 'diagnostics', 'markers']
+__all__ = ['MODE_TEXT', 'HOLD_TEXT', 'state_text', 'hardware_id', 'status', 'diagnostics',
+           'markers']
 
 MODE_TEXT = {
     Mode.WAITING: 'waiting: no odometry or no mission trajectory',
@@ -39,21 +43,36 @@ MODE_TEXT = {
 }
 """The ~/state text of each mode."""
 
+HOLD_TEXT = {
+    Hold.DISARMED: 'disarmed: no motion until armed (~/arm)',
+    Hold.MISSION_COMPLETE: 'mission complete: at the end of the mission, stopped',
+    Hold.NO_PERCEPTION: 'STOP: no perception (perception_required)',
+}
+"""The ~/state text of each session hold."""
+
 
 def state_text(cmd: Command, session: AvoidanceSession) -> str:
     """The ~/state text of a command."""
+    if cmd.hold is not Hold.NONE:
+        return HOLD_TEXT[cmd.hold]
     if cmd.mode is Mode.WAITING:
         return 'waiting for odometry' if session.odometry is None else 'no mission trajectory'
     return 'non-finite command suppressed' if cmd.suppressed else MODE_TEXT[cmd.mode]
 
 
-def _status(node: AvoidanceNode, name: str, level: int, message: str,
-            **values: Any) -> DiagnosticStatus:
+def hardware_id(node: Any, p: Mapping[str, Any]) -> str:
+    """The diagnostics hardware_id: the ``hardware_id`` parameter, or the node's namespace."""
+    return p['hardware_id'] or node.get_namespace()
+
+
+def status(node: Any, name: str, level: int, message: str, **values: Any) -> DiagnosticStatus:
+    """One DiagnosticStatus named ``<node>: <name>`` with the node's ``hardware_id``."""
     return DiagnosticStatus(
         level=bytes([level]), name=f'{node.get_name()}: {name}', message=message,
-        hardware_id=node.get_fully_qualified_name(),
+        hardware_id=node.hardware_id,
         values=[KeyValue(key=k, value=f'{v:.4g}' if isinstance(v, float) else str(v))
                 for k, v in values.items()])
+
 
 
 def diagnostics(node: AvoidanceNode, now: float) -> list[DiagnosticStatus]:
@@ -63,7 +82,11 @@ def diagnostics(node: AvoidanceNode, now: float) -> list[DiagnosticStatus]:
     engaged = bool(session.loop.state.engaged)
     age = now - node.session.last_measurement_stamp
     rate = node._perception_events.rate(now)
-    if engaged and age > ctl.perception_timeout:
+    if session.perception_required and age > ctl.perception_timeout:
+        perception = (Level.ERROR, 'no perception for perception_timeout (perception_required)'
+                      if math.isinf(age) else f'perception is stale ({age:.2f} s old; '
+                      'perception_required)')
+    elif engaged and age > ctl.perception_timeout:
         perception = (Level.ERROR, f'engaged and perception is stale ({age:.2f} s old)')
     elif math.isinf(age):
         perception = (Level.OK, 'no obstacle perceived yet')
@@ -94,15 +117,32 @@ def diagnostics(node: AvoidanceNode, now: float) -> list[DiagnosticStatus]:
     node._rejected_reported = total
     inputs = ((Level.WARN, f'{new} input(s) rejected since the last report')
               if new else (Level.OK, 'no rejected inputs'))
+    publishers = node.estop_publishers
+    if node._estop:
+        estop = (Level.ERROR, 'e-stop asserted')
+    elif publishers == 0 and node._estop_required:
+        estop = (Level.WARN, 'no e-stop publisher connected (remap estop to the platform '
+                             'e-stop, e.g. platform/emergency_stop)')
+    else:
+        estop = (Level.OK, f'{publishers} e-stop publisher(s) connected')
+    hold = node.last.hold
+    mission = ((Level.OK, 'mission complete') if session.complete
+               else (Level.OK, 'disarmed') if not session.armed
+               else (Level.OK, 'armed'))
     return [
-        _status(node, 'perception', *perception, age=age, rate=rate, engaged=engaged),
-        _status(node, 'control', *control, mode=mode, engaged=engaged,
+        status(node, 'perception', *perception, age=age, rate=rate, engaged=engaged),
+        status(node, 'control', *control, mode=mode, engaged=engaged,
                 saturated_fraction=saturated, rate=stats.rate, period_mean=stats.period_mean,
                 jitter_max=stats.jitter_max),
-        _status(node, 'gains', *gains, **{c.name: f'{c.value:.6g} {c.relation} {c.bound:.6g}'
+        status(node, 'gains', *gains, **{c.name: f'{c.value:.6g} {c.relation} {c.bound:.6g}'
                                           for c in session.loop.params.conditions()}),
-        _status(node, 'odometry', *odometry, age=odom_age),
-        _status(node, 'inputs', *inputs, **rejects.counts),
+        status(node, 'odometry', *odometry, age=odom_age),
+        status(node, 'inputs', *inputs, **rejects.counts),
+        status(node, 'estop', *estop, publishers=publishers, asserted=node._estop),
+        status(node, 'mission', *mission, armed=session.armed, complete=session.complete,
+                hold=hold.value, mission_time=(session.mission_time(now)
+                                               if session.origin is not None else 0.0),
+                paused=session.paused),
     ]
 
 

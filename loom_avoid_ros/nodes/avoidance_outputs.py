@@ -1,0 +1,91 @@
+"""The avoidance node's command outputs: cmd_vel, the debug topics, ~/state, and when to be quiet.
+
+cmd_vel goes into a twist_mux input. A node that publishes zeros while it has nothing to do
+holds that input and keeps every lower-priority input (Nav2, the platform's own ``cmd_vel``)
+off the robot, so while the session holds the robot for a reason that is not a stop of a moving
+robot -- disarmed, or the mission complete -- :class:`CommandOutputs` publishes
+``idle_zero_commands`` zero commands (the robot brakes to rest) and then nothing, until the
+hold ends. Stops (e-stop, stale inputs, no perception) keep publishing zeros every period: the
+robot must not be handed to another input while it is unsafe. Lockstep (simulation) always
+publishes: the sim waits for one command per instant.
+"""
+
+from __future__ import annotations
+
+from geometry_msgs.msg import Twist, TwistStamped
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from std_msgs.msg import Bool, Float64, String
+
+from ..core.session import Command, Hold
+from .common import latched_qos, to_stamp
+
+__all__ = ['IDLE_HOLDS', 'CommandOutputs']
+
+IDLE_HOLDS = frozenset({Hold.DISARMED, Hold.MISSION_COMPLETE})
+"""Holds during which the node goes quiet on cmd_vel after a burst of zeros."""
+
+
+class CommandOutputs:
+    """cmd_vel (Twist or TwistStamped), ~/u_ca, ~/u_tr, ~/engaged and the latched ~/state.
+
+    Args:
+        node: The avoidance node.
+        qos: QoS of cmd_vel and the debug topics.
+        stamped: Publish TwistStamped (else Twist).
+        frame_id: header.frame_id of TwistStamped.
+        idle_zero_commands: Zero commands sent at the start of an idle hold, then nothing.
+        always: Publish every command regardless (lockstep).
+    """
+
+    def __init__(self, node: Node, qos: QoSProfile, *, stamped: bool, frame_id: str,
+                 idle_zero_commands: int, always: bool) -> None:
+        self._node = node
+        self._stamped, self._frame = stamped, frame_id
+        self._burst = int(idle_zero_commands)
+        self._always = always
+        self._idle = 0
+        self.cmd = node.create_publisher(TwistStamped if stamped else Twist, 'cmd_vel', qos)
+        self._uca = node.create_publisher(Float64, '~/u_ca', qos)
+        self._utr = node.create_publisher(Float64, '~/u_tr', qos)
+        self._engaged = node.create_publisher(Bool, '~/engaged', qos)
+        self._state = node.create_publisher(String, '~/state', latched_qos(1))
+        self.state_text = ''
+        self.sent = 0  # cmd_vel messages published
+
+    @property
+    def quiet(self) -> bool:
+        """cmd_vel is silent now (an idle hold past its burst of zeros)."""
+        return self._idle > self._burst
+
+    def publish(self, now: float, cmd: Command) -> bool:
+        """Publish one period's outputs at ``now`` [s]; return whether cmd_vel went out."""
+        self._idle = self._idle + 1 if cmd.hold in IDLE_HOLDS and not self._always else 0
+        self._uca.publish(Float64(data=cmd.u_ca))
+        self._utr.publish(Float64(data=cmd.u_tr))
+        self._engaged.publish(Bool(data=cmd.engaged))
+        if self.quiet:
+            return False
+        if self._stamped:
+            msg = TwistStamped()
+            msg.header.stamp = to_stamp(now)
+            msg.header.frame_id = self._frame
+            twist = msg.twist
+        else:
+            msg = twist = Twist()
+        twist.linear.x, twist.angular.z = cmd.v, cmd.omega
+        self.cmd.publish(msg)
+        self.sent += 1
+        return True
+
+    def state(self, text: str) -> None:
+        """Publish ``text`` on ~/state (and log it) when it changed."""
+        if text == self.state_text:
+            return
+        self.state_text = text
+        self._state.publish(String(data=text))
+        # rclpy ties a severity to a call site: one call per severity
+        if text.startswith('STOP'):
+            self._node.get_logger().error(f'state: {text}')
+        else:
+            self._node.get_logger().info(f'state: {text}')
