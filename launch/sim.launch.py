@@ -8,7 +8,8 @@ and ``lockstep`` for perception_emulator and avoidance, the scenario's law, cont
 camera and mission), written to ``<out_dir>/params.yaml`` as the demo does. The sim owns
 ``/clock``, waits for the other nodes, runs the scenario to its end and writes
 ``<out_dir>/summary.json``; when it exits, the launch shuts down. With ``record:=true`` the
-recorder writes the run to ``<out_dir>/bag`` (MCAP).
+recorder writes the run to ``<out_dir>/bag`` (MCAP). If perception_emulator or avoidance exits
+first, the launch shuts down too (the sim would otherwise wait for them).
 """
 
 from pathlib import Path
@@ -45,15 +46,19 @@ def _loop(context):
         from loom_avoid_ros.bag.record import recorder_arguments
         actions.append(Node(package=PACKAGE, executable='recorder', output='screen',
                             arguments=[str(a) for a in recorder_arguments(out_dir / 'bag')]))
-    actions.append(Node(package=PACKAGE, executable='perception_emulator',
-                        name='perception_emulator', output='screen', parameters=[params_file]))
-    actions.append(Node(package=PACKAGE, executable='avoidance', name='avoidance',
-                        output='screen', parameters=[params_file]))
+    perception = Node(package=PACKAGE, executable='perception_emulator',
+                      name='perception_emulator', output='screen', parameters=[params_file])
+    avoidance = Node(package=PACKAGE, executable='avoidance', name='avoidance',
+                     output='screen', parameters=[params_file])
     sim = Node(package=PACKAGE, executable='sim', name='sim', output='screen',
                parameters=[params_file])
-    actions.append(sim)
+    actions += [perception, avoidance, sim]
     actions.append(RegisterEventHandler(OnProcessExit(
         target_action=sim, on_exit=[Shutdown(reason='the sim finished the scenario')])))
+    actions.append(RegisterEventHandler(OnProcessExit(
+        target_action=perception, on_exit=[Shutdown(reason='perception_emulator exited')])))
+    actions.append(RegisterEventHandler(OnProcessExit(
+        target_action=avoidance, on_exit=[Shutdown(reason='avoidance exited')])))
     return actions
 
 

@@ -376,13 +376,34 @@ def test_robot_launch_for_a_jackal():
         files = [lf.launch_configuration(p) for p in lf.resolve(kw['parameters']).elts]
         assert files[0] == 'params_file', exe
         remaps = {src: lf.launch_configuration(dst) for src, dst in lf.remappings(call)}
-        assert 'cmd_vel' not in remaps  # cmd_vel stays cmd_vel inside the namespace
         if exe == 'perception_emulator':
             assert files == ['params_file', 'tracker_params']
             assert remaps == {'robot/pose': 'robot_pose_topic',
                               'obstacle/pose': 'obstacle_pose_topic'}
         else:
-            assert remaps == {'odom': 'odom_topic'}
+            assert remaps == {'odom': 'odom_topic', 'estop': 'estop_topic',
+                              'cmd_vel': 'cmd_vel_topic'}
+    # Clearpath's e-stop state, relative (in the namespace); a twist_mux input of its own
+    assert default('estop_topic') == 'platform/emergency_stop'
+    assert default('cmd_vel_topic') == 'loom_avoid/cmd_vel'
+    assert _shutdown_targets(lf) == {'perception_emulator', 'avoidance'}
+
+
+def _shutdown_targets(lf):
+    """Executables whose exit ends the launch (OnProcessExit -> Shutdown)."""
+    by_call = {id(call): exe for exe, call in lf.nodes().items()}
+    targets = set()
+    for handler in lf.calls('OnProcessExit'):
+        kw = lf.kwargs(handler)
+        actions = [lf.callee(c)[1] for c in kw['on_exit'].elts]
+        assert actions == ['Shutdown'], actions
+        exe = by_call.get(id(lf.resolve(kw['target_action'])))
+        assert exe is not None, f'{lf.path.name}: OnProcessExit target is not a launched node'
+        targets.add(exe)
+    for register in lf.calls('RegisterEventHandler'):  # every handler is registered
+        assert lf.callee(register.args[0])[1] == 'OnProcessExit'
+    assert len(lf.calls('RegisterEventHandler')) == len(lf.calls('OnProcessExit'))
+    return targets
 
 
 # sim.launch.py -------------------------------------------------------------------------------
@@ -391,11 +412,8 @@ def test_sim_launch_runs_the_lockstep_loop():
     lf = PARSED['sim.launch.py']
     assert set(lf.nodes()) == {'sim', 'perception_emulator', 'avoidance', 'recorder'}
     assert lf.calls('node_parameters'), 'parameters must come from launcher.node_parameters'
-    handlers = lf.calls('OnProcessExit')
-    assert len(handlers) == 1
-    target = lf.kwargs(handlers[0])['target_action']
-    assert lf.resolve(target) is lf.nodes()['sim'], 'the launch must end when the sim exits'
-    assert [lf.callee(c)[1] for c in lf.kwargs(handlers[0])['on_exit'].elts] == ['Shutdown']
+    # the launch ends when the sim exits, and when a node the sim waits for dies
+    assert _shutdown_targets(lf) == {'sim', 'perception_emulator', 'avoidance'}
 
 
 def _flat_keys(mapping, prefix=''):

@@ -22,21 +22,34 @@ Publications:
         (``detected``, ``invalid_input``, ``out_of_range``, ``out_of_fov``, ``dropout``, or
         ``delayed``).
         Lockstep simulation uses it to know a frame is complete; it carries no geometry.
+    diagnostics (diagnostic_msgs/DiagnosticArray, relative: the robot namespace's, every
+        ``diagnostics_period``): tracker input rates, pairing rejections, output rate, tracker
+        frame and tilt warnings; ``hardware_id`` from the parameter (default the namespace).
+
+Frame checks (:mod:`~loom_avoid_ros.core.frames`): a tracker pose tilted more than
+``tilt_limit`` is warned about and kept; with ``los_frame: world`` a tracker frame named like a
+robot frame (odom, base_link, map, ...) is warned about once (vive_ros2's default ``odom``).
 """
 
 from __future__ import annotations
 
+import math
+
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped
 from rclpy.node import Node
 from sensor_msgs.msg import TimeReference
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, Header
 
 from ..core.angles import wrap_angle
 from ..core.errors import LoomAvoidError
+from ..core.frames import reserved_frame_warning, tilt_warning
+from ..core.monitor import EventWindow, Level
 from ..core.node_params import CAMERA_PARAMETERS, PERCEPTION_EMULATOR, max_range_from_parameter
 from ..core.pairing import PosePairer, PoseSample, Rejection
 from ..core.perception import PerceptionConfig, PerceptionModel, Reason
+from .avoidance_diagnostics import hardware_id, status
 from .common import (TRACKER_TYPES, ThrottledCounter, declare_table, latched_qos, reliable_qos,
                      run_node, sensor_qos, to_stamp, tracker_from_msg)
 
@@ -63,6 +76,13 @@ class PerceptionEmulator(Node):
         self.frames = 0
         self.published = 0
         self.outcomes: dict[str, int] = {}
+        self.hardware_id = hardware_id(self, p)
+        self._tilt_limit = math.radians(p['tilt_limit'])
+        self._events = {name: EventWindow(2.0) for name in ('robot', 'obstacle', 'perception')}
+        self._frames_seen: set[str] = set()
+        self.tilted = {'robot': 0, 'obstacle': 0}
+        self._frame_warnings: list[str] = []
+        self._rejected_reported = 0
 
         qos = sensor_qos() if qos_name == 'sensor_data' else reliable_qos(100)
         self.create_subscription(TRACKER_TYPES[self._robot_type], 'robot/pose',
@@ -75,6 +95,10 @@ class PerceptionEmulator(Node):
         self._pub_rate = self.create_publisher(Float64, 'perception/los_rate', out)
         self._pub_loom = self.create_publisher(Float64, 'perception/loom', out)
         self._pub_frame = self.create_publisher(TimeReference, 'perception/frame', out)
+        # relative: <namespace>/diagnostics, where Clearpath's aggregator listens
+        self._pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
+        if p['diagnostics_period'] > 0:
+            self.create_timer(p['diagnostics_period'], self._publish_diagnostics)
 
     # input -------------------------------------------------------------------------------
 
@@ -84,11 +108,32 @@ class PerceptionEmulator(Node):
         except LoomAvoidError as exc:
             self._rejects.reject(f'{which}_invalid', str(exc))
             return
+        self._events[which].add(self._now())
+        self._check_frames(which, msg, tracked.frame_id)
         result = self._pairer.add(which, tracked)
         if isinstance(result, Rejection):
             self._rejects.reject(result.reason, result.detail)
         elif result is not None:
             self._frame(*result)
+
+    def _check_frames(self, which: str, msg, frame_id: str) -> None:
+        """Warn (once per frame) about a robot frame name, and (throttled) about tilt."""
+        if frame_id not in self._frames_seen:
+            self._frames_seen.add(frame_id)
+            warning = reserved_frame_warning(frame_id, self._los_frame)
+            if warning is not None:
+                self._frame_warnings.append(warning)
+                self.get_logger().warn(warning)
+        pose = msg.pose.pose if hasattr(msg.pose, 'pose') else msg.pose  # *WithCovariance
+        q = pose.orientation
+        try:
+            warning = tilt_warning((q.x, q.y, q.z, q.w), self._tilt_limit)
+        except LoomAvoidError:
+            return  # a zero quaternion was already rejected by tracker_from_msg
+        if warning is not None:
+            self.tilted[which] += 1
+            self.get_logger().warn(f'{which} tracker: {warning} (pose kept)',
+                                   throttle_duration_sec=5.0)
 
     # output ------------------------------------------------------------------------------
 
@@ -115,6 +160,7 @@ class PerceptionEmulator(Node):
             self._pub_rate.publish(Float64(data=float(m.los_rate)))
             self._pub_loom.publish(Float64(data=float(m.loom)))
             self.published += 1
+            self._events['perception'].add(self._now())
             newest = m.stamp
         this = Reason(int(self._model.last_reason))
         delayed = this is Reason.DETECTED and self._model.config.delay > 0.0
@@ -135,6 +181,44 @@ class PerceptionEmulator(Node):
     def rejected(self) -> dict[str, int]:
         """Rejected inputs by reason."""
         return dict(self._rejects.counts)
+
+    # observability -----------------------------------------------------------------------
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def diagnostics(self, now: float | None = None) -> list[DiagnosticStatus]:
+        """The emulator's health: input rates, pairing rejections, output rate, frame checks."""
+        now = self._now() if now is None else now
+        rates = {name: window.rate(now) for name, window in self._events.items()}
+        missing = [name for name in ('robot', 'obstacle') if rates[name] == 0.0]
+        inputs = ((Level.ERROR, f'no {" and no ".join(missing)} tracker pose for 2 s')
+                  if missing else (Level.OK, f'robot {rates["robot"]:.1f} Hz, obstacle '
+                                             f'{rates["obstacle"]:.1f} Hz'))
+        total = self._rejects.total
+        new, self._rejected_reported = total - self._rejected_reported, total
+        pairing = ((Level.WARN, f'{new} input(s) rejected since the last report')
+                   if new else (Level.OK, 'no rejected inputs'))
+        output = ((Level.WARN, 'no perception published for 2 s') if rates['perception'] == 0
+                  else (Level.OK, f'{rates["perception"]:.1f} Hz'))
+        tilted = sum(self.tilted.values())
+        frames = ((Level.WARN, self._frame_warnings[-1]) if self._frame_warnings
+                  else (Level.WARN, f'{tilted} tilted tracker pose(s)') if tilted
+                  else (Level.OK, 'tracker frames look right'))
+        return [
+            status(self, 'inputs', *inputs, robot_rate=rates['robot'],
+                   obstacle_rate=rates['obstacle']),
+            status(self, 'pairing', *pairing, frames=self.frames, **self._rejects.counts),
+            status(self, 'output', *output, rate=rates['perception'], published=self.published,
+                   **self.outcomes),
+            status(self, 'frames', *frames, tilted_robot=self.tilted['robot'],
+                   tilted_obstacle=self.tilted['obstacle'],
+                   tracker_frames=','.join(sorted(self._frames_seen))),
+        ]
+
+    def _publish_diagnostics(self) -> None:
+        self._pub_diag.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()),
+                                               status=self.diagnostics()))
 
 
 def main(args=None) -> int:
