@@ -50,6 +50,8 @@
     fov: 6.283185307179586          # 2 pi
     camera_yaw: 0.0
     seed: 0
+    diagnostics_period: 1.0         # [s] <namespace>/diagnostics: input/output rates, rejections
+    tilt_limit: 30.0                # [deg] a tracker pose tilted more than this warns
 
 /**/avoidance:
   ros__parameters:
@@ -104,6 +106,18 @@
     accel_time_constant: 0.1        # [s] low-pass of d(speed)/dt from wheel odometry (noisy)
     accel_min_dt: 0.005             # [s] bunched odometry messages are not differentiated
     max_future_stamp: 0.5           # [s] inputs stamped further ahead of the clock: rejected
+    # --- field safety (docs/robot.md): the node starts DISARMED; arm it with
+    #   ros2 service call /j100_0001/avoidance/arm std_srvs/srv/SetBool "{data: true}"
+    start_armed: false
+    # With trackers the perception stream is continuous: no perception for perception_timeout
+    # stops the robot, engaged or not (set false for a camera with a limited field of view).
+    perception_required: true
+    estop_required: true            # diagnostics WARN while no e-stop publisher is connected
+    stop_at_goal: true              # end of the path: stop (mission complete), no orbiting
+    goal_tolerance: 0.3             # [m]
+    freeze_mission_clock: true      # after a stop the target resumes from where it waited
+    idle_zero_commands: 10          # disarmed / complete: 10 zeros (0.2 s), then silent
+    hardware_id: ''                 # '' = the namespace, e.g. /j100_0001
     # --- path following
     k_heading: 3.0
     k_speed: 1.5

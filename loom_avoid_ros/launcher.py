@@ -74,6 +74,7 @@ def node_parameters(scenario: Scenario, scenario_file: str | Path, *,
         'avoidance': {
             'use_sim_time': True, 'lockstep': True, 'control_rate': scenario.control_rate,
             'executor': executor,
+            'start_armed': True,  # the sim arms itself (a robot config starts disarmed)
             'allow_unproven_gains': bool(scenario.params.violations()),
             **scenario.params.as_dict(), **controller,
             **dataclasses.asdict(scenario.tracking),
