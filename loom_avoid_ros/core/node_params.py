@@ -27,7 +27,8 @@ from .tracking import PolynomialTrajectory, TrackingGains, Trajectory, WaypointT
 __all__ = ['ParamSpec', 'AVOIDANCE', 'PERCEPTION_EMULATOR', 'LAW_PARAMETERS',
            'CAMERA_PARAMETERS', 'MISSION_TYPES', 'TRACKER_INPUT_TYPES', 'defaults',
            'mission_from_parameters', 'mission_parameters', 'max_range_from_parameter',
-           'max_range_parameter', 'law_from_parameters', 'session_from_parameters']
+           'max_range_parameter', 'law_from_parameters', 'law_update_error',
+           'session_from_parameters']
 
 
 @dataclass(frozen=True)
@@ -304,6 +305,22 @@ def law_from_parameters(values: Mapping[str, Any], source: str = 'avoidance para
     params, controller, tracking, _ = split_parameters(
         {k: values[k] for k in LAW_PARAMETERS if k in values}, source)
     return params, controller, tracking
+
+
+def law_update_error(values: Mapping[str, Any], allow_unproven: bool) -> str | None:
+    """Why law parameters ``values`` must be refused at run time, or None (accepted).
+
+    Refused: a bad value, or gains that violate the theorem's sufficient conditions unless
+    ``allow_unproven``.
+    """
+    try:
+        params, _, _ = law_from_parameters(values)
+    except (ParameterError, TypeError) as exc:
+        return str(exc)
+    violations = params.violations()
+    if violations and not allow_unproven:
+        return "rejected: violates the theorem's sufficient conditions: " + '; '.join(violations)
+    return None
 
 
 def session_from_parameters(values: Mapping[str, Any]) -> AvoidanceSession:

@@ -34,6 +34,7 @@ from .tracking import PolynomialTrajectory, Trajectory, WaypointTrajectory, trac
 
 __all__ = ['Command', 'ControlLoop', 'OdometrySample', 'OdometryDifferentiator',
            'HeadingHistory', 'PathMission', 'AvoidanceSession', 'Hold', 'WAITING',
+           'DISARMED_WAITING',
            'STOP_MODES', 'mission_end']
 
 
@@ -101,6 +102,9 @@ class Command:
 
 WAITING = Command()
 """The zero command while there is no odometry or no mission."""
+
+DISARMED_WAITING = Command(hold=Hold.DISARMED)
+"""The zero command while there is no odometry or no mission and the session is disarmed."""
 
 STOP_MODES = frozenset({Mode.STOP_STALE_PERCEPTION, Mode.STOP_STALE_ODOMETRY, Mode.STOP_ESTOP,
                         Mode.STOP_INVALID_INPUT})
@@ -545,7 +549,8 @@ class AvoidanceSession:
             enabled: Avoidance enabled.
 
         Returns:
-            :data:`WAITING` without odometry or mission; a zero command with ``hold`` set while
+            :data:`WAITING` without odometry or mission (:data:`DISARMED_WAITING` when
+            disarmed); a zero command with ``hold`` set while
             holding (the controller still takes the measurement, as under an e-stop); otherwise
             the controller's command, zeros with ``suppressed`` if it was not finite (belt and
             braces: never NaN out).
@@ -553,7 +558,7 @@ class AvoidanceSession:
         odom = self.odometry if odometry is None else odometry
         trajectory = self.loop.trajectory
         if odom is None or trajectory is None:
-            return WAITING
+            return WAITING if self.armed else DISARMED_WAITING
         if not self.started:
             self.started = True
             self.loop.v_prev = odom.speed  # slew the speed command from where the robot is

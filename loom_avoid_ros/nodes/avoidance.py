@@ -24,8 +24,8 @@ Publications:
         latched): mode and why; diagnostics (relative: in the robot's namespace), ~/markers:
         see :mod:`.avoidance_diagnostics`. (``~`` is the node's name: avoidance/...)
 
-Services: ~/arm (std_srvs/SetBool): motion allowed (``start_armed``); ~/enable
-(std_srvs/SetBool): false -> tracking only.
+Services (std_srvs/SetBool): ~/arm: motion allowed (``start_armed``); ~/enable: false ->
+tracking only.
 
 The parameters are the table :data:`~loom_avoid_ros.core.node_params.AVOIDANCE` (declared with
 descriptors: ``ros2 param describe``). engage_ttc must stay below release_ttc: change both with
@@ -59,7 +59,7 @@ from ..core.errors import LoomAvoidError, ParameterError
 from ..core.lockstep import LockstepBuffer
 from ..core.monitor import EventWindow
 from ..core.node_params import (AVOIDANCE, LAW_PARAMETERS, law_from_parameters,
-                                 session_from_parameters)
+                                 law_update_error, session_from_parameters)
 from ..core.pairing import Rejection
 from ..core.perception import Measurement
 from ..core.session import WAITING, Command, ControlLoop, OdometrySample, PathMission
@@ -116,8 +116,7 @@ class AvoidanceNode(Node):
                   if p['input_qos'] == 'reliable' else sensor_qos())
         self.create_subscription(Vector3Stamped, 'perception', self._on_perception, qos_in)
         self.create_subscription(Odometry, 'odom', self._on_odom, qos_in)
-        # best effort: Clearpath publishes platform/emergency_stop best effort (SensorDataQoS);
-        # a reliable subscription would never match it, a best-effort one matches both kinds
+        # best effort matches Clearpath's best-effort platform/emergency_stop and reliable ones
         self.estop_subscription = self.create_subscription(Bool, 'estop', self._on_estop,
                                                            sensor_qos(10))
         if lock:
@@ -145,13 +144,8 @@ class AvoidanceNode(Node):
             self.create_timer(p['diagnostics_period'], self._publish_diagnostics)
         self._out.state('waiting for odometry')
         if not session.armed:
-            self.get_logger().warn('disarmed: no motion until armed (ros2 service call '
-                                   f'{self.get_fully_qualified_name()}/arm '
-                                   'std_srvs/srv/SetBool "{data: true}")')
-
-    @property
-    def _state_text(self) -> str:
-        return self._out.state_text
+            self.get_logger().warn(f'disarmed: no motion until {self.get_fully_qualified_name()}'
+                                   '/arm (std_srvs/SetBool) is called with data: true')
 
     @property
     def estop_publishers(self) -> int:
@@ -174,17 +168,9 @@ class AvoidanceNode(Node):
         return {name: self.get_parameter(name).value for name in LAW_PARAMETERS}
 
     def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
-        values = {**self._current_law(), **{c.name: c.value for c in changes}}
-        try:
-            params, _, _ = law_from_parameters(values)
-        except (ParameterError, TypeError) as exc:
-            return SetParametersResult(successful=False, reason=str(exc))
-        violations = params.violations()
-        if violations and not self._allow_unproven:
-            return SetParametersResult(successful=False, reason=(
-                "rejected: violates the theorem's sufficient conditions: "
-                + '; '.join(violations)))
-        return SetParametersResult(successful=True)
+        reason = law_update_error({**self._current_law(), **{c.name: c.value for c in changes}},
+                                  self._allow_unproven)
+        return SetParametersResult(successful=reason is None, reason=reason or '')
 
     def _after_set_parameters(self, changes: list[Parameter]) -> None:
         if any(change.name in LAW_PARAMETERS for change in changes):

@@ -95,7 +95,7 @@ def diagnostics(node: AvoidanceNode, now: float) -> list[DiagnosticStatus]:
     stats = LoopStats.of(node._control_events, now, node.dt)
     saturated = node._control_events.flagged_fraction(now)
     mode = int(node.last.mode)
-    text = node._state_text
+    text = node._out.state_text
     if text.startswith('STOP'):
         control = (Level.ERROR, text)
     elif saturated > 0.5:
@@ -186,5 +186,5 @@ def markers(node: AvoidanceNode, now: float, odom: OdometrySample, cmd: Command)
     label.scale.z = 0.15
     loom = float(loop.state.loom)
     ttc = f', TTC {-1.0 / loom:.1f} s' if fresh and loom < 0 else ''
-    label.text = ('AVOIDING' if engaged else node._state_text.split(':')[0]) + ttc
+    label.text = ('AVOIDING' if engaged else node._out.state_text.split(':')[0]) + ttc
     return MarkerArray(markers=[los, heading, radius, label])
