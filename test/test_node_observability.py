@@ -59,3 +59,26 @@ def test_diagnostics_and_markers_are_published(ros):
     assert kinds[0].header.frame_id == 'map' and len(kinds[0].points) == 2
     assert kinds[2].type == Marker.CYLINDER and kinds[2].scale.x == pytest.approx(1.0)
     assert 'AVOIDING' in kinds[3].text
+
+
+def test_hardware_id_parameter_and_estop_publishers(ros):
+    rig = Rig(ros, hardware_id='j100-0001', estop_required=True)
+    rig.tick()
+    status = {s.name.split(': ')[1]: s for s in rig.node.diagnostics(rig.t)}
+    assert {s.hardware_id for s in status.values()} == {'j100-0001'}
+    # the Rig's own (reliable) e-stop publisher is connected: OK, with its count
+    assert status['estop'].level == OK and rig.node.estop_publishers == 1
+    rig.test.destroy_publisher(rig.estop)
+    spin_until(rig.executor, lambda: rig.node.estop_publishers == 0, 5)
+    status = {s.name.split(': ')[1]: s for s in rig.node.diagnostics(rig.t)}
+    assert status['estop'].level == WARN and 'no e-stop publisher' in status['estop'].message
+
+
+def test_perception_frame_name_accident_is_refused_by_the_node(ros):
+    # vive_ros2's default frame odom against the Jackal's odom: the tracker's child frame
+    # (tracker_link) is not the odometry's (base_link), so the pairing is a name accident
+    rig = Rig(ros, tracker_child_frame='tracker_link')
+    rig.tick()
+    rig.tick(perception=(0.0, 0.0, -0.5), frame='map')   # Rig odometry is in 'map'
+    assert rig.node.rejected.get('perception_frame_name_accident') == 1
+    assert rig.engaged.last.data is False
