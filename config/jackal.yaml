@@ -122,7 +122,8 @@
     k_heading: 3.0
     k_speed: 1.5
     # --- the mission: a nav_msgs/Path on mission/path (in the odometry's frame,
-    # here odom), followed at trajectory.speed. Until one arrives the node commands zero.
+    # here odom; a path in another frame is rejected), followed at trajectory.speed. Until one
+    # arrives the node commands zero (armed) or stays quiet (disarmed).
     trajectory:
       type: path
       speed: 0.3                    # [m/s], within [v_r_min, v_r_max]

@@ -117,9 +117,17 @@ def test_perception_required_stops_without_any_perception_engaged_or_not():
 
 
 def test_a_path_must_be_in_the_odometry_frame():
+    # before odometry a path waits for the first one, and is checked then
+    early = session(mission=PathMission())
+    assert early.set_path(((0.0, 0.0), (1.0, 0.0)), 0.0, 'odom') is None
+    assert early.trajectory is None
+    early.add_odometry(OdometrySample(5.0, 0.0, 0.0, 0.0, 0.0), ('odom', 'base_link'))
+    assert early.trajectory is not None and early.step(5.0).target == (0.0, 0.0)
+    late = session(mission=PathMission())
+    late.set_path(((0.0, 0.0), (1.0, 0.0)), 0.0, 'map')
+    late.add_odometry(OdometrySample(5.0, 0.0, 0.0, 0.0, 0.0), ('odom', 'base_link'))
+    assert late.trajectory is None and 'path_frame' in late.notices[0]
     s = session(mission=PathMission())
-    early = s.set_path(((0.0, 0.0), (1.0, 0.0)), 0.0, 'odom')
-    assert early is not None and early.reason == 'path_before_odometry'
     s.add_odometry(OdometrySample(0.0, 0.0, 0.0, 0.0, 0.0), ('odom', 'base_link'))
     wrong = s.set_path(((0.0, 0.0), (1.0, 0.0)), 0.0, 'map')
     assert wrong.reason == 'path_frame' and "'map'" in wrong.detail and s.trajectory is None

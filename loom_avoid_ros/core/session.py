@@ -361,7 +361,8 @@ class AvoidanceSession:
         self.paused = 0.0  # mission time not run because of stops [s]
         self._last_step: tuple[float, bool] | None = None  # (now, stopped) of the last step
         self._pairings: dict[tuple[str, str, str], FramePairing] = {}
-        self.notices: list[str] = []  # one-off remarks for the node's log (frame pairings)
+        self.notices: list[str] = []  # one-off remarks for the node's log (frames, paths)
+        self._pending_path: tuple[tuple[tuple[float, float], ...], str] | None = None
 
     @property
     def trajectory(self) -> Trajectory | None:
@@ -431,6 +432,13 @@ class AvoidanceSession:
             self.frames = frames
         if self.origin is None:
             self.origin = sample.stamp  # mission time 0
+        if self._pending_path is not None:
+            points, frame_id = self._pending_path
+            self._pending_path = None
+            rejection = self.set_path(points, sample.stamp, frame_id)
+            if rejection is not None:
+                self.notices.append(f'mission path rejected ({rejection.reason}): '
+                                    f'{rejection.detail}')
         return accel
 
     def mission_time(self, now: float) -> float:
@@ -452,18 +460,20 @@ class AvoidanceSession:
             now: Current time [s].
             frame_id: The path's frame; None: not checked. A path must be in the odometry's
                 frame (there is no tf2 here: a map-frame path is not silently taken as odom).
+                Before any odometry the path waits for the first one; if its frame is wrong
+                then, the rejection goes to :attr:`notices`.
 
         Returns:
-            None when taken, else why not (the mission is unchanged).
+            None when taken (or waiting for odometry), else why not (the mission is unchanged).
 
         Raises:
             ParameterError: Fewer than two points, or not finite.
         """
         if frame_id is not None:
             world = self.frames[0]
-            if self.odometry is None:
-                return Rejection('path_before_odometry', f'path in {frame_id!r} arrived before '
-                                 'any odometry: its frame cannot be checked; publish it again')
+            if self.odometry is None:  # checked (and taken) with the first odometry
+                self._pending_path = (tuple(points), frame_id)
+                return None
             if frame_id != world:
                 return Rejection('path_frame', f'path in frame {frame_id!r}, odometry in '
                                  f'{world!r}: a path must be in the odometry frame (no tf2 here: '
