@@ -114,10 +114,10 @@ def latency(work, rate=200.0, seconds=10.0):
         rclpy.try_shutdown()
         lat = np.array([got[k] - sent[k] for k in sent if k in got]) * 1e3
         results[label] = lat
-        print(f'{label:34s} n={len(lat):5d}/{len(sent)}  median {np.median(lat):6.3f} ms  '
+        print(f'{label:34s} n={len(lat):5d}/{len(sent)}  p50 {np.median(lat):6.3f} ms  '
               f'p99 {np.percentile(lat, 99):6.3f} ms')
     a, b = (results[k] for k in results)
-    print(f'{"added by the nodes":34s}          median {np.median(b) - np.median(a):+6.3f} ms  '
+    print(f'{"added by the nodes":34s}          p50 {np.median(b) - np.median(a):+6.3f} ms  '
           f'p99 {np.percentile(b, 99) - np.percentile(a, 99):+6.3f} ms')
 
 
