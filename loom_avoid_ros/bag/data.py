@@ -141,8 +141,42 @@ class PoseSeries:
         return self.msgtype == 'nav_msgs/msg/Odometry'
 
 
+def _yaw(x: float, y: float, z: float, w: float) -> float:
+    try:
+        return yaw_from_quaternion(x, y, z, w)
+    except LoomAvoidError:
+        return math.nan  # the nodes reject such a sample; so do the offline tools
+
+
+def _poses_from_columns(info: Any, c: Mapping[str, Any]) -> PoseSeries:
+    """:func:`_poses` from :meth:`Bag.columns` (the same values, without message objects)."""
+    t_ns = c['t_ns']
+    n = t_ns.size
+    yaw = np.array([_yaw(*q) for q in zip(c['qx'].tolist(), c['qy'].tolist(),
+                                           c['qz'].tolist(), c['qw'].tolist())], dtype=float)
+    cols = {'x': c['x'], 'y': c['y'], 'yaw': yaw.reshape(n)}
+    if info.msgtype == 'nav_msgs/msg/Odometry':
+        vx, vy = np.empty(n), np.empty(n)
+        for i, (a, lx, ly) in enumerate(zip(yaw.tolist(), c['vx_body'].tolist(),
+                                            c['vy_body'].tolist())):
+            cos, sin = math.cos(a), math.sin(a)
+            vx[i] = cos * lx - sin * ly
+            vy[i] = sin * lx + cos * ly
+        cols.update(vx=vx, vy=vy, speed=c['vx_body'])
+    else:
+        cols.update(vx=np.full(n, np.nan), vy=np.full(n, np.nan), speed=np.full(n, np.nan))
+    frames = c['frame_id']
+    order = np.argsort(t_ns, kind='stable')  # by stamp (file order is arrival order)
+    return PoseSeries(info.name, info.msgtype, frames[0] if frames else '',
+                      tuple(frames[i] for i in order), t_ns[order],
+                      **{k: np.asarray(v, dtype=float)[order] for k, v in cols.items()})
+
+
 def _poses(bag: Bag, topic: str, purpose: str) -> PoseSeries:
     info = bag.require(topic, purpose, POSE_TYPES)
+    columns = bag.columns(topic)
+    if columns is not None:
+        return _poses_from_columns(info, columns)
     msgs = bag.decode(topic)
     n = len(msgs)
     cols = {k: np.full(n, np.nan) for k in ('x', 'y', 'yaw', 'vx', 'vy', 'speed')}
@@ -152,10 +186,7 @@ def _poses(bag: Bag, topic: str, purpose: str) -> PoseSeries:
     for i, msg in enumerate(msgs):
         pose = msg.pose if info.msgtype == 'geometry_msgs/msg/PoseStamped' else msg.pose.pose
         p, q = pose.position, pose.orientation
-        try:
-            yaw = yaw_from_quaternion(q.x, q.y, q.z, q.w)
-        except LoomAvoidError:
-            yaw = math.nan  # the nodes reject such a sample; so do the offline tools
+        yaw = _yaw(q.x, q.y, q.z, q.w)
         t_ns[i] = _ns(msg.header.stamp)
         frames.append(msg.header.frame_id)
         cols['x'][i], cols['y'][i], cols['yaw'][i] = p.x, p.y, yaw
@@ -204,6 +235,12 @@ class RunData:
             topic = self.topics['cmd']
             info = self.bag.require(topic, purpose, ('geometry_msgs/msg/TwistStamped',
                                                      'geometry_msgs/msg/Twist'))
+            fast = self.bag.columns(topic)
+            if fast is not None:
+                t_ns = (fast['t_ns'] if info.msgtype.endswith('TwistStamped')
+                        else self.bag.raw(topic)[0])
+                self._cache['cmd'] = {'t_ns': t_ns, 'v': fast['lx'], 'omega': fast['az']}
+                return self._cache['cmd']
             msgs = self.bag.decode(topic)
             if info.msgtype.endswith('TwistStamped'):
                 t_ns = np.array([_ns(m.header.stamp) for m in msgs], dtype=np.int64)
@@ -227,9 +264,10 @@ class RunData:
             topic = self.topics[key]
             kind = 'std_msgs/msg/Bool' if key == 'engaged' else 'std_msgs/msg/Float64'
             self.bag.require(topic, purpose, (kind,))
-            msgs = self.bag.decode(topic)
-            values = np.array([m.data for m in msgs],
-                              dtype=bool if key == 'engaged' else float)
+            fast = self.bag.columns(topic)
+            values = (fast['data'] if fast is not None else
+                      np.array([m.data for m in self.bag.decode(topic)],
+                               dtype=bool if key == 'engaged' else float))
             t_ns = self.bag.raw(topic)[0]
             if self.has('cmd'):
                 cmd_t = self.commands()['t_ns']

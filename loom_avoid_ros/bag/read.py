@@ -233,6 +233,7 @@ class Bag:
         self._store: Any = None
         self._undecodable: dict[str, str] = {}
         self._decoded: dict[str, list[Any]] = {}
+        self._columns: dict[str, Any] = {}
 
     # topics ---------------------------------------------------------------------------------
 
@@ -327,6 +328,21 @@ class Bag:
                                f'{info.msgtype} ({type(exc).__name__}: {exc})') from None
         self._decoded[name] = out
         return out
+
+    def columns(self, topic: str) -> dict[str, Any] | None:
+        """The topic's fields as numpy columns (:func:`.cdr.decode_columns`), or None.
+
+        None when the type is not one the column decoders cover or a message does not fit
+        the layout: then use :meth:`decode`, which also reports bad bytes.
+        """
+        from .cdr import decode_columns
+
+        name = absolute_topic(topic)
+        if name not in self._columns:
+            info = self.topics.get(name)
+            self._columns[name] = (None if info is None or info.encoding != 'cdr' else
+                                   decode_columns(info.msgtype, self._raw[name][1]))
+        return self._columns[name]
 
     def describe(self) -> str:
         """A short multi-line description (as ``ros2 bag info`` gives)."""

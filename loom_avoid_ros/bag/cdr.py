@@ -1,0 +1,127 @@
+"""Column decoders of the loop's fixed-layout messages, straight from their CDR bytes.
+
+``bag evaluate`` needs a few numbers of each message (stamp, frame, position, quaternion,
+twist); building a rosbags message object per message costs more than the re-run itself.
+These decoders read only those fields, with :func:`struct.unpack_from` at the offsets the
+little-endian CDR encoding (XCDR1, as rclpy writes it) puts them, and return numpy columns. The
+values are the same float64 bits a full decode gives (tested against rosbags on the sample
+bags). Anything else -- a big-endian message, a type not listed, bytes that do not fit the
+layout -- returns None, and the caller decodes with rosbags (which reports bad bytes).
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Sequence
+
+import numpy as np
+
+__all__ = ['FAST_TYPES', 'decode_columns']
+
+_LE = b'\x00\x01'  # CDR_LE encapsulation identifier (the first two bytes of every message)
+_HEAD = struct.Struct('<iII')  # stamp.sec, stamp.nanosec, frame_id length (with its NUL)
+_U32 = struct.Struct('<I')
+
+# after the header (and, for Odometry, the child frame): float64 fields read, in order
+_LAYOUTS: dict[str, tuple[str, ...]] = {
+    'nav_msgs/msg/Odometry': ('x', 'y', 'z', 'qx', 'qy', 'qz', 'qw'),
+    'geometry_msgs/msg/PoseStamped': ('x', 'y', 'z', 'qx', 'qy', 'qz', 'qw'),
+    'geometry_msgs/msg/PoseWithCovarianceStamped': ('x', 'y', 'z', 'qx', 'qy', 'qz', 'qw'),
+    'geometry_msgs/msg/TwistStamped': ('lx', 'ly', 'lz', 'ax', 'ay', 'az'),
+    'geometry_msgs/msg/Vector3Stamped': ('x', 'y', 'z'),
+    'geometry_msgs/msg/PointStamped': ('x', 'y', 'z'),
+}
+# Odometry: pose covariance (36) then the twist's linear x, y after the position/quaternion
+_ODOM_TWIST = struct.Struct('<36d3d3d')
+
+FAST_TYPES = (*_LAYOUTS, 'geometry_msgs/msg/Twist', 'std_msgs/msg/Float64',
+              'std_msgs/msg/Bool')
+"""Message types :func:`decode_columns` reads."""
+
+
+def _align(offset: int, n: int) -> int:
+    """Offset rounded up to a multiple of ``n`` counted from the CDR body (after 4 bytes)."""
+    return offset + (-(offset - 4) % n)
+
+
+def decode_columns(msgtype: str, datas: Sequence[bytes]
+                   ) -> dict[str, np.ndarray | list[str]] | None:
+    """Columns of ``datas`` (serialised ``msgtype`` messages), or None if not covered.
+
+    Returns:
+        For stamped types: ``t_ns`` (int64, header stamp), ``frame_id`` (list) and one float
+        column per field of the layout (``x``, ``y``, ``z``, ``qx``..``qw`` for poses;
+        ``lx``..``az`` for TwistStamped; Odometry adds ``child_frame_id`` and ``vx_body``,
+        ``vy_body``: twist.twist.linear x, y); Twist: ``lx``..``az``; Float64 / Bool: ``data``.
+    """
+    if any(d[:2] != _LE for d in datas):
+        return None
+    try:
+        if msgtype == 'std_msgs/msg/Float64':
+            if any(len(d) < 12 for d in datas):
+                return None
+            return {'data': np.frombuffer(b''.join(d[4:12] for d in datas), dtype='<f8')
+                    .astype(float)}
+        if msgtype == 'std_msgs/msg/Bool':
+            if any(len(d) < 5 for d in datas):
+                return None
+            return {'data': np.array([d[4] != 0 for d in datas], dtype=bool)}
+        if msgtype == 'geometry_msgs/msg/Twist':
+            six = struct.Struct('<6d')
+            rows = [six.unpack_from(d, 4) for d in datas]
+            arr = np.array(rows, dtype=float).reshape(-1, 6)
+            return {k: arr[:, i].copy() for i, k in enumerate(('lx', 'ly', 'lz', 'ax', 'ay',
+                                                                'az'))}
+        fields = _LAYOUTS.get(msgtype)
+        if fields is None:
+            return None
+        return _stamped(msgtype, fields, datas)
+    except (struct.error, UnicodeDecodeError, IndexError):
+        return None
+
+
+def _string(data: bytes, offset: int) -> tuple[str, int]:
+    """A CDR string at ``offset`` (4-aligned length with its NUL) -> (text, next offset)."""
+    offset = _align(offset, 4)
+    (length,) = _U32.unpack_from(data, offset)
+    start = offset + 4
+    end = start + length
+    if length == 0 or end > len(data) or data[end - 1] != 0:
+        raise IndexError('bad string')
+    return data[start:end - 1].decode('utf-8'), end
+
+
+def _stamped(msgtype: str, fields: tuple[str, ...], datas: Sequence[bytes]
+             ) -> dict[str, np.ndarray | list[str]]:
+    n = len(datas)
+    odometry = msgtype == 'nav_msgs/msg/Odometry'
+    values = struct.Struct(f'<{len(fields)}d')
+    t_ns = np.empty(n, dtype=np.int64)
+    rows = np.empty((n, len(fields)))
+    frames: list[str] = []
+    children: list[str] = []
+    twist = np.empty((n, 2)) if odometry else None
+    for i, data in enumerate(datas):
+        sec, nsec, length = _HEAD.unpack_from(data, 4)
+        start = 16
+        end = start + length
+        if length == 0 or end > len(data) or data[end - 1] != 0:
+            raise IndexError('bad frame_id')
+        frames.append(data[start:end - 1].decode('utf-8'))
+        offset = end
+        if odometry:
+            child, offset = _string(data, offset)
+            children.append(child)
+        offset = _align(offset, 8)
+        rows[i] = values.unpack_from(data, offset)
+        if twist is not None:
+            rest = _ODOM_TWIST.unpack_from(data, offset + 8 * len(fields))
+            twist[i, 0], twist[i, 1] = rest[36], rest[37]
+        t_ns[i] = sec * 1_000_000_000 + nsec
+    out: dict[str, np.ndarray | list[str]] = {'t_ns': t_ns, 'frame_id': frames}
+    for k, name in enumerate(fields):
+        out[name] = rows[:, k].copy()
+    if twist is not None:
+        out['child_frame_id'] = children
+        out['vx_body'], out['vy_body'] = twist[:, 0].copy(), twist[:, 1].copy()
+    return out

@@ -1,0 +1,70 @@
+"""The column decoders give the bits rosbags gives, and decline what they do not cover."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from loom_avoid_ros.bag.cdr import FAST_TYPES, decode_columns
+from loom_avoid_ros.bag.read import open_bag
+
+BAGS = sorted((Path(__file__).resolve().parent.parent / 'bags').glob('paper_scenario_*/'))
+FIELDS = {
+    'nav_msgs/msg/Odometry': {'x': 'pose.pose.position.x', 'y': 'pose.pose.position.y',
+                              'z': 'pose.pose.position.z', 'qx': 'pose.pose.orientation.x',
+                              'qy': 'pose.pose.orientation.y', 'qz': 'pose.pose.orientation.z',
+                              'qw': 'pose.pose.orientation.w',
+                              'vx_body': 'twist.twist.linear.x',
+                              'vy_body': 'twist.twist.linear.y'},
+    'geometry_msgs/msg/TwistStamped': {'lx': 'twist.linear.x', 'ly': 'twist.linear.y',
+                                       'lz': 'twist.linear.z', 'ax': 'twist.angular.x',
+                                       'ay': 'twist.angular.y', 'az': 'twist.angular.z'},
+    'geometry_msgs/msg/Vector3Stamped': {'x': 'vector.x', 'y': 'vector.y', 'z': 'vector.z'},
+    'geometry_msgs/msg/PointStamped': {'x': 'point.x', 'y': 'point.y', 'z': 'point.z'},
+    'std_msgs/msg/Float64': {'data': 'data'},
+    'std_msgs/msg/Bool': {'data': 'data'},
+}
+
+
+def _get(msg, path):
+    for part in path.split('.'):
+        msg = getattr(msg, part)
+    return msg
+
+
+@pytest.mark.parametrize('bag_path', BAGS, ids=[b.name for b in BAGS])
+def test_columns_equal_rosbags_decode_bit_for_bit(bag_path):
+    bag = open_bag(bag_path)
+    checked = set()
+    for name, info in bag.topics.items():
+        if info.msgtype not in FIELDS:
+            continue
+        cols = bag.columns(name)
+        assert cols is not None, name
+        msgs = bag.decode(name)
+        for key, path in FIELDS[info.msgtype].items():
+            want = np.array([_get(m, path) for m in msgs], dtype=cols[key].dtype)
+            if want.dtype == float:  # the same bits, not merely equal values
+                assert cols[key].view(np.int64).tolist() == want.view(np.int64).tolist()
+            else:
+                assert cols[key].tolist() == want.tolist(), (name, key)
+        if 't_ns' in cols:
+            stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in msgs]
+            assert cols['t_ns'].tolist() == stamps
+            assert cols['frame_id'] == [m.header.frame_id for m in msgs]
+        if 'child_frame_id' in cols:
+            assert cols['child_frame_id'] == [m.child_frame_id for m in msgs]
+        checked.add(info.msgtype)
+    assert {'nav_msgs/msg/Odometry', 'geometry_msgs/msg/TwistStamped',
+            'std_msgs/msg/Float64', 'std_msgs/msg/Bool'} <= checked
+
+
+def test_declines_what_it_does_not_cover():
+    bag = open_bag(BAGS[0])
+    odom = bag.raw('/odom')[1]
+    assert decode_columns('sensor_msgs/msg/Range', odom[:3]) is None       # type not covered
+    big_endian = [b'\x00\x00' + d[2:] for d in odom[:3]]
+    assert decode_columns('nav_msgs/msg/Odometry', big_endian) is None     # CDR_BE
+    assert decode_columns('nav_msgs/msg/Odometry', [odom[0][:40]]) is None  # cut short
+    assert decode_columns('std_msgs/msg/Float64', [b'\x00\x01\x00\x00\x01']) is None
+    assert set(FIELDS) <= set(FAST_TYPES)
