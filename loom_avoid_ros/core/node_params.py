@@ -90,6 +90,27 @@ def _law() -> tuple[ParamSpec, ...]:
                   'long -> stop [s]', 1e-3, 60.0, False),
         ParamSpec('odometry_timeout', c.odometry_timeout, 'no odometry this long -> stop [s]',
                   1e-3, 60.0, False),
+    ]
+    # the threat controller's fields (core.controller.ControllerConfig documents each)
+    threat = {
+        'threat_miss': ('threat: engage below this slowest-obstacle miss [m]', 1e-3, 100.0),
+        'threat_ttc': ('threat: engage below this smallest TTC of the pass [s]', 1e-3, 100.0),
+        'release_margin': ('threat: release above the engage thresholds times this', 1.0,
+                           100.0),
+        'side_rate': ('escape: |LOS rate| from which the miss is widened [rad/s]', 1e-6, 10.0),
+        'side_angle': ('escape: |sin(psi - lambda)| from which it passes behind', 0.0, 1.0),
+        'side_flip_rate': ('escape: re-choose the side when the LOS rate opposes it faster '
+                           '[rad/s]', 1e-6, math.inf),
+        'escape_angle': ('escape: heading beyond perpendicular to the LOS [rad]', 0.0,
+                         math.pi / 2),
+        'escape_gain': ('escape: turn rate per heading error [1/s]', 1e-3, 100.0),
+        'threat_filter': ('threat: low-pass time constant of loom and LOS rate [s]', 0.0, 10.0),
+        'engage_hold': ('threat: engage only after the condition held this long [s]', 0.0,
+                        10.0),
+    }
+    out += [ParamSpec(name, float(getattr(c, name)), text, low, high, False)
+            for name, (text, low, high) in threat.items() if hasattr(c, name)]
+    out += [
         ParamSpec('k_heading', g.k_heading, 'tracking gain: u_tr = -k_heading sin(psi_e) '
                   '[rad/s]', 1e-3, 100.0, False),
         ParamSpec('k_speed', g.k_speed, 'tracking gain: V_r = k_speed D cos(psi_e) [1/s]', 1e-3,
