@@ -85,17 +85,19 @@ def _frames(robot: PoseSeries, obstacle: PoseSeries, params: RunParameters,
     # and "latest" pairing then pairs equal stamps).
     events = sorted([(int(t), 0, i) for i, t in enumerate(obstacle.t_ns)]
                     + [(int(t), 1, i) for i, t in enumerate(robot.t_ns)])
+    # the columns as lists once (a PoseSeries property computes its array on every access)
+    lists = {k: (s.valid.tolist(), s.t.tolist(), s.x.tolist(), s.y.tolist(), s.yaw.tolist(),
+                 s.vx.tolist(), s.vy.tolist(), s.has_velocity) for k, s in streams.items()}
     out: list[tuple[PoseSample, PoseSample]] = []
     for _, kind, i in events:
         which = 'robot' if kind else 'obstacle'
         series = streams[which]
-        if not series.valid[i]:
+        valid, t, x, y, yaw, vx, vy, has_velocity = lists[which]
+        if not valid[i]:
             reject(f'{which}_invalid')
             continue
-        sample = PoseSample(float(series.t[i]), series.frame_ids[i], float(series.x[i]),
-                            float(series.y[i]), float(series.yaw[i]),
-                            float(series.vx[i]) if series.has_velocity else None,
-                            float(series.vy[i]) if series.has_velocity else None)
+        sample = PoseSample(t[i], series.frame_ids[i], x[i], y[i], yaw[i],
+                            vx[i] if has_velocity else None, vy[i] if has_velocity else None)
         result = pairer.add(which, sample)
         if isinstance(result, Rejection):
             reject(result.reason)

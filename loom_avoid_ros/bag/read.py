@@ -22,6 +22,7 @@ every message before the damage.
 from __future__ import annotations
 
 import bisect
+import struct
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -85,12 +86,58 @@ class _Scan:
     detail: str = ''
 
 
+_RECORD = struct.Struct('<BQ')       # opcode, record length
+_MESSAGE = struct.Struct('<HIQQ')    # channel id, sequence, log time, publish time
+_MESSAGE_OPCODE = 0x05
+
+
+def _take_chunk(chunk: Any, scan: _Scan, take: Any) -> None:
+    """Every record of a chunk (CRC checked), or none of them if one does not parse.
+
+    Message records -- nearly all of a bag -- are cut out of the decompressed chunk with
+    :mod:`struct` (what ``mcap``'s ``breakup_chunk`` builds a record object for); schemas and
+    channels go through ``mcap``'s own record readers.
+    """
+    from io import BytesIO
+
+    from mcap.data_stream import ReadDataStream
+    from mcap.records import Channel, Schema
+    from mcap.stream_reader import get_chunk_data_stream
+
+    stream, size = get_chunk_data_stream(chunk, validate_crc=True)
+    data = stream.read(size)
+    messages: list[tuple[int, int, bytes]] = []
+    publish: list[int] = []
+    others: list[Any] = []
+    offset, end = 0, len(data)
+    unpack_record, unpack_message = _RECORD.unpack_from, _MESSAGE.unpack_from
+    while offset < end:
+        opcode, length = unpack_record(data, offset)
+        body = offset + 9
+        offset = body + length
+        if offset > end:
+            raise ValueError(f'chunk record of {length} bytes runs past the chunk')
+        if opcode == _MESSAGE_OPCODE:
+            if length < 22:
+                raise ValueError(f'message record of {length} bytes')
+            channel, _, log_time, publish_time = unpack_message(data, body)
+            messages.append((channel, log_time, data[body + 22:offset]))
+            publish.append(publish_time)
+        elif opcode in (0x03, 0x04):  # schema, channel
+            reader = ReadDataStream(BytesIO(data[body:offset]))
+            others.append((Schema if opcode == 0x03 else Channel).read(reader))
+    for record in others:  # a chunk lists a channel before its messages
+        take(record)
+    scan.messages.extend(messages)
+    scan.publish.extend(publish)
+
+
 def _scan(path: Path) -> _Scan:
     """Read every record of ``path`` up to its footer or the first damaged record."""
     from mcap.exceptions import EndOfFile, InvalidMagic
     from mcap.records import (Channel, Chunk, DataEnd, Footer, Header, Message, Metadata,
                               Schema)
-    from mcap.stream_reader import StreamReader, breakup_chunk
+    from mcap.stream_reader import StreamReader
 
     try:
         size = path.stat().st_size
@@ -120,8 +167,7 @@ def _scan(path: Path) -> _Scan:
                 if isinstance(record, Header):
                     scan.profile, scan.library = record.profile, record.library
                 elif isinstance(record, Chunk):
-                    for inner in breakup_chunk(record, validate_crc=True):
-                        take(inner)
+                    _take_chunk(record, scan, take)
                 elif isinstance(record, Metadata):
                     scan.metadata[record.name] = dict(record.metadata)
                 elif isinstance(record, DataEnd):

@@ -26,6 +26,7 @@ from .angles import wrap_angle
 from .controller import ControlInputs, ControllerConfig, ControllerState, Mode, controller_step, \
     initial_state
 from .errors import ParameterError
+from .fast_step import ScalarState, covers, from_arrays, scalar_step, scalar_tracking, to_arrays
 from .pairing import Rejection
 from .perception import Measurement
 from .tracking import Trajectory, WaypointTrajectory, tracking_command
@@ -184,8 +185,9 @@ class ControlLoop:
         self.tracking = tracking
         self.trajectory = trajectory
         self.dt = float(dt)
-        self.state: ControllerState = initial_state()
+        self.state: ControllerState | ScalarState = initial_state()
         self.v_prev = float(v_prev)
+        self.fast = True  # the scalar fast path (core.fast_step), bit-identical; False: arrays
 
     def step(self, t: float, *, measurement: Measurement | None, x: float, y: float,
              heading: float, speed: float, accel: float, odometry_stamp: float,
@@ -211,6 +213,11 @@ class ControlLoop:
         """
         if target is None:
             target = self.trajectory.position(t)
+        if self.fast and covers(self.controller):
+            return self._fast_step(t, measurement, x, y, heading, speed, accel,
+                                   odometry_stamp, target, estop, enabled)
+        if isinstance(self.state, ScalarState):
+            self.state = to_arrays(self.state)
         u_tr, v_tr = tracking_command(self.tracking, self.params, x=x, y=y, heading=heading,
                                       target=target, v_prev=self.v_prev, dt=self.dt)
         new = measurement is not None
@@ -227,6 +234,28 @@ class ControlLoop:
         return Command(float(out.v), float(out.omega), float(out.u_ca), float(out.u_tr),
                        float(v_tr), bool(out.engaged), bool(out.saturated), Mode(int(out.mode)),
                        False, (float(target[0]), float(target[1])))
+
+
+    def _fast_step(self, t: float, m: Measurement | None, x: float, y: float, heading: float,
+                   speed: float, accel: float, odometry_stamp: float, target: Any,
+                   estop: bool, enabled: bool) -> Command:
+        """:meth:`step` on the scalar fast path (the same numbers as the array path)."""
+        tx, ty = float(target[0]), float(target[1])
+        u_tr, v_tr = scalar_tracking(self.tracking, self.params, x=float(x), y=float(y),
+                                     heading=float(heading), target_x=tx, target_y=ty,
+                                     v_prev=self.v_prev, dt=self.dt)
+        state = self.state if isinstance(self.state, ScalarState) else from_arrays(self.state)
+        stamp, loom, los, los_rate = ((float(m.stamp), float(m.loom), float(m.los),
+                                       float(m.los_rate)) if m is not None
+                                      else (0.0, 0.0, 0.0, 0.0))
+        self.state, out = scalar_step(self.controller, self.params, state, ControlInputs(
+            t=float(t), new_measurement=m is not None, stamp=stamp, loom=loom, los=los,
+            los_rate=los_rate, heading=float(heading), speed=float(speed), accel=float(accel),
+            odometry_age=float(t) - float(odometry_stamp), u_tr=u_tr, v_tr=v_tr,
+            v_prev=self.v_prev, dt=self.dt, estop=bool(estop), enabled=bool(enabled)))
+        self.v_prev = out.v
+        return Command(out.v, out.omega, out.u_ca, out.u_tr, v_tr, out.engaged,
+                       out.saturated, Mode(out.mode), False, (tx, ty))
 
 
 @dataclass(frozen=True)
