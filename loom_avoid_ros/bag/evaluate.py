@@ -36,9 +36,9 @@ from ..core.errors import BagError
 from ..core.geometry import los_geometry
 from ..core.metrics import SUMMARY_KEYS, saturated_commands, summarize
 from ..core.pairing import PosePairer, PoseSample, Rejection
-from ..core.perception import Measurement, PerceptionModel
 from ..core.session import AvoidanceSession, OdometrySample
 from .data import PoseSeries, RunData, RunParameters, seconds
+from .perceive import perceive_frames
 
 __all__ = ['Evaluation', 'evaluate_run', 'compare_summaries']
 
@@ -160,19 +160,10 @@ def evaluate_run(run: RunData, params: RunParameters) -> Evaluation:
     frames = _frames(robot, obstacle, params, rejected)
 
     # perception: what each frame releases -----------------------------------------------------
-    camera = PerceptionModel(params.camera, seed=params.seed)
-    frame_ns = np.zeros(len(frames), dtype=np.int64)
-    frame_meas: list[Measurement | None] = []
-    measurements = 0
-    for k, (r, o) in enumerate(frames):
-        frame_ns[k] = round(r.stamp * 1e9)
-        newest = None
-        for m in camera.observe(r.stamp, (r.x, r.y), (r.vx, r.vy), r.yaw, (o.x, o.y),
-                                (o.vx, o.vy)):
-            if bool(m.valid):
-                newest = m.scalar()
-                measurements += 1
-        frame_meas.append(newest)
+    # (the camera model on every frame at once: bag.perceive, equal to PerceptionModel's
+    # frame-by-frame observe)
+    frame_ns = np.array([round(r.stamp * 1e9) for r, _ in frames], dtype=np.int64)
+    frame_meas, measurements = perceive_frames(params.camera, params.seed, frames)
 
     # when the node steps ---------------------------------------------------------------------
     odom_ok = odom.valid
