@@ -132,6 +132,30 @@ def _take_chunk(chunk: Any, scan: _Scan, take: Any) -> None:
     scan.publish.extend(publish)
 
 
+_READER: list[Any] = []
+
+
+def _reader_class(base: Any) -> Any:
+    """``mcap``'s StreamReader, skipping the bytes of message index records unparsed.
+
+    A bag has one message index per channel after each chunk, and the scan never uses them
+    (it reads the chunks themselves); parsing them was a quarter of ``open_bag``. Their bytes
+    still go through the data-section CRC, and a file that ends inside one is still truncated.
+    """
+    if not _READER:
+        from mcap.opcode import Opcode
+
+        class Reader(base):  # type: ignore[misc, valid-type]
+            def _read_record(self, opcode: int, length: int) -> Any:
+                if opcode == Opcode.MESSAGE_INDEX:
+                    self._stream.read(length)
+                    return None
+                return super()._read_record(opcode, length)
+
+        _READER.append(Reader)
+    return _READER[0]
+
+
 def _scan(path: Path) -> _Scan:
     """Read every record of ``path`` up to its footer or the first damaged record."""
     from mcap.exceptions import EndOfFile, InvalidMagic
@@ -148,8 +172,8 @@ def _scan(path: Path) -> _Scan:
     good = 0
     in_summary = False
     with handle:
-        reader = StreamReader(handle, emit_chunks=True, validate_crcs=True,
-                              record_size_limit=max(size, 1))
+        reader = _reader_class(StreamReader)(handle, emit_chunks=True, validate_crcs=True,
+                                             record_size_limit=max(size, 1))
 
         def take(record: Any) -> None:
             if isinstance(record, Schema):
