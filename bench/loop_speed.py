@@ -1,6 +1,7 @@
 """Speed of the ROS loop: lockstep real-time factor, and pose-in to cmd_vel-out latency.
 
 Usage: .venv/bin/python bench/loop_speed.py [--rtf-only | --latency-only] [--duration S]
+       [--executor single_threaded|events|both]
 
 1. Real-time factor of the lockstep loop (sim + perception_emulator + avoidance processes) on
    a 30 s version of the paper's Scenario 1 at 50 Hz (target >= 20x), with each executor;
@@ -43,6 +44,26 @@ def real_time_factor(duration, work, executor):
           f'{summary["real_time_factor"]:.1f}x real time (target >= 20x); '
           f'{summary["wall_time"]:.2f} s including start-up; missed deadlines '
           f'{summary["missed_deadlines"]}')
+
+
+def messages_per_step(work, duration=5.0):
+    """Messages per lockstep step, counted in a bag of a short recorded run."""
+    from loom_avoid_ros.bag.read import open_bag
+
+    source = builtin_scenarios()['paper_scenario_1']
+    data = yaml.safe_load(source.read_text())
+    data.update(name='paper_scenario_1_short', duration=duration)
+    data['trajectory']['t_end'] = duration
+    path = work / 'short.yaml'
+    path.write_text(yaml.safe_dump(data))
+    summary = run_loop(str(path), work / 'count', record=True)
+    bag = open_bag(work / 'count' / 'bag')
+    steps = summary['steps']
+    per_topic = {name: t.count for name, t in bag.topics.items() if t.count}
+    print(f'messages per lockstep step (bag of a {duration:g} s run): '
+          f'{bag.message_count / steps:.2f} ({bag.message_count} for {steps} steps):')
+    for name, n in sorted(per_topic.items(), key=lambda item: -item[1]):
+        print(f'  {name:28s} {n / steps:5.2f} per step')
 
 
 def latency(work, rate=200.0, seconds=10.0):
@@ -152,14 +173,19 @@ def main():
     ap.add_argument('--rtf-only', action='store_true')
     ap.add_argument('--latency-only', action='store_true')
     ap.add_argument('--duration', type=float, default=30.0)
+    ap.add_argument('--executor', choices=('single_threaded', 'events', 'both'),
+                    default='both')
     args = ap.parse_args()
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 101)))
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         if not args.latency_only:
-            for executor in ('single_threaded', 'events'):
+            kinds = (('single_threaded', 'events') if args.executor == 'both'
+                     else (args.executor,))
+            for executor in kinds:
                 real_time_factor(args.duration, work, executor)
+            messages_per_step(work)
         if not args.rtf_only:
             latency(work)
 

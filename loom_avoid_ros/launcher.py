@@ -70,10 +70,11 @@ def node_parameters(scenario: Scenario, scenario_file: str | Path, *,
                 'summary_path': summary_path, 'trace_path': trace_path, 'executor': executor},
         'perception_emulator': {
             'use_sim_time': True, 'lockstep': True, 'pairing': 'exact', 'executor': executor,
-            'tracker_qos': 'reliable', 'seed': scenario.seed, **camera},
+            'tracker_qos': 'reliable', 'seed': scenario.seed, 'value_topics': False,
+            **camera},
         'avoidance': {
             'use_sim_time': True, 'lockstep': True, 'control_rate': scenario.control_rate,
-            'executor': executor,
+            'executor': executor, 'marker_rate': 0.0,  # no live view in lockstep (as the sim)
             'allow_unproven_gains': bool(scenario.params.violations()),
             **scenario.params.as_dict(), **controller,
             **dataclasses.asdict(scenario.tracking),

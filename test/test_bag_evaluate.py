@@ -89,6 +89,8 @@ def test_evaluate_command_prints_the_metrics_and_writes_json(tmp_path, capsys):
     recorded = json.loads((BAGS / 'paper_scenario_2.summary.json').read_text())
     assert compare_summaries(data['summary'], recorded) == []
     assert data['timing']['real_time_factor'] > 1.0
+    assert data['real_time_factor'] == data['timing']['real_time_factor']
+    assert data['duration'] == pytest.approx(recorded['sim_duration'])
     assert data['closed_cleanly'] is True
 
 

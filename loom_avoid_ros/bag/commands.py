@@ -190,6 +190,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
         data = {'bag': str(bag.path), 'closed_cleanly': bag.closed_cleanly,
                 'problems': bag.problems, 'parameters': params.source,
                 'scenario': params.scenario, 'steps': result.steps,
+                'duration': result.duration, 'real_time_factor': factor,
                 'summary': json_safe(result.summary),
                 'recorded_summary': (json_safe(result.recorded_summary)
                                      if result.recorded_summary is not None else None),

@@ -223,6 +223,9 @@ PERCEPTION_EMULATOR: tuple[ParamSpec, ...] = (
     ParamSpec('lockstep', False, 'simulation: outputs are transient-local, so a late-matched '
               'subscriber still gets every frame'),
     ParamSpec('seed', 0, 'seed of the noise and dropout streams', 0, 2**31 - 1),
+    ParamSpec('value_topics', True, 'also publish perception/los, perception/los_rate and '
+              'perception/loom (Float64, for plotting; the same values as perception); the '
+              'lockstep simulation turns them off (3 of its messages per step)'),
 ) + _CAMERA
 """The perception emulator's parameters (all read-only)."""
 

@@ -278,15 +278,16 @@ class AvoidanceNode(Node):
         if cmd.mode is Mode.WAITING:
             self._publish(now, cmd, why)
             return
+        marker = bool(self._marker_every and self.commands % self._marker_every == 0)
+        self._publish(now, cmd, why)  # cmd_vel first: the debug topics are not in its path
         point = PointStamped()
         point.header.stamp = to_stamp(now)
         point.header.frame_id = self.session.frames[0]
         point.point.x, point.point.y = cmd.target
         self._pub_target.publish(point)
         self._control_events.add(now, cmd.saturated)
-        if self._marker_every and self.commands % self._marker_every == 0:
+        if marker:
             self._pub_markers.publish(markers(self, now, odom or self.session.odometry, cmd))
-        self._publish(now, cmd, why)
 
     def _publish(self, now: float, cmd: Command, why: str) -> None:
         if self._cmd_type == 'twist_stamped':
@@ -297,10 +298,10 @@ class AvoidanceNode(Node):
         else:
             msg = twist = Twist()
         twist.linear.x, twist.angular.z = cmd.v, cmd.omega
+        self._pub_cmd.publish(msg)
         self._pub_uca.publish(Float64(data=cmd.u_ca))
         self._pub_utr.publish(Float64(data=cmd.u_tr))
         self._pub_engaged.publish(Bool(data=cmd.engaged))
-        self._pub_cmd.publish(msg)
         self.commands += 1
         self.last, self.last_time = cmd, now
         self._publish_state(why)

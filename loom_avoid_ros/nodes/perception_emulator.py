@@ -15,7 +15,8 @@ Publications:
         z = loom l = min(rho_dot/rho, 0) [1/s]; header.stamp = time of the poses it came from,
         header.frame_id = the frame lambda is expressed in (``los_frame``).
     perception/los, perception/los_rate, perception/loom (std_msgs/Float64): the same values,
-        one topic each, for plotting.
+        one topic each, for plotting (``value_topics``, on by default; the lockstep simulation
+        turns them off).
     perception/frame (sensor_msgs/TimeReference): one per processed pose pair, measurement or
         not: header.stamp = the pair's time, time_ref = stamp of the newest measurement
         released by this frame (time_ref.sec = -1 if none), source = the frame's outcome
@@ -71,9 +72,11 @@ class PerceptionEmulator(Node):
                                  lambda m: self._on_pose('obstacle', m), qos)
         out = latched_qos(100) if lockstep else reliable_qos(100)
         self._pub = self.create_publisher(Vector3Stamped, 'perception', out)
-        self._pub_los = self.create_publisher(Float64, 'perception/los', out)
-        self._pub_rate = self.create_publisher(Float64, 'perception/los_rate', out)
-        self._pub_loom = self.create_publisher(Float64, 'perception/loom', out)
+        self._value_topics = p['value_topics']
+        if self._value_topics:
+            self._pub_los = self.create_publisher(Float64, 'perception/los', out)
+            self._pub_rate = self.create_publisher(Float64, 'perception/los_rate', out)
+            self._pub_loom = self.create_publisher(Float64, 'perception/loom', out)
         self._pub_frame = self.create_publisher(TimeReference, 'perception/frame', out)
 
     # input -------------------------------------------------------------------------------
@@ -111,9 +114,10 @@ class PerceptionEmulator(Node):
             msg.header.frame_id = frame_id
             msg.vector.x, msg.vector.y, msg.vector.z = los, float(m.los_rate), float(m.loom)
             self._pub.publish(msg)
-            self._pub_los.publish(Float64(data=los))
-            self._pub_rate.publish(Float64(data=float(m.los_rate)))
-            self._pub_loom.publish(Float64(data=float(m.loom)))
+            if self._value_topics:
+                self._pub_los.publish(Float64(data=los))
+                self._pub_rate.publish(Float64(data=float(m.los_rate)))
+                self._pub_loom.publish(Float64(data=float(m.loom)))
             self.published += 1
             newest = m.stamp
         this = Reason(int(self._model.last_reason))

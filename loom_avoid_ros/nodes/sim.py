@@ -22,7 +22,8 @@ Publications (all stamped t_n):
     robot/pose, obstacle/pose: tracker-like streams (``tracker_type``), world frame.
     odom (nav_msgs/Odometry): the robot's own odometry (world frame, child base_link).
     ground_truth/range (sensor_msgs/Range): true range [m]; ground_truth/collision
-        (std_msgs/Bool): range <= r. For tests and bags only: no controller may use them.
+        (std_msgs/Bool, latched): range <= r, in lockstep only at step 0 and when it changes.
+        For tests and bags only: no controller may use them.
     sim/markers (visualization_msgs/MarkerArray, ``marker_rate``) and sim/path (nav_msgs/Path,
         latched): the live view for RViz/Foxglove (:mod:`.sim_view`; on by default in real
         time only, so a lockstep step does the same work as before).
@@ -132,6 +133,7 @@ class SimNode(Node):
         self._pub_range = self.create_publisher(Range, 'ground_truth/range', qos)
         self._pub_collision = self.create_publisher(Bool, 'ground_truth/collision', qos)
         self._commands: dict[int, tuple[float, float]] = {}
+        self._collided: bool | None = None  # last published ground_truth/collision
         self._debug: dict[str, list[float]] = {'u_ca': [], 'u_tr': [], 'engaged': []}
         self._pub_markers = self.create_publisher(MarkerArray, 'sim/markers', 10)
         self._pub_path = self.create_publisher(PathMsg, 'sim/path', latched_qos(1))
@@ -196,7 +198,11 @@ class SimNode(Node):
         rng.min_range, rng.max_range = 0.0, float('inf')
         rng.range = float(rho)
         self._pub_range.publish(rng)
-        self._pub_collision.publish(Bool(data=bool(rho <= self.scenario.params.r)))
+        collided = bool(rho <= self.scenario.params.r)
+        # lockstep: on change only (a transient-local state topic; one message per step less)
+        if self.mode == 'realtime' or collided is not self._collided:
+            self._collided = collided
+            self._pub_collision.publish(Bool(data=collided))
 
     # the loop ----------------------------------------------------------------------------
 
