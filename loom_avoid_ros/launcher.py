@@ -75,6 +75,7 @@ def node_parameters(scenario: Scenario, scenario_file: str | Path, *,
         'avoidance': {
             'use_sim_time': True, 'lockstep': True, 'control_rate': scenario.control_rate,
             'executor': executor, 'marker_rate': 0.0,  # no live view in lockstep (as the sim)
+            'debug_topics': 'batched',
             'allow_unproven_gains': bool(scenario.params.violations()),
             **scenario.params.as_dict(), **controller,
             **dataclasses.asdict(scenario.tracking),

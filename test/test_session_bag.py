@@ -70,3 +70,20 @@ def test_the_acceleration_estimate_matters_on_that_bag(jackal_bag):
     raw = evaluate_run(RunData(bag), run_parameters(bag, overrides={'accel_time_constant': 0.0}))
     assert raw.agreement['omega']['max'] > 1e-6, raw.agreement['omega']
     assert math.isfinite(raw.agreement['omega']['max'])
+
+
+def test_lockstep_bags_carry_the_debug_values_batched(jackal_bag):
+    """One avoidance/debug message per command replaces u_ca, u_tr, engaged and target."""
+    bag, steps = jackal_bag
+    assert bag.has('/avoidance/debug') and not bag.has('/avoidance/u_ca')
+    assert not bag.has('/avoidance/target') and not bag.has('/perception/los')
+    run = RunData(bag)
+    assert all(run.has(k) for k in ('u_ca', 'u_tr', 'engaged', 'target'))
+    cmd = run.commands()
+    for key in ('u_ca', 'u_tr', 'engaged'):
+        assert run.debug(key)['value'].size == cmd['t_ns'].size
+    target = run.target()
+    result = evaluate_run(run, run_parameters(bag))
+    by_stamp = dict(zip(result.columns['t_ns'].tolist(), result.columns['target_x'].tolist()))
+    assert target['x'].size >= steps - 1
+    assert [by_stamp[t] for t in target['t_ns'].tolist()[:steps]] == target['x'][:steps].tolist()

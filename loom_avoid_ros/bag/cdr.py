@@ -35,7 +35,7 @@ _LAYOUTS: dict[str, tuple[str, ...]] = {
 _ODOM_TWIST = struct.Struct('<36d3d3d')
 
 FAST_TYPES = (*_LAYOUTS, 'geometry_msgs/msg/Twist', 'std_msgs/msg/Float64',
-              'std_msgs/msg/Bool')
+              'std_msgs/msg/Bool', 'std_msgs/msg/Float64MultiArray')
 """Message types :func:`decode_columns` reads."""
 
 
@@ -52,7 +52,9 @@ def decode_columns(msgtype: str, datas: Sequence[bytes]
         For stamped types: ``t_ns`` (int64, header stamp), ``frame_id`` (list) and one float
         column per field of the layout (``x``, ``y``, ``z``, ``qx``..``qw`` for poses;
         ``lx``..``az`` for TwistStamped; Odometry adds ``child_frame_id`` and ``vx_body``,
-        ``vy_body``: twist.twist.linear x, y); Twist: ``lx``..``az``; Float64 / Bool: ``data``.
+        ``vy_body``: twist.twist.linear x, y); Twist: ``lx``..``az``; Float64 / Bool: ``data``;
+        Float64MultiArray: ``rows`` (messages x values; None unless every message has as
+        many) and ``labels`` (the first message's first dimension label).
     """
     if any(d[:2] != _LE for d in datas):
         return None
@@ -66,6 +68,8 @@ def decode_columns(msgtype: str, datas: Sequence[bytes]
             if any(len(d) < 5 for d in datas):
                 return None
             return {'data': np.array([d[4] != 0 for d in datas], dtype=bool)}
+        if msgtype == 'std_msgs/msg/Float64MultiArray':
+            return _multiarray(datas)
         if msgtype == 'geometry_msgs/msg/Twist':
             six = struct.Struct('<6d')
             rows = [six.unpack_from(d, 4) for d in datas]
@@ -125,3 +129,26 @@ def _stamped(msgtype: str, fields: tuple[str, ...], datas: Sequence[bytes]
         out['child_frame_id'] = children
         out['vx_body'], out['vy_body'] = twist[:, 0].copy(), twist[:, 1].copy()
     return out
+
+
+def _multiarray(datas: Sequence[bytes]) -> dict[str, np.ndarray | list[str]] | None:
+    """Float64MultiArray: layout (dims: label, size, stride; data_offset), then data."""
+    rows = []
+    labels: list[str] = []
+    for data in datas:
+        (ndim,) = _U32.unpack_from(data, 4)
+        offset = 8
+        for k in range(ndim):
+            label, offset = _string(data, offset)
+            if k == 0 and not rows:
+                labels.append(label)
+            offset = _align(offset, 4) + 8  # size, stride
+        offset = _align(offset, 4) + 4  # data_offset
+        (count,) = _U32.unpack_from(data, offset)
+        offset = _align(offset + 4, 8)
+        if offset + 8 * count > len(data):
+            raise IndexError('data past the end')
+        rows.append(struct.unpack_from(f'<{count}d', data, offset))
+    if len({len(r) for r in rows}) > 1:
+        return None
+    return {'rows': np.array(rows, dtype=float).reshape(len(rows), -1), 'labels': labels}

@@ -36,8 +36,8 @@ from ..core.controller import ControllerConfig
 from ..core.errors import BagError, LoomAvoidError, ParameterError
 from ..core.params import AvoidanceParams
 from ..core.perception import PerceptionConfig
-from ..core.node_params import (AVOIDANCE, CAMERA_PARAMETERS, PERCEPTION_EMULATOR, defaults,
-                                 max_range_from_parameter, mission_from_parameters)
+from ..core.node_params import (AVOIDANCE, CAMERA_PARAMETERS, DEBUG_FIELDS, PERCEPTION_EMULATOR,
+                                 defaults, max_range_from_parameter, mission_from_parameters)
 from ..core.session import PathMission
 from ..core.tracking import TrackingGains, Trajectory
 from .read import NS_PER_S, Bag, absolute_topic
@@ -50,7 +50,7 @@ TOPICS: dict[str, str] = {
     'robot': 'robot/pose', 'obstacle': 'obstacle/pose', 'odom': 'odom', 'cmd': 'cmd_vel',
     'perception': 'perception', 'frame': 'perception/frame', 'u_ca': 'avoidance/u_ca',
     'u_tr': 'avoidance/u_tr', 'engaged': 'avoidance/engaged', 'target': 'avoidance/target',
-    'range': 'ground_truth/range', 'state': 'avoidance/state',
+    'range': 'ground_truth/range', 'state': 'avoidance/state', 'debug': 'avoidance/debug',
 }
 """Quantity key -> the loop's (relative) topic name."""
 
@@ -59,6 +59,7 @@ POSE_TYPES = ('nav_msgs/msg/Odometry', 'geometry_msgs/msg/PoseStamped',
 """Tracker message types the perception emulator accepts."""
 
 _ODOMETRY_KEYS = {'accel_time_constant', 'accel_min_dt'}
+_BATCHED = {'u_ca', 'u_tr', 'engaged', 'target'}  # also in avoidance/debug (DEBUG_FIELDS)
 # the emulator's parameters that shape what the re-run perceives (its table's camera part and
 # the pairing); 'lockstep' is read from the avoidance section
 _PERCEPTION_KEYS = set(CAMERA_PARAMETERS) | {
@@ -216,8 +217,35 @@ class RunData:
         self._cache: dict[str, Any] = {}
 
     def has(self, key: str) -> bool:
-        """Whether the bag has messages for the quantity ``key``."""
-        return self.bag.has(self.topics[key])
+        """Whether the bag has messages for the quantity ``key``.
+
+        u_ca, u_tr, engaged and target are also found in the batched ``avoidance/debug``
+        (the avoidance node's ``debug_topics: batched``, the lockstep simulation's).
+        """
+        if self.bag.has(self.topics[key]):
+            return True
+        return key in _BATCHED and self._batched() is not None
+
+    def _batched(self) -> dict[str, np.ndarray] | None:
+        """avoidance/debug as columns (DEBUG_FIELDS), None without it."""
+        if 'batched' not in self._cache:
+            topic = self.topics['debug']
+            out = None
+            if self.bag.has(topic):
+                self.bag.require(topic, 'the recorded controller outputs',
+                                 ('std_msgs/msg/Float64MultiArray',))
+                fast = self.bag.columns(topic)
+                rows = (fast['rows'] if fast is not None else
+                        np.array([list(m.data) for m in self.bag.decode(topic)], dtype=float))
+                if rows.ndim == 2 and rows.shape[1] >= len(DEBUG_FIELDS):
+                    out = {k: rows[:, i].copy() for i, k in enumerate(DEBUG_FIELDS)}
+                    out['t_ns'] = self.bag.raw(topic)[0]
+                    if self.bag.has(self.topics['cmd']):
+                        cmd_t = self.commands()['t_ns']
+                        if cmd_t.size == rows.shape[0]:
+                            out['t_ns'] = cmd_t
+            self._cache['batched'] = out
+        return self._cache['batched']
 
     def missing(self, keys: tuple[str, ...]) -> list[str]:
         """Topics of ``keys`` the bag lacks."""
@@ -260,6 +288,10 @@ class RunData:
         t_ns are the recorded commands' stamps when cmd_vel has as many messages (the k-th
         debug message belongs to the k-th command), else the debug messages' log times.
         """
+        batched = None if self.bag.has(self.topics[key]) else self._batched()
+        if key not in self._cache and batched is not None:
+            values = batched[key] != 0.0 if key == 'engaged' else batched[key]
+            self._cache[key] = {'t_ns': batched['t_ns'], 'value': values}
         if key not in self._cache:
             topic = self.topics[key]
             kind = 'std_msgs/msg/Bool' if key == 'engaged' else 'std_msgs/msg/Float64'
@@ -292,6 +324,11 @@ class RunData:
 
     def target(self) -> dict[str, np.ndarray]:
         """avoidance/target (the mission's virtual target): t_ns, x [m], y [m]."""
+        batched = None if self.bag.has(self.topics['target']) else self._batched()
+        if 'target' not in self._cache and batched is not None:
+            ok = np.isfinite(batched['target_x'])  # none while the node waits
+            self._cache['target'] = {'t_ns': batched['t_ns'][ok], 'x': batched['target_x'][ok],
+                                     'y': batched['target_y'][ok]}
         if 'target' not in self._cache:
             topic = self.topics['target']
             self.bag.require(topic, 'the desired path', ('geometry_msgs/msg/PointStamped',))

@@ -57,6 +57,7 @@ LOOP_TOPICS: dict[str, str] = {
     'avoidance/u_tr': 'std_msgs/msg/Float64',
     'avoidance/engaged': 'std_msgs/msg/Bool',
     'avoidance/target': 'geometry_msgs/msg/PointStamped',
+    'avoidance/debug': 'std_msgs/msg/Float64MultiArray',
     'avoidance/state': 'std_msgs/msg/String',
 }
 """The simulated loop's topics (relative names resolve in the recorder's namespace) and the types

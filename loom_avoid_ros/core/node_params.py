@@ -24,7 +24,8 @@ from .perception import PerceptionConfig
 from .session import AvoidanceSession, PathMission
 from .tracking import PolynomialTrajectory, TrackingGains, Trajectory, WaypointTrajectory
 
-__all__ = ['ParamSpec', 'AVOIDANCE', 'PERCEPTION_EMULATOR', 'LAW_PARAMETERS',
+__all__ = ['ParamSpec', 'AVOIDANCE', 'DEBUG_TOPICS', 'DEBUG_FIELDS', 'PERCEPTION_EMULATOR',
+           'LAW_PARAMETERS',
            'CAMERA_PARAMETERS', 'MISSION_TYPES', 'TRACKER_INPUT_TYPES', 'defaults',
            'mission_from_parameters', 'mission_parameters', 'max_range_from_parameter',
            'max_range_parameter', 'law_from_parameters', 'session_from_parameters']
@@ -137,6 +138,12 @@ _MISSION = (
               '[s]; mission time 0 is the first odometry message', 0.0, 1e6),
 )
 
+DEBUG_TOPICS = ('separate', 'batched')
+"""Values of the avoidance node's ``debug_topics``."""
+
+DEBUG_FIELDS = ('u_ca', 'u_tr', 'engaged', 'target_x', 'target_y')
+"""The values of one ``~/debug`` message (batched debug topics), in order."""
+
 _AVOIDANCE_NODE = (
     ParamSpec('allow_unproven_gains', False, "run even if the gains violate the theorem's "
               'sufficient conditions (warns once)'),
@@ -146,6 +153,10 @@ _AVOIDANCE_NODE = (
     ParamSpec('cmd_frame_id', 'base_link', 'header.frame_id of TwistStamped commands'),
     ParamSpec('lockstep', False, 'simulation: compute one command per odometry + perception '
               'frame of equal stamp instead of on a timer'),
+    ParamSpec('debug_topics', 'separate', 'separate: ~/u_ca, ~/u_tr (Float64), ~/engaged '
+              '(Bool) and ~/target (PointStamped) every step; batched: one ~/debug '
+              '(Float64MultiArray: u_ca, u_tr, engaged, target_x, target_y) instead (the '
+              'lockstep simulation: 3 messages per step fewer)', choices=DEBUG_TOPICS),
     ParamSpec('input_qos', 'sensor_data', 'perception and odometry subscription QoS: '
               'sensor_data or reliable', choices=('sensor_data', 'reliable')),
     ParamSpec('diagnostics_period', 1.0, 'period of /diagnostics [s]; 0 disables', 0.0, 60.0),

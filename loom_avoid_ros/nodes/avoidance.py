@@ -17,7 +17,9 @@ Publications:
         linear.x = V_r [m/s], angular.z = u [rad/s], every control period, stamped with the
         node clock (the Jazzy diff_drive_controller drops commands older than 0.5 s).
     ~/u_ca, ~/u_tr (std_msgs/Float64) [rad/s]; ~/engaged (std_msgs/Bool); ~/target
-        (geometry_msgs/PointStamped): the mission's virtual target; ~/state (std_msgs/String,
+        (geometry_msgs/PointStamped): the mission's virtual target (with ``debug_topics:
+        batched``, the lockstep simulation's: one ~/debug std_msgs/Float64MultiArray [u_ca,
+        u_tr, engaged, target_x, target_y] per command instead); ~/state (std_msgs/String,
         latched): mode and why; /diagnostics, ~/markers: see :mod:`.avoidance_diagnostics`.
         (``~`` is the node's name: avoidance/...)
 
@@ -46,7 +48,8 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import TimeReference
-from std_msgs.msg import Bool, Float64, Header, String
+from std_msgs.msg import (Bool, Float64, Float64MultiArray, Header, MultiArrayDimension,
+                          MultiArrayLayout, String)
 from std_srvs.srv import SetBool
 from visualization_msgs.msg import MarkerArray
 
@@ -54,7 +57,7 @@ from ..core.controller import Mode
 from ..core.errors import LoomAvoidError, ParameterError
 from ..core.lockstep import LockstepBuffer
 from ..core.monitor import EventWindow
-from ..core.node_params import (AVOIDANCE, LAW_PARAMETERS, law_from_parameters,
+from ..core.node_params import (AVOIDANCE, DEBUG_FIELDS, LAW_PARAMETERS, law_from_parameters,
                                  session_from_parameters)
 from ..core.pairing import Rejection
 from ..core.perception import Measurement
@@ -94,6 +97,8 @@ class AvoidanceNode(Node):
         self._rejects = ThrottledCounter(self)
         self._pending: Measurement | None = None
         self._lock = LockstepBuffer()
+        self._debug_layout = MultiArrayLayout(dim=[MultiArrayDimension(
+            label=','.join(DEBUG_FIELDS), size=len(DEBUG_FIELDS), stride=len(DEBUG_FIELDS))])
         self._estop, self._enabled = False, True
         self._state_text = ''
         self._perception_events = EventWindow(2.0)
@@ -120,10 +125,14 @@ class AvoidanceNode(Node):
         out = latched_qos(100) if lock else reliable_qos(10)
         cmd_type = TwistStamped if self._cmd_type == 'twist_stamped' else Twist
         self._pub_cmd = self.create_publisher(cmd_type, 'cmd_vel', out)
-        self._pub_uca = self.create_publisher(Float64, '~/u_ca', out)
-        self._pub_utr = self.create_publisher(Float64, '~/u_tr', out)
-        self._pub_engaged = self.create_publisher(Bool, '~/engaged', out)
-        self._pub_target = self.create_publisher(PointStamped, '~/target', out)
+        self._batched = p['debug_topics'] == 'batched'
+        if self._batched:  # one message per step instead of four (lockstep simulation)
+            self._pub_debug = self.create_publisher(Float64MultiArray, '~/debug', out)
+        else:
+            self._pub_uca = self.create_publisher(Float64, '~/u_ca', out)
+            self._pub_utr = self.create_publisher(Float64, '~/u_tr', out)
+            self._pub_engaged = self.create_publisher(Bool, '~/engaged', out)
+            self._pub_target = self.create_publisher(PointStamped, '~/target', out)
         self._pub_state = self.create_publisher(String, '~/state', latched_qos(1))
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._pub_markers = self.create_publisher(MarkerArray, '~/markers', 10)
@@ -280,11 +289,12 @@ class AvoidanceNode(Node):
             return
         marker = bool(self._marker_every and self.commands % self._marker_every == 0)
         self._publish(now, cmd, why)  # cmd_vel first: the debug topics are not in its path
-        point = PointStamped()
-        point.header.stamp = to_stamp(now)
-        point.header.frame_id = self.session.frames[0]
-        point.point.x, point.point.y = cmd.target
-        self._pub_target.publish(point)
+        if not self._batched:
+            point = PointStamped()
+            point.header.stamp = to_stamp(now)
+            point.header.frame_id = self.session.frames[0]
+            point.point.x, point.point.y = cmd.target
+            self._pub_target.publish(point)
         self._control_events.add(now, cmd.saturated)
         if marker:
             self._pub_markers.publish(markers(self, now, odom or self.session.odometry, cmd))
@@ -299,9 +309,15 @@ class AvoidanceNode(Node):
             msg = twist = Twist()
         twist.linear.x, twist.angular.z = cmd.v, cmd.omega
         self._pub_cmd.publish(msg)
-        self._pub_uca.publish(Float64(data=cmd.u_ca))
-        self._pub_utr.publish(Float64(data=cmd.u_tr))
-        self._pub_engaged.publish(Bool(data=cmd.engaged))
+        if self._batched:
+            tx, ty = cmd.target if cmd.target is not None else (math.nan, math.nan)
+            self._pub_debug.publish(Float64MultiArray(
+                layout=self._debug_layout,
+                data=[cmd.u_ca, cmd.u_tr, 1.0 if cmd.engaged else 0.0, tx, ty]))
+        else:
+            self._pub_uca.publish(Float64(data=cmd.u_ca))
+            self._pub_utr.publish(Float64(data=cmd.u_tr))
+            self._pub_engaged.publish(Bool(data=cmd.engaged))
         self.commands += 1
         self.last, self.last_time = cmd, now
         self._publish_state(why)

@@ -31,7 +31,8 @@ Publications (all stamped t_n):
 Subscriptions:
     cmd_vel (lockstep: geometry_msgs/TwistStamped; realtime: ``cmd_vel_type``) and, in real
     time, ``teleop_topic``; avoidance/u_ca, avoidance/u_tr (std_msgs/Float64) and
-    avoidance/engaged (std_msgs/Bool), to write the run's summary.
+    avoidance/engaged (std_msgs/Bool), or the same batched in avoidance/debug
+    (std_msgs/Float64MultiArray), to write the run's summary.
 """
 
 from __future__ import annotations
@@ -49,7 +50,7 @@ from rclpy.executors import Executor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Range
-from std_msgs.msg import Bool, Float64
+from std_msgs.msg import Bool, Float64, Float64MultiArray
 from visualization_msgs.msg import MarkerArray
 
 from ..core.angles import quaternion_from_yaw
@@ -152,8 +153,16 @@ class SimNode(Node):
             self.create_subscription(msg_type, f'avoidance/{topic}',
                                      lambda m, k=topic: self._debug[k].append(float(m.data)),
                                      debug_qos)
+        # or the three in one message per step (the avoidance node's debug_topics: batched)
+        self.create_subscription(Float64MultiArray, 'avoidance/debug', self._on_debug, debug_qos)
         self.missed_deadlines = 0
         self.exit_status = 0
+
+    def _on_debug(self, msg: Float64MultiArray) -> None:
+        u_ca, u_tr, engaged = msg.data[:3]
+        self._debug['u_ca'].append(float(u_ca))
+        self._debug['u_tr'].append(float(u_tr))
+        self._debug['engaged'].append(float(engaged))
 
     def _on_cmd(self, msg: TwistStamped) -> None:
         twist = msg.twist
