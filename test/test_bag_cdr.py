@@ -68,3 +68,28 @@ def test_declines_what_it_does_not_cover():
     assert decode_columns('nav_msgs/msg/Odometry', [odom[0][:40]]) is None  # cut short
     assert decode_columns('std_msgs/msg/Float64', [b'\x00\x01\x00\x00\x01']) is None
     assert set(FIELDS) <= set(FAST_TYPES)
+
+
+@pytest.mark.parametrize('bag_path', BAGS, ids=[b.name for b in BAGS])
+def test_pose_series_from_columns_equals_the_message_path(bag_path, monkeypatch):
+    from loom_avoid_ros.bag import data
+
+    fast = {k: data._poses(open_bag(bag_path), f'/{t}', 'x') for k, t in
+            (('robot', 'robot/pose'), ('odom', 'odom'))}
+    bag = open_bag(bag_path)
+    monkeypatch.setattr(bag, 'columns', lambda topic: None)  # the rosbags message path
+    for key, topic in (('robot', 'robot/pose'), ('odom', 'odom')):
+        slow = data._poses(bag, f'/{topic}', 'x')
+        for name in ('t_ns', 'x', 'y', 'yaw', 'vx', 'vy', 'speed'):
+            assert getattr(fast[key], name).tobytes() == getattr(slow, name).tobytes(), name
+        assert fast[key].frame_ids == slow.frame_ids
+
+
+def test_yaw_of_bad_quaternions_is_nan_as_the_message_path():
+    from loom_avoid_ros.bag.data import _yaw, _yaws
+
+    q = np.array([[0, 0, 0.3, 0.95], [0, 0, 0, 0], [np.nan, 0, 0, 1], [0, 0, 1e-10, 0],
+                  [0.1, -0.2, 0.97, -0.1], [0, 0, 1.0, -0.0]]).T
+    got = _yaws(*q)
+    want = np.array([_yaw(*map(float, col)) for col in q.T])
+    assert got.tobytes() == want.tobytes()

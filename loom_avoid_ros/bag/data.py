@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from ..core.angles import yaw_from_quaternion
+from ..core.angles import wrap_angle, yaw_from_quaternion
 from ..core.config import read_parameters, split_parameters
 from ..core.controller import ControllerConfig
 from ..core.errors import BagError, LoomAvoidError, ParameterError
@@ -149,21 +149,31 @@ def _yaw(x: float, y: float, z: float, w: float) -> float:
         return math.nan  # the nodes reject such a sample; so do the offline tools
 
 
+def _yaws(x: np.ndarray, y: np.ndarray, z: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """:func:`_yaw` of each quaternion, on arrays (the same operations; atan2 from ``math``)."""
+    with np.errstate(invalid='ignore', divide='ignore', over='ignore'):
+        finite = np.isfinite(x) & np.isfinite(y) & np.isfinite(z) & np.isfinite(w)
+        norm = np.sqrt(x * x + y * y + z * z + w * w)
+        ok = finite & (norm >= 1e-9)
+        x, y, z, w = (np.where(ok, v, 0.0) / np.where(ok, norm, 1.0) for v in (x, y, z, w))
+        a = 2.0 * (w * z + x * y)
+        b = 1.0 - 2.0 * (y * y + z * z)
+    raw = np.array([math.atan2(p, q) for p, q in zip(a.tolist(), b.tolist())],
+                   dtype=float).reshape(x.shape)
+    return np.where(ok, np.asarray(wrap_angle(raw), dtype=float), np.nan)
+
+
 def _poses_from_columns(info: Any, c: Mapping[str, Any]) -> PoseSeries:
     """:func:`_poses` from :meth:`Bag.columns` (the same values, without message objects)."""
     t_ns = c['t_ns']
     n = t_ns.size
-    yaw = np.array([_yaw(*q) for q in zip(c['qx'].tolist(), c['qy'].tolist(),
-                                           c['qz'].tolist(), c['qw'].tolist())], dtype=float)
-    cols = {'x': c['x'], 'y': c['y'], 'yaw': yaw.reshape(n)}
+    yaw = _yaws(c['qx'], c['qy'], c['qz'], c['qw'])
+    cols = {'x': c['x'], 'y': c['y'], 'yaw': yaw}
     if info.msgtype == 'nav_msgs/msg/Odometry':
-        vx, vy = np.empty(n), np.empty(n)
-        for i, (a, lx, ly) in enumerate(zip(yaw.tolist(), c['vx_body'].tolist(),
-                                            c['vy_body'].tolist())):
-            cos, sin = math.cos(a), math.sin(a)
-            vx[i] = cos * lx - sin * ly
-            vy[i] = sin * lx + cos * ly
-        cols.update(vx=vx, vy=vy, speed=c['vx_body'])
+        cos = np.array([math.cos(a) for a in yaw.tolist()], dtype=float).reshape(n)
+        sin = np.array([math.sin(a) for a in yaw.tolist()], dtype=float).reshape(n)
+        lx, ly = c['vx_body'], c['vy_body']
+        cols.update(vx=cos * lx - sin * ly, vy=sin * lx + cos * ly, speed=lx)
     else:
         cols.update(vx=np.full(n, np.nan), vy=np.full(n, np.nan), speed=np.full(n, np.nan))
     frames = c['frame_id']
