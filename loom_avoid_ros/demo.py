@@ -44,6 +44,10 @@ def realtime_parameters(params: dict[str, dict[str, Any]], rate_factor: float
     params['sim'].update(mode='realtime', rate_factor=float(rate_factor))
     params['perception_emulator']['lockstep'] = False
     params['avoidance']['lockstep'] = False
+    # the lockstep loop's lighter publishing off: the nodes' defaults, as on a robot
+    params['perception_emulator'].pop('value_topics', None)
+    for key in ('marker_rate', 'debug_topics'):
+        params['avoidance'].pop(key, None)
     return params
 
 
