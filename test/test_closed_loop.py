@@ -68,7 +68,9 @@ def caught_fleeing(result, before=2.0):
     'LOS) at V_r,max and is caught at 8.7 s: rho_min 0.302 m, min TTC 0.85 s. The hysteresis '
     'controller: rho_min 0.002 m at 15.2 s, min TTC 0.013 s, |u_ca| peak 118 rad/s.'))
 def test_known_limit_faster_pursuer():
-    result = simulate(load_scenario(SHIPPED['pursuit_fast']))
+    # the hysteresis controller (the default before the threat controller), as pinned above
+    result = simulate(load_scenario(SHIPPED['pursuit_fast']),
+                      controller=ControllerConfig.preset('hysteresis'))
     summary = result.summary
     # the limit, pinned: inside the assumptions, caught at 8.7 s on the escape heading
     assert summary['theorem_applies'], summary['theorem_violations']

@@ -30,14 +30,14 @@ from typing import Any
 import numpy as np
 import yaml
 
-from ..core.angles import yaw_from_quaternion
+from ..core.angles import wrap_angle, yaw_from_quaternion
 from ..core.config import read_parameters, split_parameters
 from ..core.controller import ControllerConfig
 from ..core.errors import BagError, LoomAvoidError, ParameterError
 from ..core.params import AvoidanceParams
 from ..core.perception import PerceptionConfig
-from ..core.node_params import (AVOIDANCE, CAMERA_PARAMETERS, PERCEPTION_EMULATOR, defaults,
-                                 max_range_from_parameter, mission_from_parameters)
+from ..core.node_params import (AVOIDANCE, CAMERA_PARAMETERS, DEBUG_FIELDS, PERCEPTION_EMULATOR,
+                                 defaults, max_range_from_parameter, mission_from_parameters)
 from ..core.session import PathMission
 from ..core.tracking import TrackingGains, Trajectory
 from .read import NS_PER_S, Bag, absolute_topic
@@ -50,7 +50,7 @@ TOPICS: dict[str, str] = {
     'robot': 'robot/pose', 'obstacle': 'obstacle/pose', 'odom': 'odom', 'cmd': 'cmd_vel',
     'perception': 'perception', 'frame': 'perception/frame', 'u_ca': 'avoidance/u_ca',
     'u_tr': 'avoidance/u_tr', 'engaged': 'avoidance/engaged', 'target': 'avoidance/target',
-    'range': 'ground_truth/range', 'state': 'avoidance/state',
+    'range': 'ground_truth/range', 'state': 'avoidance/state', 'debug': 'avoidance/debug',
 }
 """Quantity key -> the loop's (relative) topic name."""
 
@@ -59,6 +59,7 @@ POSE_TYPES = ('nav_msgs/msg/Odometry', 'geometry_msgs/msg/PoseStamped',
 """Tracker message types the perception emulator accepts."""
 
 _ODOMETRY_KEYS = {'accel_time_constant', 'accel_min_dt'}
+_BATCHED = {'u_ca', 'u_tr', 'engaged', 'target'}  # also in avoidance/debug (DEBUG_FIELDS)
 # the emulator's parameters that shape what the re-run perceives (its table's camera part and
 # the pairing); 'lockstep' is read from the avoidance section
 _PERCEPTION_KEYS = set(CAMERA_PARAMETERS) | {
@@ -141,8 +142,52 @@ class PoseSeries:
         return self.msgtype == 'nav_msgs/msg/Odometry'
 
 
+def _yaw(x: float, y: float, z: float, w: float) -> float:
+    try:
+        return yaw_from_quaternion(x, y, z, w)
+    except LoomAvoidError:
+        return math.nan  # the nodes reject such a sample; so do the offline tools
+
+
+def _yaws(x: np.ndarray, y: np.ndarray, z: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """:func:`_yaw` of each quaternion, on arrays (the same operations; atan2 from ``math``)."""
+    with np.errstate(invalid='ignore', divide='ignore', over='ignore'):
+        finite = np.isfinite(x) & np.isfinite(y) & np.isfinite(z) & np.isfinite(w)
+        norm = np.sqrt(x * x + y * y + z * z + w * w)
+        ok = finite & (norm >= 1e-9)
+        x, y, z, w = (np.where(ok, v, 0.0) / np.where(ok, norm, 1.0) for v in (x, y, z, w))
+        a = 2.0 * (w * z + x * y)
+        b = 1.0 - 2.0 * (y * y + z * z)
+    raw = np.array([math.atan2(p, q) for p, q in zip(a.tolist(), b.tolist())],
+                   dtype=float).reshape(x.shape)
+    return np.where(ok, np.asarray(wrap_angle(raw), dtype=float), np.nan)
+
+
+def _poses_from_columns(info: Any, c: Mapping[str, Any]) -> PoseSeries:
+    """:func:`_poses` from :meth:`Bag.columns` (the same values, without message objects)."""
+    t_ns = c['t_ns']
+    n = t_ns.size
+    yaw = _yaws(c['qx'], c['qy'], c['qz'], c['qw'])
+    cols = {'x': c['x'], 'y': c['y'], 'yaw': yaw}
+    if info.msgtype == 'nav_msgs/msg/Odometry':
+        cos = np.array([math.cos(a) for a in yaw.tolist()], dtype=float).reshape(n)
+        sin = np.array([math.sin(a) for a in yaw.tolist()], dtype=float).reshape(n)
+        lx, ly = c['vx_body'], c['vy_body']
+        cols.update(vx=cos * lx - sin * ly, vy=sin * lx + cos * ly, speed=lx)
+    else:
+        cols.update(vx=np.full(n, np.nan), vy=np.full(n, np.nan), speed=np.full(n, np.nan))
+    frames = c['frame_id']
+    order = np.argsort(t_ns, kind='stable')  # by stamp (file order is arrival order)
+    return PoseSeries(info.name, info.msgtype, frames[0] if frames else '',
+                      tuple(frames[i] for i in order), t_ns[order],
+                      **{k: np.asarray(v, dtype=float)[order] for k, v in cols.items()})
+
+
 def _poses(bag: Bag, topic: str, purpose: str) -> PoseSeries:
     info = bag.require(topic, purpose, POSE_TYPES)
+    columns = bag.columns(topic)
+    if columns is not None:
+        return _poses_from_columns(info, columns)
     msgs = bag.decode(topic)
     n = len(msgs)
     cols = {k: np.full(n, np.nan) for k in ('x', 'y', 'yaw', 'vx', 'vy', 'speed')}
@@ -152,10 +197,7 @@ def _poses(bag: Bag, topic: str, purpose: str) -> PoseSeries:
     for i, msg in enumerate(msgs):
         pose = msg.pose if info.msgtype == 'geometry_msgs/msg/PoseStamped' else msg.pose.pose
         p, q = pose.position, pose.orientation
-        try:
-            yaw = yaw_from_quaternion(q.x, q.y, q.z, q.w)
-        except LoomAvoidError:
-            yaw = math.nan  # the nodes reject such a sample; so do the offline tools
+        yaw = _yaw(q.x, q.y, q.z, q.w)
         t_ns[i] = _ns(msg.header.stamp)
         frames.append(msg.header.frame_id)
         cols['x'][i], cols['y'][i], cols['yaw'][i] = p.x, p.y, yaw
@@ -185,8 +227,35 @@ class RunData:
         self._cache: dict[str, Any] = {}
 
     def has(self, key: str) -> bool:
-        """Whether the bag has messages for the quantity ``key``."""
-        return self.bag.has(self.topics[key])
+        """Whether the bag has messages for the quantity ``key``.
+
+        u_ca, u_tr, engaged and target are also found in the batched ``avoidance/debug``
+        (the avoidance node's ``debug_topics: batched``, the lockstep simulation's).
+        """
+        if self.bag.has(self.topics[key]):
+            return True
+        return key in _BATCHED and self._batched() is not None
+
+    def _batched(self) -> dict[str, np.ndarray] | None:
+        """avoidance/debug as columns (DEBUG_FIELDS), None without it."""
+        if 'batched' not in self._cache:
+            topic = self.topics['debug']
+            out = None
+            if self.bag.has(topic):
+                self.bag.require(topic, 'the recorded controller outputs',
+                                 ('std_msgs/msg/Float64MultiArray',))
+                fast = self.bag.columns(topic)
+                rows = (fast['rows'] if fast is not None else
+                        np.array([list(m.data) for m in self.bag.decode(topic)], dtype=float))
+                if rows.ndim == 2 and rows.shape[1] >= len(DEBUG_FIELDS):
+                    out = {k: rows[:, i].copy() for i, k in enumerate(DEBUG_FIELDS)}
+                    out['t_ns'] = self.bag.raw(topic)[0]
+                    if self.bag.has(self.topics['cmd']):
+                        cmd_t = self.commands()['t_ns']
+                        if cmd_t.size == rows.shape[0]:
+                            out['t_ns'] = cmd_t
+            self._cache['batched'] = out
+        return self._cache['batched']
 
     def missing(self, keys: tuple[str, ...]) -> list[str]:
         """Topics of ``keys`` the bag lacks."""
@@ -204,6 +273,12 @@ class RunData:
             topic = self.topics['cmd']
             info = self.bag.require(topic, purpose, ('geometry_msgs/msg/TwistStamped',
                                                      'geometry_msgs/msg/Twist'))
+            fast = self.bag.columns(topic)
+            if fast is not None:
+                t_ns = (fast['t_ns'] if info.msgtype.endswith('TwistStamped')
+                        else self.bag.raw(topic)[0])
+                self._cache['cmd'] = {'t_ns': t_ns, 'v': fast['lx'], 'omega': fast['az']}
+                return self._cache['cmd']
             msgs = self.bag.decode(topic)
             if info.msgtype.endswith('TwistStamped'):
                 t_ns = np.array([_ns(m.header.stamp) for m in msgs], dtype=np.int64)
@@ -223,13 +298,18 @@ class RunData:
         t_ns are the recorded commands' stamps when cmd_vel has as many messages (the k-th
         debug message belongs to the k-th command), else the debug messages' log times.
         """
+        batched = None if self.bag.has(self.topics[key]) else self._batched()
+        if key not in self._cache and batched is not None:
+            values = batched[key] != 0.0 if key == 'engaged' else batched[key]
+            self._cache[key] = {'t_ns': batched['t_ns'], 'value': values}
         if key not in self._cache:
             topic = self.topics[key]
             kind = 'std_msgs/msg/Bool' if key == 'engaged' else 'std_msgs/msg/Float64'
             self.bag.require(topic, purpose, (kind,))
-            msgs = self.bag.decode(topic)
-            values = np.array([m.data for m in msgs],
-                              dtype=bool if key == 'engaged' else float)
+            fast = self.bag.columns(topic)
+            values = (fast['data'] if fast is not None else
+                      np.array([m.data for m in self.bag.decode(topic)],
+                               dtype=bool if key == 'engaged' else float))
             t_ns = self.bag.raw(topic)[0]
             if self.has('cmd'):
                 cmd_t = self.commands()['t_ns']
@@ -254,6 +334,11 @@ class RunData:
 
     def target(self) -> dict[str, np.ndarray]:
         """avoidance/target (the mission's virtual target): t_ns, x [m], y [m]."""
+        batched = None if self.bag.has(self.topics['target']) else self._batched()
+        if 'target' not in self._cache and batched is not None:
+            ok = np.isfinite(batched['target_x'])  # none while the node waits
+            self._cache['target'] = {'t_ns': batched['t_ns'][ok], 'x': batched['target_x'][ok],
+                                     'y': batched['target_y'][ok]}
         if 'target' not in self._cache:
             topic = self.topics['target']
             self.bag.require(topic, 'the desired path', ('geometry_msgs/msg/PointStamped',))

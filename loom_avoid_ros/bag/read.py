@@ -22,6 +22,7 @@ every message before the damage.
 from __future__ import annotations
 
 import bisect
+import struct
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -85,12 +86,82 @@ class _Scan:
     detail: str = ''
 
 
+_RECORD = struct.Struct('<BQ')       # opcode, record length
+_MESSAGE = struct.Struct('<HIQQ')    # channel id, sequence, log time, publish time
+_MESSAGE_OPCODE = 0x05
+
+
+def _take_chunk(chunk: Any, scan: _Scan, take: Any) -> None:
+    """Every record of a chunk (CRC checked), or none of them if one does not parse.
+
+    Message records -- nearly all of a bag -- are cut out of the decompressed chunk with
+    :mod:`struct` (what ``mcap``'s ``breakup_chunk`` builds a record object for); schemas and
+    channels go through ``mcap``'s own record readers.
+    """
+    from io import BytesIO
+
+    from mcap.data_stream import ReadDataStream
+    from mcap.records import Channel, Schema
+    from mcap.stream_reader import get_chunk_data_stream
+
+    stream, size = get_chunk_data_stream(chunk, validate_crc=True)
+    data = stream.read(size)
+    messages: list[tuple[int, int, bytes]] = []
+    publish: list[int] = []
+    others: list[Any] = []
+    offset, end = 0, len(data)
+    unpack_record, unpack_message = _RECORD.unpack_from, _MESSAGE.unpack_from
+    while offset < end:
+        opcode, length = unpack_record(data, offset)
+        body = offset + 9
+        offset = body + length
+        if offset > end:
+            raise ValueError(f'chunk record of {length} bytes runs past the chunk')
+        if opcode == _MESSAGE_OPCODE:
+            if length < 22:
+                raise ValueError(f'message record of {length} bytes')
+            channel, _, log_time, publish_time = unpack_message(data, body)
+            messages.append((channel, log_time, data[body + 22:offset]))
+            publish.append(publish_time)
+        elif opcode in (0x03, 0x04):  # schema, channel
+            reader = ReadDataStream(BytesIO(data[body:offset]))
+            others.append((Schema if opcode == 0x03 else Channel).read(reader))
+    for record in others:  # a chunk lists a channel before its messages
+        take(record)
+    scan.messages.extend(messages)
+    scan.publish.extend(publish)
+
+
+_READER: list[Any] = []
+
+
+def _reader_class(base: Any) -> Any:
+    """``mcap``'s StreamReader, skipping the bytes of message index records unparsed.
+
+    A bag has one message index per channel after each chunk, and the scan never uses them
+    (it reads the chunks themselves); parsing them was a quarter of ``open_bag``. Their bytes
+    still go through the data-section CRC, and a file that ends inside one is still truncated.
+    """
+    if not _READER:
+        from mcap.opcode import Opcode
+
+        class Reader(base):  # type: ignore[misc, valid-type]
+            def _read_record(self, opcode: int, length: int) -> Any:
+                if opcode == Opcode.MESSAGE_INDEX:
+                    self._stream.read(length)
+                    return None
+                return super()._read_record(opcode, length)
+
+        _READER.append(Reader)
+    return _READER[0]
+
+
 def _scan(path: Path) -> _Scan:
     """Read every record of ``path`` up to its footer or the first damaged record."""
     from mcap.exceptions import EndOfFile, InvalidMagic
     from mcap.records import (Channel, Chunk, DataEnd, Footer, Header, Message, Metadata,
                               Schema)
-    from mcap.stream_reader import StreamReader, breakup_chunk
+    from mcap.stream_reader import StreamReader
 
     try:
         size = path.stat().st_size
@@ -101,8 +172,8 @@ def _scan(path: Path) -> _Scan:
     good = 0
     in_summary = False
     with handle:
-        reader = StreamReader(handle, emit_chunks=True, validate_crcs=True,
-                              record_size_limit=max(size, 1))
+        reader = _reader_class(StreamReader)(handle, emit_chunks=True, validate_crcs=True,
+                                             record_size_limit=max(size, 1))
 
         def take(record: Any) -> None:
             if isinstance(record, Schema):
@@ -120,8 +191,7 @@ def _scan(path: Path) -> _Scan:
                 if isinstance(record, Header):
                     scan.profile, scan.library = record.profile, record.library
                 elif isinstance(record, Chunk):
-                    for inner in breakup_chunk(record, validate_crc=True):
-                        take(inner)
+                    _take_chunk(record, scan, take)
                 elif isinstance(record, Metadata):
                     scan.metadata[record.name] = dict(record.metadata)
                 elif isinstance(record, DataEnd):
@@ -233,6 +303,7 @@ class Bag:
         self._store: Any = None
         self._undecodable: dict[str, str] = {}
         self._decoded: dict[str, list[Any]] = {}
+        self._columns: dict[str, Any] = {}
 
     # topics ---------------------------------------------------------------------------------
 
@@ -327,6 +398,21 @@ class Bag:
                                f'{info.msgtype} ({type(exc).__name__}: {exc})') from None
         self._decoded[name] = out
         return out
+
+    def columns(self, topic: str) -> dict[str, Any] | None:
+        """The topic's fields as numpy columns (:func:`.cdr.decode_columns`), or None.
+
+        None when the type is not one the column decoders cover or a message does not fit
+        the layout: then use :meth:`decode`, which also reports bad bytes.
+        """
+        from .cdr import decode_columns
+
+        name = absolute_topic(topic)
+        if name not in self._columns:
+            info = self.topics.get(name)
+            self._columns[name] = (None if info is None or info.encoding != 'cdr' else
+                                   decode_columns(info.msgtype, self._raw[name][1]))
+        return self._columns[name]
 
     def describe(self) -> str:
         """A short multi-line description (as ``ros2 bag info`` gives)."""

@@ -20,7 +20,9 @@ Publications:
         node clock (the Jazzy diff_drive_controller drops commands older than 0.5 s); quiet
         while disarmed or mission complete, see :mod:`.avoidance_outputs`.
     ~/u_ca, ~/u_tr (std_msgs/Float64) [rad/s]; ~/engaged (std_msgs/Bool); ~/target
-        (geometry_msgs/PointStamped): the mission's virtual target; ~/state (std_msgs/String,
+        (geometry_msgs/PointStamped): the mission's virtual target (with ``debug_topics:
+        batched``, the lockstep simulation's: one ~/debug std_msgs/Float64MultiArray [u_ca,
+        u_tr, engaged, target_x, target_y] per command instead); ~/state (std_msgs/String,
         latched): mode and why; diagnostics (relative: in the robot's namespace), ~/markers:
         see :mod:`.avoidance_diagnostics`. (``~`` is the node's name: avoidance/...)
 
@@ -125,10 +127,13 @@ class AvoidanceNode(Node):
             # volatile: matches latched and volatile (e.g. Nav2 /plan) publishers alike
             self.create_subscription(Path, 'mission/path', self._on_path, reliable_qos(1))
         out = latched_qos(100) if lock else reliable_qos(10)
+        self._batched = p['debug_topics'] == 'batched'
         self._out = CommandOutputs(self, out, stamped=p['cmd_vel_type'] == 'twist_stamped',
                                    frame_id=p['cmd_frame_id'],
-                                   idle_zero_commands=p['idle_zero_commands'], always=lock)
-        self._pub_target = self.create_publisher(PointStamped, '~/target', out)
+                                   idle_zero_commands=p['idle_zero_commands'], always=lock,
+                                   batched=self._batched)
+        if not self._batched:
+            self._pub_target = self.create_publisher(PointStamped, '~/target', out)
         # relative: <namespace>/diagnostics, where Clearpath's aggregator listens
         self._pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
         self._pub_markers = self.create_publisher(MarkerArray, '~/markers', 10)
@@ -299,15 +304,17 @@ class AvoidanceNode(Node):
         if cmd.mode is Mode.WAITING:
             self._publish(now, cmd, why)
             return
-        point = PointStamped()
-        point.header.stamp = to_stamp(now)
-        point.header.frame_id = self.session.frames[0]
-        point.point.x, point.point.y = cmd.target
-        self._pub_target.publish(point)
+        marker = bool(self._marker_every and self.commands % self._marker_every == 0)
+        self._publish(now, cmd, why)  # cmd_vel first: the debug topics are not in its path
+        if not self._batched:
+            point = PointStamped()
+            point.header.stamp = to_stamp(now)
+            point.header.frame_id = self.session.frames[0]
+            point.point.x, point.point.y = cmd.target
+            self._pub_target.publish(point)
         self._control_events.add(now, cmd.saturated)
-        if self._marker_every and self.commands % self._marker_every == 0:
+        if marker:
             self._pub_markers.publish(markers(self, now, odom or self.session.odometry, cmd))
-        self._publish(now, cmd, why)
 
     def _publish(self, now: float, cmd: Command, why: str) -> None:
         self._out.publish(now, cmd)

@@ -12,11 +12,16 @@ publishes: the sim waits for one command per instant.
 
 from __future__ import annotations
 
+import math
+
 from geometry_msgs.msg import Twist, TwistStamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
-from std_msgs.msg import Bool, Float64, String
 
+from std_msgs.msg import (Bool, Float64, Float64MultiArray, MultiArrayDimension,
+                          MultiArrayLayout, String)
+
+from ..core.node_params import DEBUG_FIELDS
 from ..core.session import Command, Hold
 from .common import latched_qos, to_stamp
 
@@ -27,7 +32,7 @@ IDLE_HOLDS = frozenset({Hold.DISARMED, Hold.MISSION_COMPLETE})
 
 
 class CommandOutputs:
-    """cmd_vel (Twist or TwistStamped), ~/u_ca, ~/u_tr, ~/engaged and the latched ~/state.
+    """cmd_vel, ~/u_ca, ~/u_tr, ~/engaged (or one batched ~/debug) and the latched ~/state.
 
     Args:
         node: The avoidance node.
@@ -36,19 +41,27 @@ class CommandOutputs:
         frame_id: header.frame_id of TwistStamped.
         idle_zero_commands: Zero commands sent at the start of an idle hold, then nothing.
         always: Publish every command regardless (lockstep).
+        batched: One ~/debug Float64MultiArray (:data:`DEBUG_FIELDS`) per command instead of
+            ~/u_ca, ~/u_tr and ~/engaged (the lockstep simulation: fewer messages per step).
     """
 
     def __init__(self, node: Node, qos: QoSProfile, *, stamped: bool, frame_id: str,
-                 idle_zero_commands: int, always: bool) -> None:
+                 idle_zero_commands: int, always: bool, batched: bool = False) -> None:
         self._node = node
         self._stamped, self._frame = stamped, frame_id
         self._burst = int(idle_zero_commands)
         self._always = always
         self._idle = 0
         self.cmd = node.create_publisher(TwistStamped if stamped else Twist, 'cmd_vel', qos)
-        self._uca = node.create_publisher(Float64, '~/u_ca', qos)
-        self._utr = node.create_publisher(Float64, '~/u_tr', qos)
-        self._engaged = node.create_publisher(Bool, '~/engaged', qos)
+        self._batched = batched
+        if batched:
+            self._debug = node.create_publisher(Float64MultiArray, '~/debug', qos)
+            self._layout = MultiArrayLayout(dim=[MultiArrayDimension(
+                label=','.join(DEBUG_FIELDS), size=len(DEBUG_FIELDS), stride=len(DEBUG_FIELDS))])
+        else:
+            self._uca = node.create_publisher(Float64, '~/u_ca', qos)
+            self._utr = node.create_publisher(Float64, '~/u_tr', qos)
+            self._engaged = node.create_publisher(Bool, '~/engaged', qos)
         self._state = node.create_publisher(String, '~/state', latched_qos(1))
         self.state_text = ''
         self.sent = 0  # cmd_vel messages published
@@ -61,11 +74,21 @@ class CommandOutputs:
     def publish(self, now: float, cmd: Command) -> bool:
         """Publish one period's outputs at ``now`` [s]; return whether cmd_vel went out."""
         self._idle = self._idle + 1 if cmd.hold in IDLE_HOLDS and not self._always else 0
-        self._uca.publish(Float64(data=cmd.u_ca))
-        self._utr.publish(Float64(data=cmd.u_tr))
-        self._engaged.publish(Bool(data=cmd.engaged))
-        if self.quiet:
-            return False
+        sent = not self.quiet
+        if sent:  # cmd_vel first: the debug topics are not in its path
+            self._publish_cmd(now, cmd)
+        if self._batched:
+            tx, ty = cmd.target if cmd.target is not None else (math.nan, math.nan)
+            self._debug.publish(Float64MultiArray(
+                layout=self._layout,
+                data=[cmd.u_ca, cmd.u_tr, 1.0 if cmd.engaged else 0.0, tx, ty]))
+        else:
+            self._uca.publish(Float64(data=cmd.u_ca))
+            self._utr.publish(Float64(data=cmd.u_tr))
+            self._engaged.publish(Bool(data=cmd.engaged))
+        return sent
+
+    def _publish_cmd(self, now: float, cmd: Command) -> None:
         if self._stamped:
             msg = TwistStamped()
             msg.header.stamp = to_stamp(now)
@@ -76,7 +99,6 @@ class CommandOutputs:
         twist.linear.x, twist.angular.z = cmd.v, cmd.omega
         self.cmd.publish(msg)
         self.sent += 1
-        return True
 
     def state(self, text: str) -> None:
         """Publish ``text`` on ~/state (and log it) when it changed."""

@@ -22,7 +22,8 @@ Publications (all stamped t_n):
     robot/pose, obstacle/pose: tracker-like streams (``tracker_type``), world frame.
     odom (nav_msgs/Odometry): the robot's own odometry (world frame, child base_link).
     ground_truth/range (sensor_msgs/Range): true range [m]; ground_truth/collision
-        (std_msgs/Bool): range <= r. For tests and bags only: no controller may use them.
+        (std_msgs/Bool, latched): range <= r, in lockstep only at step 0 and when it changes.
+        For tests and bags only: no controller may use them.
     sim/markers (visualization_msgs/MarkerArray, ``marker_rate``) and sim/path (nav_msgs/Path,
         latched): the live view for RViz/Foxglove (:mod:`.sim_view`; on by default in real
         time only, so a lockstep step does the same work as before).
@@ -30,7 +31,8 @@ Publications (all stamped t_n):
 Subscriptions:
     cmd_vel (lockstep: geometry_msgs/TwistStamped; realtime: ``cmd_vel_type``) and, in real
     time, ``teleop_topic``; avoidance/u_ca, avoidance/u_tr (std_msgs/Float64) and
-    avoidance/engaged (std_msgs/Bool), to write the run's summary.
+    avoidance/engaged (std_msgs/Bool), or the same batched in avoidance/debug
+    (std_msgs/Float64MultiArray), to write the run's summary.
 """
 
 from __future__ import annotations
@@ -48,7 +50,7 @@ from rclpy.executors import Executor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Range
-from std_msgs.msg import Bool, Float64
+from std_msgs.msg import Bool, Float64, Float64MultiArray
 from visualization_msgs.msg import MarkerArray
 
 from ..core.angles import quaternion_from_yaw
@@ -137,6 +139,7 @@ class SimNode(Node):
         self._pub_range = self.create_publisher(Range, 'ground_truth/range', qos)
         self._pub_collision = self.create_publisher(Bool, 'ground_truth/collision', qos)
         self._commands: dict[int, tuple[float, float]] = {}
+        self._collided: bool | None = None  # last published ground_truth/collision
         self._debug: dict[str, list[float]] = {'u_ca': [], 'u_tr': [], 'engaged': []}
         self._pub_markers = self.create_publisher(MarkerArray, 'sim/markers', 10)
         self._pub_path = self.create_publisher(PathMsg, 'sim/path', latched_qos(1))
@@ -155,6 +158,8 @@ class SimNode(Node):
             self.create_subscription(msg_type, f'avoidance/{topic}',
                                      lambda m, k=topic: self._debug[k].append(float(m.data)),
                                      debug_qos)
+        # or the three in one message per step (the avoidance node's debug_topics: batched)
+        self.create_subscription(Float64MultiArray, 'avoidance/debug', self._on_debug, debug_qos)
         self.missed_deadlines = 0
         self.exit_status = 0
 
@@ -168,6 +173,11 @@ class SimNode(Node):
         from ..core.camera import CameraConfig
         return SimCamera(self, self.scenario.camera or CameraConfig(), self.scenario.seed,
                          latched_qos(5), compressed)
+    def _on_debug(self, msg: Float64MultiArray) -> None:
+        u_ca, u_tr, engaged = msg.data[:3]
+        self._debug['u_ca'].append(float(u_ca))
+        self._debug['u_tr'].append(float(u_tr))
+        self._debug['engaged'].append(float(engaged))
 
     def _on_cmd(self, msg: TwistStamped) -> None:
         twist = msg.twist
@@ -212,7 +222,11 @@ class SimNode(Node):
         rng.min_range, rng.max_range = 0.0, float('inf')
         rng.range = float(rho)
         self._pub_range.publish(rng)
-        self._pub_collision.publish(Bool(data=bool(rho <= self.scenario.params.r)))
+        collided = bool(rho <= self.scenario.params.r)
+        # lockstep: on change only (a transient-local state topic; one message per step less)
+        if self.mode == 'realtime' or collided is not self._collided:
+            self._collided = collided
+            self._pub_collision.publish(Bool(data=collided))
         if self._camera is not None:
             self._camera.publish(stamp, robot, obstacle)
 
