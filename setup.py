@@ -18,6 +18,7 @@ setup(
         (f'share/{PACKAGE}/config/scenarios', glob('config/scenarios/*.yaml')),
         (f'share/{PACKAGE}/config/trackers', glob('config/trackers/*.yaml')),
         (f'share/{PACKAGE}/config/counterexamples', glob('config/counterexamples/*.yaml')),
+        (f'share/{PACKAGE}/config/known_limits', glob('config/known_limits/*.yaml')),
         (f'share/{PACKAGE}/launch', glob('launch/*.py')),
     ],
     install_requires=['setuptools'],

@@ -208,7 +208,7 @@ def test_report_renders_from_saved_results(small, tmp_path):
 
 
 # Known limits found by the campaign (docs/safety.md): the shipped counterexamples still fail.
-CX = Path(__file__).resolve().parents[1] / 'config' / 'counterexamples'
+CX = Path(__file__).resolve().parents[1] / 'config' / 'known_limits'  # report rewrites counterexamples/
 
 
 @pytest.mark.xfail(strict=True, raises=KnownLimitError, reason=(
@@ -219,7 +219,7 @@ CX = Path(__file__).resolve().parents[1] / 'config' / 'counterexamples'
     'm/s and is caught: rho_min 0.006 m, T entered at 2.90 s; the same with ideal actuators. '
     'The reference avoids it by turning aside.'))
 def test_node_controller_escapes_an_obstacle_overtaking_from_behind():
-    result = simulate(load_scenario(CX / 'cx_node_overtaking_s600034329.yaml'))
+    result = simulate(load_scenario(CX / 'cx_hysteresis_overtaking_s600034329.yaml'))
     summary, c = result.summary, result.columns
     # the limit, pinned: inside the assumptions, engaged from the start, caught by 3 s
     assert summary['theorem_applies'], summary['theorem_violations']

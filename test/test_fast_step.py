@@ -36,7 +36,8 @@ CONFIGS = [PRESETS['threat'], PRESETS['hysteresis'], PRESETS['paper'],
            PRESETS['threat'].replace(threat_filter=0.2, engage_hold=0.1,
                                      speed_policy='adaptive', side_flip_rate=math.inf),
            PRESETS['hysteresis'].replace(engagement='approaching', side_fade=0.0),
-           PRESETS['paper'].replace(engagement='conflict', side_rule='escape')]
+           PRESETS['paper'].replace(engagement='conflict', side_rule='escape'),
+           PRESETS['threat'].replace(escape_cone=0.4, release_hold=0.3)]
 
 
 @st.composite

@@ -461,8 +461,12 @@ def _run_chunk(spec: BatchSpec, *, avoidance: bool, controller: ControllerConfig
     zeros, falses = np.zeros(n), np.zeros(n, dtype=bool)
     accel = zeros
     last_t, last_v = 0.0, v_prev
+    dt_ns = round(dt * 1e9)
     for i in range(steps):
-        t = i * dt
+        # the step's stamp as simulate() and the nodes read it (sec + nanosec * 1e-9), not
+        # i * dt: the two differ in the last bit, enough to flip a timer comparison
+        t_ns = i * dt_ns
+        t = t_ns // 1_000_000_000 + (t_ns % 1_000_000_000) * 1e-9
         robot_xy, robot_vxy = robot.position_xy(), robot.velocity_xy()
         obstacle_xy, obstacle_vxy = obstacle.position_xy(), obstacle.velocity_xy()
         rho, rho_dot = _range_and_rate(robot_xy, robot_vxy, obstacle_xy, obstacle_vxy)
@@ -508,7 +512,7 @@ def _run_chunk(spec: BatchSpec, *, avoidance: bool, controller: ControllerConfig
                    w_cmd, engaged, saturated)
             for name, value in zip(COLUMN_NAMES, row):
                 cols[name][:, i] = value
-        next_obstacle = spec.obstacle.step(obstacle, t, dt, robot_xy)
+        next_obstacle = spec.obstacle.step(obstacle, t_ns * 1e-9, dt, robot_xy)  # as simulate
         robot = robot_step(robot, v_cmd, w_cmd, dt, spec.limits)
         obstacle = next_obstacle
     return dataclasses.replace(metrics.result(), columns=cols)

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .controller import (ControlInputs, ControllerConfig, ControllerState, Engagement, Mode,
-                         SideRule, SpeedPolicy, controller_step)
+                         SideRule, SpeedPolicy, _TIMER_SLACK, controller_step)
 from .params import AvoidanceParams
 from .tracking import TrackingGains, tracking_command
 
@@ -266,7 +266,7 @@ def _step(config: ControllerConfig, params: AvoidanceParams, s: ScalarState,
                  and (2.0 * miss_time >= k * config.threat_ttc))
         off = (not approaching) or clear or (tcpa > config.release_ttc)
         threat_since = _minimum(s.threat_since, t) if (on and not s.engaged) else _INF
-        on = on and (t - threat_since >= config.engage_hold)
+        on = on and (t - threat_since >= config.engage_hold - _TIMER_SLACK)
     elif rule is Engagement.APPROACHING:
         on = loom < 0.0
         off = not on
@@ -280,7 +280,8 @@ def _step(config: ControllerConfig, params: AvoidanceParams, s: ScalarState,
         decided, since = True, s.release_since
     else:
         since = _minimum(s.release_since, t) if (s.engaged and off) else _INF
-        release = off and (t - since >= config.release_hold)
+        slack = _TIMER_SLACK if rule is Engagement.THREAT else 0.0
+        release = off and (t - since >= config.release_hold - slack)
         decided = (not release) if s.engaged else on
         since = since if decided else _INF
     if not fresh:
@@ -311,8 +312,12 @@ def _step(config: ControllerConfig, params: AvoidanceParams, s: ScalarState,
     if not engaged:
         u_ca = 0.0
     elif escape:
-        error = _wrap(los + side * (0.5 * _PI + config.escape_angle) - heading)
-        u_ca = config.escape_gain * error - u_tr
+        # controller_step's escape steering, escape_cone included
+        hi = 0.5 * _PI + config.escape_angle
+        a = side * rel
+        inside = config.escape_cone > 0.0 and hi - config.escape_cone <= a <= hi
+        target = _clip(a, hi - config.escape_cone, hi)
+        u_ca = 0.0 if inside else config.escape_gain * _wrap(los + side * target - heading) - u_tr
     else:
         magnitude = _magnitude(params, rel, loom, los_rate, speed,
                                float(inputs.accel))  # type: ignore[arg-type]
