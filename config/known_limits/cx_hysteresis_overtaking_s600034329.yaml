@@ -1,0 +1,59 @@
+name: cx_node_overtaking_s600034329
+description: 'Counterexample (controller the nodes run): overtaking obstacle at 1.31 m/s from 0 deg,
+  aimed +0.00 m off, conflict at 3.1 s. The theorem''s assumptions hold (starts outside A, obstacle within
+  V_o,max / psi_dot_o,max / a_o,max, robot speed in [V_r,min, V_r,max]), yet the robot enters T at t
+  = 2.90 s (rho_min 0.006 m). Class: avoidable, and the law still enters T with ideal actuators (500
+  Hz, no limits). Found by campaign seed 1 (encounter seed 600034329).'
+duration: 30.0
+control_rate: 50.0
+seed: 600034329
+robot:
+  start:
+    x: 0.0
+    y: 0.0
+    yaw: 0.0
+    speed: 0.4
+trajectory:
+  type: line
+  start:
+  - 0.0
+  - 0.0
+  end:
+  - 17.0
+  - 0.0
+  speed: 0.4
+obstacle:
+  model: constant_velocity
+  speed: 1.3066676498129866
+  start:
+    x: -2.8356724656964705
+    y: -0.00020965645256421084
+    heading: -0.0
+    speed: 1.3066676498129866
+params:
+  r: 0.5
+  tau_safe: 0.5
+  beta: 6.3
+  omega: 1.75
+  k: 1.0
+  v_r_min: 0.2
+  v_r_max: 0.5
+  v_o_max: 2.0
+  psi_dot_o_max: 0.5
+  a_r_max: 3.5
+  a_o_max: 0.0
+  u_tr_max: 1.0
+controller:
+  engagement: hysteresis
+  engage_ttc: 8.0
+  release_ttc: 16.0
+  release_hold: 1.0
+  side_rule: hold
+  side_fade: 0.3
+  speed_policy: max
+  turn_rate_limit: 4.0
+  perception_timeout: 0.3
+  odometry_timeout: 0.3
+tracking:
+  k_heading: 3.0
+  k_speed: 1.5

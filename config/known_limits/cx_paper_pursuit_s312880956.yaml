@@ -1,0 +1,60 @@
+name: cx_paper_pursuit_s312880956
+description: 'Counterexample (paper''s law as printed): pursuit obstacle at 0.28 m/s from -67 deg, aimed
+  -0.92 m off, conflict at 8.7 s. The theorem''s assumptions hold (starts outside A, obstacle within
+  V_o,max / psi_dot_o,max / a_o,max, robot speed in [V_r,min, V_r,max]), yet the robot enters T at t
+  = 15.56 s (rho_min 0.000 m). Class: avoidable, and the law still enters T with ideal actuators (500
+  Hz, no limits). Found by campaign seed 1 (encounter seed 312880956).'
+duration: 30.0
+control_rate: 50.0
+seed: 312880956
+robot:
+  start:
+    x: 0.0
+    y: 0.0
+    yaw: 0.0
+    speed: 0.4
+trajectory:
+  type: line
+  start:
+  - 0.0
+  - 0.0
+  end:
+  - 17.0
+  - 0.0
+  speed: 0.4
+obstacle:
+  model: pursuit
+  speed: 0.27901388338864197
+  turn_rate: 0.5
+  start:
+    x: 1.6704125177361526
+    y: -1.8600328009447495
+    heading: 1.1637439933377913
+    speed: 0.27901388338864197
+params:
+  r: 0.5
+  tau_safe: 0.5
+  beta: 6.3
+  omega: 1.75
+  k: 1.0
+  v_r_min: 0.2
+  v_r_max: 0.5
+  v_o_max: 2.0
+  psi_dot_o_max: 0.5
+  a_r_max: 3.5
+  a_o_max: 0.0
+  u_tr_max: 1.0
+controller:
+  engagement: always
+  engage_ttc: 8.0
+  release_ttc: 16.0
+  release_hold: 0.0
+  side_rule: raw
+  side_fade: 0.0
+  speed_policy: tracking
+  turn_rate_limit: 4.0
+  perception_timeout: 0.3
+  odometry_timeout: 0.3
+tracking:
+  k_heading: 3.0
+  k_speed: 1.5
