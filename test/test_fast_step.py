@@ -133,3 +133,22 @@ def test_simulate_is_bit_identical_on_both_paths(monkeypatch, name, preset):
     for key in fast:
         assert fast[key].tobytes() == slow[key].tobytes(), key
     assert fast['engaged'].any()  # the comparison covers avoidance
+
+
+def test_the_escape_cone_branch_is_the_same_on_both_paths():
+    # headings swept through the cone short of the escape heading (lambda + pi/2 + 0.3): there
+    # the robot keeps tracking (u_ca = 0); both paths must agree on every heading
+    config = PRESETS['threat'].replace(escape_cone=0.4)
+    inside = 0
+    for heading in np.linspace(-math.pi, math.pi, 181):
+        state = ScalarState(True, 1.0, math.inf, True, 0.0, -0.5, 0.0, 0.0, -0.5, 0.0, math.inf)
+        step = ControlInputs(
+            t=0.02, new_measurement=True, stamp=0.02, loom=-0.5, los=0.0, los_rate=0.0,
+            heading=float(heading), speed=0.4, accel=0.0, odometry_age=0.0, u_tr=0.3, v_tr=0.4,
+            v_prev=0.4, dt=0.02, estop=False, enabled=True)
+        _, out = scalar_step(config, PAPER_PARAMS, state, step)
+        _, ref = controller_step(config, PAPER_PARAMS, to_arrays(state), step)
+        for name in ('v', 'omega', 'u_ca', 'u_tr'):
+            assert bits(getattr(out, name)) == bits(getattr(ref, name)), (name, heading)
+        inside += bool(out.engaged) and out.u_ca == 0.0
+    assert inside > 5, 'the sweep reaches the cone'
