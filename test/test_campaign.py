@@ -208,7 +208,8 @@ def test_report_renders_from_saved_results(small, tmp_path):
 
 
 # Known limits found by the campaign (docs/safety.md): the shipped counterexamples still fail.
-CX = Path(__file__).resolve().parents[1] / 'config' / 'known_limits'  # report rewrites counterexamples/
+# pinned copies: the report rewrites config/counterexamples/
+CX = Path(__file__).resolve().parents[1] / 'config' / 'known_limits'
 
 
 @pytest.mark.xfail(strict=True, raises=KnownLimitError, reason=(

@@ -15,7 +15,8 @@ from loom_avoid_ros.core.regions import (enters_avoidance_set_outside_conflict_r
 from loom_avoid_ros.core.scenario import builtin_scenarios
 
 SHIPPED = builtin_scenarios()
-CX = Path(__file__).resolve().parents[1] / 'config' / 'known_limits'  # report rewrites counterexamples/
+# pinned copies: the report rewrites config/counterexamples/
+CX = Path(__file__).resolve().parents[1] / 'config' / 'known_limits'
 P = PAPER_PARAMS
 
 
