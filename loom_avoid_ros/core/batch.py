@@ -463,9 +463,7 @@ def _run_chunk(spec: BatchSpec, *, avoidance: bool, controller: ControllerConfig
     last_t, last_v = 0.0, v_prev
     dt_ns = round(dt * 1e9)
     for i in range(steps):
-        # the step's stamp as simulate() and the nodes read it (sec + nanosec * 1e-9), not
-        # i * dt: the two differ in the last bit, enough to flip a timer comparison
-        t_ns = i * dt_ns
+        t_ns = i * dt_ns  # the stamp as simulate() and the nodes read it, not i * dt
         t = t_ns // 1_000_000_000 + (t_ns % 1_000_000_000) * 1e-9
         robot_xy, robot_vxy = robot.position_xy(), robot.velocity_xy()
         obstacle_xy, obstacle_vxy = obstacle.position_xy(), obstacle.velocity_xy()
