@@ -459,9 +459,7 @@ def _run_chunk(spec: BatchSpec, *, avoidance: bool, controller: ControllerConfig
     metrics = _Metrics(n, params, dt, steps, rejoin_tolerance)
     cols = {k: np.zeros((n, steps)) for k in COLUMN_NAMES} if record else {}
     zeros, falses = np.zeros(n), np.zeros(n, dtype=bool)
-    accel = zeros
-    last_t, last_v = 0.0, v_prev
-    dt_ns = round(dt * 1e9)
+    accel, last_t, last_v, dt_ns = zeros, 0.0, v_prev, round(dt * 1e9)
     for i in range(steps):
         t_ns = i * dt_ns  # the stamp as simulate() and the nodes read it, not i * dt
         t = t_ns // 1_000_000_000 + (t_ns % 1_000_000_000) * 1e-9
