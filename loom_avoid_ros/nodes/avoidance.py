@@ -45,7 +45,7 @@ import math
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PointStamped, Vector3Stamped
+from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
@@ -68,7 +68,7 @@ from ..core.session import WAITING, Command, ControlLoop, OdometrySample, PathMi
 from .avoidance_diagnostics import diagnostics, hardware_id, markers, state_text
 from .avoidance_outputs import CommandOutputs
 from .common import (ThrottledCounter, declare_table, latched_qos, reliable_qos, run_node,
-                     sensor_qos, to_nanoseconds, to_seconds, to_stamp, tracker_from_msg)
+                     sensor_qos, to_nanoseconds, to_seconds, tracker_from_msg)
 
 __all__ = ['AvoidanceNode', 'main', 'LAW_PARAMETERS']
 
@@ -132,8 +132,6 @@ class AvoidanceNode(Node):
                                    frame_id=p['cmd_frame_id'],
                                    idle_zero_commands=p['idle_zero_commands'], always=lock,
                                    batched=self._batched)
-        if not self._batched:
-            self._pub_target = self.create_publisher(PointStamped, '~/target', out)
         # relative: <namespace>/diagnostics, where Clearpath's aggregator listens
         self._pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
         self._pub_markers = self.create_publisher(MarkerArray, '~/markers', 10)
@@ -306,12 +304,7 @@ class AvoidanceNode(Node):
             return
         marker = bool(self._marker_every and self.commands % self._marker_every == 0)
         self._publish(now, cmd, why)  # cmd_vel first: the debug topics are not in its path
-        if not self._batched:
-            point = PointStamped()
-            point.header.stamp = to_stamp(now)
-            point.header.frame_id = self.session.frames[0]
-            point.point.x, point.point.y = cmd.target
-            self._pub_target.publish(point)
+        self._out.target(now, self.session.frames[0], cmd.target)
         self._control_events.add(now, cmd.saturated)
         if marker:
             self._pub_markers.publish(markers(self, now, odom or self.session.odometry, cmd))

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 
-from geometry_msgs.msg import Twist, TwistStamped
+from geometry_msgs.msg import PointStamped, Twist, TwistStamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
@@ -62,6 +62,7 @@ class CommandOutputs:
             self._uca = node.create_publisher(Float64, '~/u_ca', qos)
             self._utr = node.create_publisher(Float64, '~/u_tr', qos)
             self._engaged = node.create_publisher(Bool, '~/engaged', qos)
+            self._target = node.create_publisher(PointStamped, '~/target', qos)
         self._state = node.create_publisher(String, '~/state', latched_qos(1))
         self.state_text = ''
         self.sent = 0  # cmd_vel messages published
@@ -87,6 +88,16 @@ class CommandOutputs:
             self._utr.publish(Float64(data=cmd.u_tr))
             self._engaged.publish(Bool(data=cmd.engaged))
         return sent
+
+    def target(self, now: float, frame_id: str, xy: tuple[float, float]) -> None:
+        """Publish the mission's virtual target ``xy`` [m] on ~/target (batched: in ~/debug)."""
+        if self._batched:
+            return
+        point = PointStamped()
+        point.header.stamp = to_stamp(now)
+        point.header.frame_id = frame_id
+        point.point.x, point.point.y = xy
+        self._target.publish(point)
 
     def _publish_cmd(self, now: float, cmd: Command) -> None:
         if self._stamped:
