@@ -65,18 +65,29 @@ def caught_fleeing(result, before=2.0):
 
 @pytest.mark.xfail(strict=True, raises=KnownLimitError, reason=LIMIT + (
     'Default (threat) controller: it turns to its escape heading (about pi/2 + 0.3 rad off the '
-    'LOS) at V_r,max and is caught at 8.7 s: rho_min 0.302 m, min TTC 0.85 s. The hysteresis '
-    'controller: rho_min 0.002 m at 15.2 s, min TTC 0.013 s, |u_ca| peak 118 rad/s.'))
+    'LOS) at V_r,max and is caught at 8.7 s: rho_min 0.302 m, min TTC 0.85 s.'))
 def test_known_limit_faster_pursuer():
-    # the hysteresis controller (the default before the threat controller), as pinned above
-    result = simulate(load_scenario(SHIPPED['pursuit_fast']),
-                      controller=ControllerConfig.preset('hysteresis'))
+    result = simulate(load_scenario(SHIPPED['pursuit_fast']))
     summary = result.summary
     # the limit, pinned: inside the assumptions, caught at 8.7 s on the escape heading
     assert summary['theorem_applies'], summary['theorem_violations']
     assert summary['rho_min'] < 0.35 and summary['tau_min'] < 1.0, summary
     t_hit, rel = caught_fleeing(result)
     assert 8.2 < t_hit < 9.2 and rel > 1.7, (t_hit, rel)
+    known_limit(not summary['collided'], summary)
+
+
+@pytest.mark.xfail(strict=True, raises=KnownLimitError, reason=LIMIT + (
+    'The hysteresis controller (the default before the threat controller): rho_min 0.002 m at '
+    '15.2 s, min TTC 0.013 s, |u_ca| peak 118 rad/s, running straight away.'))
+def test_known_limit_faster_pursuer_hysteresis():
+    result = simulate(load_scenario(SHIPPED['pursuit_fast']),
+                      controller=ControllerConfig.preset('hysteresis'))
+    summary = result.summary
+    assert summary['theorem_applies'], summary['theorem_violations']
+    assert summary['rho_min'] < 0.01 and summary['tau_min'] < 0.05, summary
+    t_hit, rel = caught_fleeing(result)
+    assert 14.7 < t_hit < 15.7 and rel > 3.0, (t_hit, rel)
     known_limit(not summary['collided'], summary)
 
 

@@ -459,10 +459,9 @@ def _run_chunk(spec: BatchSpec, *, avoidance: bool, controller: ControllerConfig
     metrics = _Metrics(n, params, dt, steps, rejoin_tolerance)
     cols = {k: np.zeros((n, steps)) for k in COLUMN_NAMES} if record else {}
     zeros, falses = np.zeros(n), np.zeros(n, dtype=bool)
-    accel, last_t, last_v, dt_ns = zeros, 0.0, v_prev, round(dt * 1e9)
+    accel, last_t, last_v = zeros, 0.0, v_prev
     for i in range(steps):
-        t_ns = i * dt_ns  # the stamp as simulate() and the nodes read it, not i * dt
-        t = t_ns // 1_000_000_000 + (t_ns % 1_000_000_000) * 1e-9
+        t = i * dt
         robot_xy, robot_vxy = robot.position_xy(), robot.velocity_xy()
         obstacle_xy, obstacle_vxy = obstacle.position_xy(), obstacle.velocity_xy()
         rho, rho_dot = _range_and_rate(robot_xy, robot_vxy, obstacle_xy, obstacle_vxy)
@@ -508,7 +507,7 @@ def _run_chunk(spec: BatchSpec, *, avoidance: bool, controller: ControllerConfig
                    w_cmd, engaged, saturated)
             for name, value in zip(COLUMN_NAMES, row):
                 cols[name][:, i] = value
-        next_obstacle = spec.obstacle.step(obstacle, t_ns * 1e-9, dt, robot_xy)  # as simulate
+        next_obstacle = spec.obstacle.step(obstacle, t, dt, robot_xy)
         robot = robot_step(robot, v_cmd, w_cmd, dt, spec.limits)
         obstacle = next_obstacle
     return dataclasses.replace(metrics.result(), columns=cols)

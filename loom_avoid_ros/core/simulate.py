@@ -66,12 +66,8 @@ def simulate(scenario: Scenario, *, avoidance: bool = True,
              'target_y', 'meas_valid', 'meas_los', 'meas_los_rate', 'meas_loom', 'u_tr', 'v_tr',
              'u_ca', 'v_cmd', 'w_cmd', 'engaged', 'saturated', 'mode')
     cols = {k: np.zeros(n) for k in names}
-    dt_ns = round(1e9 / scenario.control_rate)
     for i in range(n):
-        # the step's stamp as the nodes read it (sec + nanosec * 1e-9): i * dt differs from it
-        # in the last bit at about one step in seven, enough to flip a timeout comparison
-        t_ns = i * dt_ns
-        t = t_ns // 1_000_000_000 + (t_ns % 1_000_000_000) * 1e-9
+        t = i * dt
         robot_xy, robot_vxy = robot.position_xy(), robot.velocity_xy()
         obstacle_xy = obstacle.position_xy()
         released = camera.observe(t, robot_xy, robot_vxy, robot.yaw, obstacle_xy,
@@ -95,7 +91,7 @@ def simulate(scenario: Scenario, *, avoidance: bool = True,
                int(cmd.mode))
         for name, value in zip(names, row):
             cols[name][i] = value
-        next_obstacle = scenario.obstacle.step(obstacle, t_ns * 1e-9, dt, robot_xy)  # as sim
+        next_obstacle = scenario.obstacle.step(obstacle, t, dt, robot_xy)
         robot = robot_step(robot, cmd.v, cmd.omega, dt, scenario.limits)
         obstacle = next_obstacle
     for key in ('meas_valid', 'engaged', 'saturated'):
