@@ -192,6 +192,10 @@ class PerceptionModel:
             m_rate = los_rate + cfg.los_rate_noise_std * noise[1]
             expansion = np.divide(rho_dot, rho, out=np.full_like(rho, np.nan), where=rho > 0)
             m_loom = np.minimum(expansion + cfg.loom_noise_std * noise[2], 0.0)
+            # finite inputs can still overflow (rho_dot / rho at rho ~ 1e-67): never emit inf
+            derived = np.isfinite(m_los) & np.isfinite(m_rate) & np.isfinite(m_loom)
+            reason = np.where(valid & ~derived, int(Reason.INVALID_INPUT), reason).astype(np.int8)
+            valid = reason == int(Reason.DETECTED)
         frame = Measurement(
             stamp=float(t), los=np.where(valid, m_los, np.nan),
             los_rate=np.where(valid, m_rate, np.nan), loom=np.where(valid, m_loom, np.nan),
