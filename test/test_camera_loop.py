@@ -6,6 +6,8 @@ import math
 import numpy as np
 import pytest
 
+from conftest import KnownLimitError, known_limit
+
 from loom_avoid_ros.cli import main as cli
 from loom_avoid_ros.core import load_scenario, simulate
 from loom_avoid_ros.core.camera import CameraConfig
@@ -39,14 +41,23 @@ def test_an_all_round_ring_is_close_to_the_tracker_emulator(name):
     assert ring['rho_min'] == pytest.approx(tracker['rho_min'], abs=0.15)
 
 
-@pytest.mark.xfail(strict=True, reason=(
+@pytest.mark.xfail(strict=True, raises=KnownLimitError, reason=(
     'the stale-perception stop alone (coast_time 0) with a 120 deg camera stops the robot in '
-    'front of the obstacle: Scenario 1 rho_min 0.070 m, Scenario 2 0.107 m; the default '
-    'out-of-view policy (predict 2 s, release 2 s) gives 1.31 m and 1.07 m'))
-@pytest.mark.parametrize('name', ['paper_scenario_1', 'paper_scenario_2'])
-def test_stopping_when_the_obstacle_leaves_the_view_collides(name):
-    s = run(name, coast_time=0.0, release_time=0.0).summary
-    assert not s['collided'], s
+    'front of the obstacle in Scenario 1: rho_min 0.037 m; the default out-of-view policy '
+    '(predict 2 s, release 2 s) gives 1.35 m'))
+def test_stopping_when_the_obstacle_leaves_the_view_collides():
+    s = run('paper_scenario_1', coast_time=0.0, release_time=0.0).summary
+    assert s['rho_min'] < 0.1 and s['engaged_time'] > 0.0, s   # the limit, pinned
+    known_limit(not s['collided'], s)
+
+
+def test_stopping_alone_scrapes_by_in_scenario_2():
+    # with the mission clock frozen while stopped, the stop alone stays just outside r = 0.5 m
+    # in Scenario 2 (rho_min 0.585 m; it was 0.107 m before the freeze); the policy: 1.35 m
+    s = run('paper_scenario_2', coast_time=0.0, release_time=0.0).summary
+    policy = run('paper_scenario_2').summary
+    assert not s['collided'] and s['rho_min'] < 0.7, s
+    assert policy['rho_min'] > s['rho_min'] + 0.5, (policy['rho_min'], s['rho_min'])
 
 
 def test_camera_runs_are_deterministic():
