@@ -17,10 +17,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..core.angles import wrap_angle
 from ..core.geometry import los_geometry
 from ..core.pairing import PoseSample
-from ..core.perception import Measurement, PerceptionConfig, PerceptionModel, Reason
+from ..core.perception import (Measurement, PerceptionConfig, PerceptionModel, Reason,
+                               frame_outcome)
 
 __all__ = ['perceive_frames']
 
@@ -49,22 +49,11 @@ def perceive_frames(config: PerceptionConfig, seed: int | None,
     geo = los_geometry(cols[:, 1:3], cols[:, 3:5], cols[:, 6:8], cols[:, 8:10])
     rho, los, los_rate, rho_dot = (np.asarray(v, dtype=float).reshape(n) for v in
                                    (geo.rho, geo.los, geo.los_rate, geo.rho_dot))
-    reason = np.full(n, int(Reason.DETECTED), dtype=np.int8)
-    finite = np.isfinite(rho) & np.isfinite(los_rate) & np.isfinite(rho_dot) & np.isfinite(
-        yaw) & (rho > 0.0)
     noise = model._noise.standard_normal((n, 3)).T  # frame k: the k-th draw of 3
     drop = model._drop.random(n)
-    with np.errstate(invalid='ignore'):
-        bearing = np.abs(np.asarray(wrap_angle(los - yaw - config.camera_yaw)))
-        reason = np.where(drop < config.dropout, int(Reason.DROPOUT), reason)
-        reason = np.where(bearing > config.fov / 2.0, int(Reason.OUT_OF_FOV), reason)
-        reason = np.where(rho > config.max_range, int(Reason.OUT_OF_RANGE), reason)
-        reason = np.where(~finite, int(Reason.INVALID_INPUT), reason).astype(np.int8)
-        valid = reason == int(Reason.DETECTED)
-        m_los = np.asarray(wrap_angle(los + config.los_noise_std * noise[0]))
-        m_rate = los_rate + config.los_rate_noise_std * noise[1]
-        expansion = np.divide(rho_dot, rho, out=np.full_like(rho, np.nan), where=rho > 0)
-        m_loom = np.minimum(expansion + config.loom_noise_std * noise[2], 0.0)
+    reason, m_los, m_rate, m_loom = frame_outcome(config, rho, los, los_rate, rho_dot, yaw,
+                                                  noise, drop)
+    valid = reason == int(Reason.DETECTED)
     stamps = [float(s) for s in t.tolist()]
     ok = valid.tolist()
     values = list(zip(m_los.tolist(), m_rate.tolist(), m_loom.tolist()))

@@ -22,7 +22,7 @@ from .errors import ParameterError
 from .geometry import los_geometry
 
 __all__ = ['PerceptionConfig', 'Reason', 'Measurement', 'RandomStream', 'PerceptionModel',
-           'VelocityEstimator']
+           'VelocityEstimator', 'frame_outcome']
 
 
 class Reason(enum.IntEnum):
@@ -174,28 +174,13 @@ class PerceptionModel:
         rho, los, los_rate, rho_dot = (np.asarray(v, dtype=float) for v in
                                        (geo.rho, geo.los, geo.los_rate, geo.rho_dot))
         yaw = np.asarray(robot_yaw, dtype=float)
-        reason = np.full(np.broadcast(rho, yaw).shape, int(Reason.DETECTED), dtype=np.int8)
-        finite = np.isfinite(rho) & np.isfinite(los_rate) & np.isfinite(rho_dot) & np.isfinite(
-            yaw) & (rho > 0.0)
         # Draws happen every frame, whatever the outcome, so the streams stay aligned between
         # runs that see the obstacle differently.
         noise = self._noise.standard_normal((3,) + self.shape)
         drop = self._drop.random(self.shape)
-        with np.errstate(invalid='ignore'):
-            bearing = np.abs(np.asarray(wrap_angle(los - yaw - cfg.camera_yaw)))
-            reason = np.where(drop < cfg.dropout, int(Reason.DROPOUT), reason)
-            reason = np.where(bearing > cfg.fov / 2.0, int(Reason.OUT_OF_FOV), reason)
-            reason = np.where(rho > cfg.max_range, int(Reason.OUT_OF_RANGE), reason)
-            reason = np.where(~finite, int(Reason.INVALID_INPUT), reason).astype(np.int8)
-            valid = reason == int(Reason.DETECTED)
-            m_los = np.asarray(wrap_angle(los + cfg.los_noise_std * noise[0]))
-            m_rate = los_rate + cfg.los_rate_noise_std * noise[1]
-            expansion = np.divide(rho_dot, rho, out=np.full_like(rho, np.nan), where=rho > 0)
-            m_loom = np.minimum(expansion + cfg.loom_noise_std * noise[2], 0.0)
-            # finite inputs can still overflow (rho_dot / rho at rho ~ 1e-67): never emit inf
-            derived = np.isfinite(m_los) & np.isfinite(m_rate) & np.isfinite(m_loom)
-            reason = np.where(valid & ~derived, int(Reason.INVALID_INPUT), reason).astype(np.int8)
-            valid = reason == int(Reason.DETECTED)
+        reason, m_los, m_rate, m_loom = frame_outcome(cfg, rho, los, los_rate, rho_dot, yaw,
+                                                      noise, drop)
+        valid = reason == int(Reason.DETECTED)
         frame = Measurement(
             stamp=float(t), los=np.where(valid, m_los, np.nan),
             los_rate=np.where(valid, m_rate, np.nan), loom=np.where(valid, m_loom, np.nan),
@@ -253,3 +238,43 @@ class VelocityEstimator:
         """Forget the history (e.g. after the tracker jumped)."""
         self._last = None
         self._velocity = None
+
+
+def frame_outcome(cfg: PerceptionConfig, rho: np.ndarray, los: np.ndarray,
+                  los_rate: np.ndarray, rho_dot: np.ndarray, yaw: np.ndarray,
+                  noise: np.ndarray, drop: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One frame's outcome and noisy values, elementwise (one frame, or every frame of a bag).
+
+    Args:
+        cfg: Camera model.
+        rho: True range [m].
+        los: True LOS angle [rad].
+        los_rate: True LOS rate [rad/s].
+        rho_dot: True range rate [m/s].
+        yaw: Robot heading [rad].
+        noise: Three standard normals per element (LOS, LOS rate, loom), leading axis 3.
+        drop: One uniform draw per element (dropout).
+
+    Returns:
+        (reason codes as int8, measured LOS [rad], LOS rate [rad/s], loom [1/s]); the values
+        are meaningful where the reason is DETECTED.
+    """
+    reason = np.full(np.broadcast(rho, yaw).shape, int(Reason.DETECTED), dtype=np.int8)
+    finite = np.isfinite(rho) & np.isfinite(los_rate) & np.isfinite(rho_dot) & np.isfinite(
+        yaw) & (rho > 0.0)
+    with np.errstate(invalid='ignore', over='ignore'):
+        bearing = np.abs(np.asarray(wrap_angle(los - yaw - cfg.camera_yaw)))
+        reason = np.where(drop < cfg.dropout, int(Reason.DROPOUT), reason)
+        reason = np.where(bearing > cfg.fov / 2.0, int(Reason.OUT_OF_FOV), reason)
+        reason = np.where(rho > cfg.max_range, int(Reason.OUT_OF_RANGE), reason)
+        reason = np.where(~finite, int(Reason.INVALID_INPUT), reason)
+        m_los = np.asarray(wrap_angle(los + cfg.los_noise_std * noise[0]))
+        m_rate = los_rate + cfg.los_rate_noise_std * noise[1]
+        expansion = np.divide(rho_dot, rho, out=np.full_like(rho, np.nan), where=rho > 0)
+        m_loom = np.minimum(expansion + cfg.loom_noise_std * noise[2], 0.0)
+    # finite inputs can still overflow (rho_dot / rho at rho ~ 1e-67): never emit inf
+    derived = np.isfinite(m_los) & np.isfinite(m_rate) & np.isfinite(m_loom)
+    reason = np.where((reason == int(Reason.DETECTED)) & ~derived, int(Reason.INVALID_INPUT),
+                      reason).astype(np.int8)
+    return reason, m_los, m_rate, m_loom
