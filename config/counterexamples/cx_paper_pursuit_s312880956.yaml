@@ -46,8 +46,8 @@ params:
   u_tr_max: 1.0
 controller:
   engagement: always
-  engage_ttc: 8.0
-  release_ttc: 16.0
+  engage_ttc: 5.0
+  release_ttc: 10.0
   release_hold: 0.0
   side_rule: raw
   side_fade: 0.0
@@ -55,6 +55,17 @@ controller:
   turn_rate_limit: 4.0
   perception_timeout: 0.3
   odometry_timeout: 0.3
+  threat_miss: 0.5
+  threat_ttc: 2.5
+  release_margin: 1.3
+  side_rate: 0.01
+  side_angle: 0.1
+  side_flip_rate: 0.1
+  escape_angle: 0.3
+  escape_gain: 4.0
+  threat_filter: 0.0
+  engage_hold: 0.0
+  escape_cone: 0.0
 tracking:
   k_heading: 3.0
   k_speed: 1.5

@@ -1,8 +1,8 @@
-name: cx_node_overtaking_s600034329
-description: 'Counterexample (controller the nodes run): overtaking obstacle at 1.31 m/s from 0 deg,
-  aimed +0.00 m off, conflict at 3.1 s. The theorem''s assumptions hold (starts outside A, obstacle within
+name: cx_paper_overtaking_s600034329
+description: 'Counterexample (paper''s law as printed): overtaking obstacle at 1.31 m/s from 0 deg, aimed
+  +0.00 m off, conflict at 3.1 s. The theorem''s assumptions hold (starts outside A, obstacle within
   V_o,max / psi_dot_o,max / a_o,max, robot speed in [V_r,min, V_r,max]), yet the robot enters T at t
-  = 2.90 s (rho_min 0.006 m). Class: avoidable, and the law still enters T with ideal actuators (500
+  = 2.30 s (rho_min 0.003 m). Class: avoidable, and the law still enters T with ideal actuators (500
   Hz, no limits). Found by campaign seed 1 (encounter seed 600034329).'
 duration: 30.0
 control_rate: 50.0
@@ -44,16 +44,27 @@ params:
   a_o_max: 0.0
   u_tr_max: 1.0
 controller:
-  engagement: hysteresis
-  engage_ttc: 8.0
-  release_ttc: 16.0
-  release_hold: 1.0
-  side_rule: hold
-  side_fade: 0.3
-  speed_policy: max
+  engagement: always
+  engage_ttc: 5.0
+  release_ttc: 10.0
+  release_hold: 0.0
+  side_rule: raw
+  side_fade: 0.0
+  speed_policy: tracking
   turn_rate_limit: 4.0
   perception_timeout: 0.3
   odometry_timeout: 0.3
+  threat_miss: 0.5
+  threat_ttc: 2.5
+  release_margin: 1.3
+  side_rate: 0.01
+  side_angle: 0.1
+  side_flip_rate: 0.1
+  escape_angle: 0.3
+  escape_gain: 4.0
+  threat_filter: 0.0
+  engage_hold: 0.0
+  escape_cone: 0.0
 tracking:
   k_heading: 3.0
   k_speed: 1.5
