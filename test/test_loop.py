@@ -64,8 +64,9 @@ def test_loop_is_safe_and_matches_the_pure_core_simulation(name, tmp_path, recor
     assert_same_run(summary, trace, core)
 
 
-COUNTEREXAMPLE = Path(__file__).resolve().parents[1] / 'config' / 'counterexamples' / \
-    'cx_node_headon_s89314090.yaml'
+# a pinned copy (the report rewrites config/counterexamples/): the hysteresis controller's
+COUNTEREXAMPLE = Path(__file__).resolve().parents[1] / 'config' / 'known_limits' / \
+    'cx_hysteresis_headon_s89314090.yaml'
 
 
 @pytest.mark.parametrize('name', ['harm_crossing_sideswipe', str(COUNTEREXAMPLE)],
