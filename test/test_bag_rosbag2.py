@@ -14,9 +14,9 @@ from loom_avoid_ros.bag.read import open_bag
 from loom_avoid_ros.bag.record import (METADATA_RECORD, PARAMS_KEY, ROSBAG2_RECORD, VERSION_KEY,
                                        BagWriter, qos_dict)
 from loom_avoid_ros.bag.schema import jazzy_typestore
-from loom_avoid_ros.launcher import NodeProcess
 
 from conftest import spin_until
+from test_bag_record import start_recorder  # one recorder launcher for the bag tests
 
 ROOT = Path(__file__).resolve().parents[1]
 BAGS = ROOT / 'bags'
@@ -112,11 +112,6 @@ def test_writer_counts_log_times_that_go_back(tmp_path):
 
 
 # the recorder node -------------------------------------------------------------------------
-
-
-def start_recorder(tmp_path, output, *extra):
-    return NodeProcess('recorder', ['--ros-args', '-p', f'output:={output}', *extra],
-                       tmp_path / 'recorder.log')
 
 
 @pytest.mark.ros
