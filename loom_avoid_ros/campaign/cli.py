@@ -51,6 +51,10 @@ def _common_arguments(p: argparse.ArgumentParser) -> None:
                         'do not depend on it (default: %(default)s)')
     p.add_argument('--chunk', type=int, default=1000,
                    help='encounters of a family simulated together (default: %(default)s)')
+    p.add_argument('--scheduler', metavar='ADDRESS',
+                   help='run the chunks on a dask.distributed cluster, e.g. tcp://host:8786 '
+                        '(its workers need this package installed; --workers is ignored); '
+                        'the results do not depend on it')
 
 
 def configure_campaign(parser: argparse.ArgumentParser) -> None:
@@ -100,7 +104,7 @@ def run_campaign(args: argparse.Namespace) -> int:
 
     controllers = tuple(c.strip() for c in args.controllers.split(',') if c.strip())
     result = run(_settings(args, _families(args.family), args.n, controllers), log=_log,
-                 workers=args.workers, chunk=args.chunk)
+                 workers=args.workers, chunk=args.chunk, scheduler=args.scheduler)
     folder = args.counterexamples or args.json.parent / 'counterexamples'
     cxs = result.counterexamples
     if cxs:
@@ -149,20 +153,20 @@ def _simulate_report(args: argparse.Namespace
 
     settings = _settings(args, FAMILIES, args.n)
     _log(f'campaign: {len(FAMILIES)} families x {args.n} encounters, seed {args.seed}')
-    result = run_campaign(settings, _log, workers=args.workers, chunk=args.chunk)
+    where = dict(workers=args.workers, chunk=args.chunk, scheduler=args.scheduler)
+    result = run_campaign(settings, _log, **where)
     noisy = None
     if args.noisy_n > 0:
         noisy_settings = dataclasses.replace(
             settings, n=min(args.noisy_n, args.n), perception=dict(NOISY_CAMERA),
             controllers=('paper', 'node'), ideal_check=False)
         _log(f'noisy camera: {len(FAMILIES)} families x {noisy_settings.n} encounters')
-        noisy = run_campaign(noisy_settings, _log, workers=args.workers, chunk=args.chunk)
+        noisy = run_campaign(noisy_settings, _log, **where)
     variants = None
     if args.variants_n > 0:
         _log(f'variants: {len(VARIANTS)} x {len(FAMILIES)} families x '
              f'{min(args.variants_n, args.n)} encounters')
-        variants = run_variants(result, min(args.variants_n, args.n), _log,
-                                workers=args.workers, chunk=args.chunk)
+        variants = run_variants(result, min(args.variants_n, args.n), _log, **where)
     return result, noisy, variants
 
 

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import csv
+import json
 import math
+import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -108,7 +110,20 @@ def write_counterexample_csv(cxs: Sequence[Mapping[str, Any]], path: Path) -> No
 
 
 def write_json(result: CampaignResult, path: Path) -> Path:
-    """Write the campaign's JSON document."""
+    """Write the campaign's JSON document (:meth:`CampaignResult.to_json`'s text).
+
+    The encounter records are written one at a time, so a campaign of 10⁶ encounters never
+    holds them all as Python objects (nor the whole text) at once.
+    """
+    head = json.dumps(result.to_dict(encounters=False), indent=1, allow_nan=False)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(result.to_json(), encoding='utf-8')
+    with path.open('w', encoding='utf-8') as fh:
+        fh.write(head[:-2] + ',\n "encounters": [')  # head ends with '\n}'
+        separator = '\n'
+        for run in result.runs:
+            for record in run.iter_records():
+                text = json.dumps(record, indent=1, allow_nan=False)
+                fh.write(separator + textwrap.indent(text, '  '))
+                separator = ',\n'
+        fh.write('\n ]\n}\n')
     return path

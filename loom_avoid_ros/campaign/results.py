@@ -11,7 +11,7 @@ from __future__ import annotations
 import collections
 import json
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -24,8 +24,8 @@ from .sampling import Swept
 from .settings import CampaignSettings, Law, controller_configs, controller_dict
 from .stats import num
 
-__all__ = ['CLASS_TEXT', 'RESULT_KEYS', 'FamilyRun', 'CampaignResult', 'classify',
-           'counterexamples', 'manoeuvre_counts']
+__all__ = ['CLASS_TEXT', 'RESULT_KEYS', 'SweptColumns', 'FamilyRun', 'CampaignResult',
+           'classify', 'counterexamples', 'manoeuvre_counts']
 
 CLASS_TEXT = {
     'unavoidable': 'the full-information reference also enters T',
@@ -53,6 +53,53 @@ _NOT_FOR_REFERENCE = ('max_abs_u_ca', 'saturated_fraction', 'saturated_time_frac
 _MANOEUVRE_KINDS = ('tracking only', 'turn-and-run', 'dodge')
 
 
+class SweptColumns(Sequence[Swept]):
+    """The swept parameters of many encounters as four float arrays (32 bytes an encounter).
+
+    A sequence of :class:`~.sampling.Swept` (element i is rebuilt on access, exactly the
+    floats it was made of); a campaign of 10⁶ encounters keeps these, not 10⁶ objects.
+
+    Attributes:
+        columns: Field of :class:`~.sampling.Swept` -> float array (n,).
+    """
+
+    __slots__ = ('columns',)
+    FIELDS = ('speed', 'angle', 'miss', 't_conflict')
+
+    def __init__(self, columns: Mapping[str, np.ndarray]) -> None:
+        self.columns = {k: np.asarray(columns[k], dtype=float) for k in self.FIELDS}
+
+    @classmethod
+    def of(cls, swept: Sequence[Swept]) -> SweptColumns:
+        """The columns of a sequence of :class:`~.sampling.Swept` (itself if it is one)."""
+        if isinstance(swept, SweptColumns):
+            return swept
+        return cls({k: np.array([getattr(s, k) for s in swept], dtype=float)
+                    for k in cls.FIELDS})
+
+    @classmethod
+    def concatenate(cls, parts: Sequence[Sequence[Swept]]) -> SweptColumns:
+        """One sequence from consecutive parts."""
+        cols = [cls.of(p).columns for p in parts]
+        return cls({k: np.concatenate([c[k] for c in cols]) for k in cls.FIELDS})
+
+    def __len__(self) -> int:
+        return len(self.columns['speed'])
+
+    def __getitem__(self, index: Any) -> Any:
+        if isinstance(index, slice):
+            return SweptColumns({k: v[index] for k, v in self.columns.items()})
+        return Swept(*(float(self.columns[k][index]) for k in self.FIELDS))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Sequence) or len(other) != len(self):
+            return False
+        theirs = SweptColumns.of(other).columns  # type: ignore[arg-type]
+        return all(np.array_equal(self.columns[k], theirs[k]) for k in self.FIELDS)
+
+    __hash__ = None  # type: ignore[assignment]
+
+
 @dataclass
 class FamilyRun:
     """Every controller's outcome on one family's encounters.
@@ -60,7 +107,7 @@ class FamilyRun:
     Attributes:
         family: The family.
         seeds: Encounter seeds, in order.
-        swept: Swept parameters per encounter.
+        swept: Swept parameters per encounter (kept as :class:`SweptColumns`).
         results: Controller name -> per-encounter metrics.
         manoeuvres: The reference's chosen manoeuvre per encounter (empty without reference).
         ideal: Controller -> ideal-actuator outcome of its counterexamples (1.0: still enters
@@ -70,11 +117,14 @@ class FamilyRun:
 
     family: str
     seeds: tuple[int, ...]
-    swept: tuple[Swept, ...]
+    swept: Sequence[Swept]
     results: dict[str, BatchSummary]
     manoeuvres: tuple[str, ...] = ()
     ideal: dict[str, np.ndarray] = field(default_factory=dict)
     timing: dict[str, float] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.swept = SweptColumns.of(self.swept)
 
     @property
     def n(self) -> int:
@@ -83,11 +133,14 @@ class FamilyRun:
 
     def column(self, name: str) -> np.ndarray:
         """One swept parameter of every encounter (a field of :class:`Swept`)."""
-        return np.array([getattr(s, name) for s in self.swept], dtype=float)
+        return SweptColumns.of(self.swept).columns[name].copy()
 
     def records(self) -> list[dict[str, Any]]:
         """The per-encounter JSON records."""
-        records = []
+        return list(self.iter_records())
+
+    def iter_records(self) -> Iterator[dict[str, Any]]:
+        """The per-encounter JSON records, one at a time."""
         first = next(iter(self.results.values()))
         for i, (seed, swept) in enumerate(zip(self.seeds, self.swept)):
             results = {}
@@ -101,12 +154,11 @@ class FamilyRun:
                 if name == 'reference' and self.manoeuvres:
                     row['manoeuvre'] = self.manoeuvres[i]
                 results[name] = row
-            records.append({
+            yield {
                 'family': self.family, 'index': i, 'seed': seed, 'speed': num(swept.speed),
                 'angle_deg': num(math.degrees(swept.angle)), 'miss': num(swept.miss),
                 't_conflict': num(swept.t_conflict),
-                'outside_A': bool(first.outside_avoidance_set[i]), 'results': results})
-        return records
+                'outside_A': bool(first.outside_avoidance_set[i]), 'results': results}
 
     @classmethod
     def concatenate(cls, parts: Sequence[FamilyRun]) -> FamilyRun:
@@ -117,7 +169,7 @@ class FamilyRun:
             for key, value in part.timing.items():
                 timing[key] = timing.get(key, 0.0) + value
         return cls(first.family, tuple(s for p in parts for s in p.seeds),
-                   tuple(s for p in parts for s in p.swept),
+                   SweptColumns.concatenate([p.swept for p in parts]),
                    {name: BatchSummary.concatenate([p.results[name] for p in parts])
                     for name in first.results},
                    tuple(m for p in parts for m in p.manoeuvres),

@@ -4,11 +4,9 @@ from __future__ import annotations
 
 import dataclasses
 import datetime
-import multiprocessing
 import time
-from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor
-from typing import Any, TypeVar
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -16,6 +14,7 @@ from ..core.batch import BatchSummary, run_spec
 from ..core.controller import ControllerConfig
 from ..core.errors import ParameterError
 from ..core.reference import run_reference
+from .executors import check_workers, ordered_map
 from .results import CampaignResult, FamilyRun, counterexamples
 from .sampling import build_spec, encounter_seed, sample_encounter
 from .settings import CampaignSettings, Law, controller_configs, load_law_parts
@@ -25,7 +24,6 @@ __all__ = ['IDEAL_LIMITS', 'IDEAL_RATE', 'DEFAULT_CHUNK', 'VARIANTS', 'run_chunk
            'run_campaign', 'run_variants']
 
 Log = Callable[[str], None]
-T = TypeVar('T')
 
 DEFAULT_CHUNK = 1000
 """Encounters of a family simulated together by default."""
@@ -97,23 +95,6 @@ def _chunks(n: int, chunk: int) -> list[tuple[int, int]]:
     return [(lo, min(lo + chunk, n)) for lo in range(0, n, chunk)]
 
 
-def _ordered_results(fn: Callable[..., T], tasks: Sequence[tuple[Any, ...]],
-                     workers: int) -> Iterator[T]:
-    """``fn(*task)`` for every task, in order; in ``workers`` local processes if > 1."""
-    if not (isinstance(workers, int) and workers >= 1):
-        raise ParameterError('workers', f'must be a positive integer, got {workers!r}')
-    if workers == 1 or len(tasks) <= 1:
-        for task in tasks:
-            yield fn(*task)
-        return
-    context = multiprocessing.get_context('spawn')
-    with ProcessPoolExecutor(max_workers=min(workers, len(tasks)),
-                             mp_context=context) as pool:
-        futures = [pool.submit(fn, *task) for task in tasks]
-        for future in futures:
-            yield future.result()
-
-
 def _log_run(run: FamilyRun, log: Log) -> None:
     for name, summary in run.results.items():
         log(f'  {run.family:10s} {name:9s} {run.timing[name]:6.1f} s  '
@@ -130,7 +111,7 @@ def run_family(family: str, settings: CampaignSettings, law: Law, log: Log = _qu
 
 
 def run_campaign(settings: CampaignSettings, log: Log = _quiet, *, workers: int = 1,
-                 chunk: int = DEFAULT_CHUNK) -> CampaignResult:
+                 chunk: int = DEFAULT_CHUNK, scheduler: str | None = None) -> CampaignResult:
     """Run a campaign: every family, every controller, aggregates and counterexamples.
 
     Args:
@@ -139,7 +120,10 @@ def run_campaign(settings: CampaignSettings, log: Log = _quiet, *, workers: int 
         workers: Local processes running chunks at once (1: in this process). The results
             do not depend on it, nor on ``chunk``: each encounter depends on its own seed only.
         chunk: Encounters simulated together (built, run and merged one chunk at a time).
+        scheduler: A dask.distributed scheduler's address (``tcp://host:8786``): the chunks
+            run on its workers instead (``workers`` is then ignored); same results.
     """
+    check_workers(workers)
     law = load_law_parts(settings.params_file)
     created = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec='seconds')
     started = time.perf_counter()
@@ -147,7 +131,7 @@ def run_campaign(settings: CampaignSettings, log: Log = _quiet, *, workers: int 
              for lo, hi in _chunks(settings.n, chunk)]
     parts: dict[str, list[FamilyRun]] = {family: [] for family in settings.families}
     runs = []
-    for part in _ordered_results(run_chunk, tasks, workers):
+    for part in ordered_map(run_chunk, tasks, workers=workers, scheduler=scheduler):
         parts[part.family].append(part)
         if sum(p.n for p in parts[part.family]) == settings.n:
             runs.append(FamilyRun.concatenate(parts.pop(part.family)))
@@ -196,12 +180,12 @@ def _variant_run(family: str, seeds: Sequence[int], settings: CampaignSettings, 
 
 
 def run_variants(result: CampaignResult, n: int, log: Log = _quiet, *, workers: int = 1,
-                 chunk: int = DEFAULT_CHUNK) -> dict[str, Any]:
+                 chunk: int = DEFAULT_CHUNK, scheduler: str | None = None) -> dict[str, Any]:
     """Run :data:`VARIANTS` on the first ``n`` encounters of each family of a campaign.
 
     Rates are pooled over families, over all those encounters, over those where the theorem's
-    assumptions hold for the default gains, and over those the reference avoids. ``workers``
-    and ``chunk`` as :func:`run_campaign` (the results do not depend on them).
+    assumptions hold for the default gains, and over those the reference avoids. ``workers``,
+    ``chunk`` and ``scheduler`` as :func:`run_campaign` (the results do not depend on them).
     """
     settings = dataclasses.replace(result.settings, n=n)
     law = result.law
@@ -221,7 +205,8 @@ def run_variants(result: CampaignResult, n: int, log: Log = _quiet, *, workers: 
                 keys.append((run.family, name))
     done: dict[tuple[str, str], list[BatchSummary]] = {}
     spent: dict[tuple[str, str], float] = {}
-    for key, (summary, seconds) in zip(keys, _ordered_results(_variant_run, tasks, workers)):
+    for key, (summary, seconds) in zip(keys, ordered_map(_variant_run, tasks, workers=workers,
+                                                         scheduler=scheduler)):
         done.setdefault(key, []).append(summary)
         spent[key] = spent.get(key, 0.0) + seconds
         if sum(part.n for part in done[key]) == min(n, result.run(key[0]).n):
