@@ -66,17 +66,44 @@ def timed(label, settings, **kw):
     return seconds, result
 
 
+def spin(loops):
+    """A pure-Python busy loop; returns its wall time [s]."""
+    start = time.perf_counter()
+    total = 0
+    for i in range(loops):
+        total += i
+    return time.perf_counter() - start
+
+
+def ceiling(workers, loops=10_000_000):
+    """What ``workers`` processes gain on this machine now: busy loops, serial vs at once."""
+    import multiprocessing
+
+    with multiprocessing.get_context('spawn').Pool(workers) as pool:
+        pool.map(spin, [1] * workers)  # started and imported before timing
+        start = time.perf_counter()
+        for _ in range(workers):
+            spin(loops)
+        serial = time.perf_counter() - start
+        start = time.perf_counter()
+        pool.map(spin, [loops] * workers)
+        parallel = time.perf_counter() - start
+    return serial / parallel
+
+
 def compare(args):
     settings = settings_for(args, args.n)
     print(f'{args.n} {args.family} encounters x 30 s at 50 Hz, controllers {args.controllers}, '
           f'chunk {args.chunk}; {os.cpu_count()} cores, {load()}', flush=True)
+    print(f'  ceiling: {args.workers} busy-loop processes vs 1 on this machine now: '
+          f'{ceiling(args.workers):.2f}x ({load()})', flush=True)
     serial, reference = timed('serial (1 process)', settings, chunk=args.chunk)
     reference = comparable(reference)
     procs, result = timed(f'{args.workers} local processes', settings,
                           workers=args.workers, chunk=args.chunk)
     same = comparable(result) == reference
     print(f'  speed-up of {args.workers} processes vs 1: {serial / procs:.2f}x; '
-          f'same results: {same}', flush=True)
+          f'same results: {same}; ceiling now {ceiling(args.workers):.2f}x', flush=True)
     if args.no_dask:
         return
     from distributed import LocalCluster

@@ -16,6 +16,7 @@ Modules, in the order data flows through them:
   the gains (:class:`~.settings.Law`) and the controllers compared;
 * :mod:`.sampling` -- each encounter's seed, swept parameters and scenario;
 * :mod:`.run` -- the batch runs (:func:`~.run.run_campaign`, :func:`~.run.run_variants`);
+* :mod:`.executors` -- where their chunks run: here, local processes or a dask cluster;
 * :mod:`.stats` -- rates with Wilson intervals, quantiles, harm;
 * :mod:`.results` -- :class:`~.results.CampaignResult` and its JSON document;
 * :mod:`.export` -- counterexample scenario files and CSV;
