@@ -79,6 +79,10 @@ def test_json_written_record_by_record_is_the_documents_text(tmp_path):
     again = CampaignResult.from_json(path.read_text(encoding='utf-8'))
     assert isinstance(again.runs[0].swept, SweptColumns)
     assert comparable(again)['encounters'] == comparable(result)['encounters']
+    extra = {'noisy_camera': result.to_dict(encounters=False), 'variants': {'n': [1, None]}}
+    write_json(result, path, extra)
+    assert path.read_text(encoding='utf-8') == json.dumps(
+        result.to_dict() | extra, indent=1, allow_nan=False) + '\n'
 
 
 def test_swept_columns_are_the_swept_values():

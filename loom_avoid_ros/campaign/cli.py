@@ -172,7 +172,8 @@ def _simulate_report(args: argparse.Namespace
 
 def run_report(args: argparse.Namespace) -> int:
     """Run ``report``: campaign over every family, figures, counterexamples, ``safety.md``."""
-    from .export import export_counterexamples, representative, write_counterexample_csv
+    from .export import (export_counterexamples, representative, write_counterexample_csv,
+                         write_json)
     from .figures import plot_campaign
     from .report import ReportPaths, headline_table, render_report
     from .results import CampaignResult
@@ -194,14 +195,12 @@ def run_report(args: argparse.Namespace) -> int:
     for cx, path in zip(chosen, files):
         cx['file'] = str(path)
     if args.json and not args.from_json:
-        saved = result.to_dict()
+        extra: dict[str, Any] = {}
         if noisy is not None:
-            saved['noisy_camera'] = noisy.to_dict()
+            extra['noisy_camera'] = noisy.to_dict()
         if variants is not None:
-            saved['variants'] = variants
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(saved, indent=1, allow_nan=False) + '\n',
-                             encoding='utf-8')
+            extra['variants'] = variants
+        write_json(result, args.json, extra)
     summary = result.to_dict(encounters=False)
     summary.pop('counterexamples')
     summary['counterexample_count'] = len(result.counterexamples)

@@ -109,11 +109,13 @@ def write_counterexample_csv(cxs: Sequence[Mapping[str, Any]], path: Path) -> No
                              for k in keys])
 
 
-def write_json(result: CampaignResult, path: Path) -> Path:
+def write_json(result: CampaignResult, path: Path,
+               extra: Mapping[str, Any] | None = None) -> Path:
     """Write the campaign's JSON document (:meth:`CampaignResult.to_json`'s text).
 
     The encounter records are written one at a time, so a campaign of 10⁶ encounters never
-    holds them all as Python objects (nor the whole text) at once.
+    holds them all as Python objects (nor the whole text) at once. ``extra`` keys follow
+    ``encounters`` (the text of ``json.dumps`` of the document with them, ``indent=1``).
     """
     head = json.dumps(result.to_dict(encounters=False), indent=1, allow_nan=False)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -125,5 +127,8 @@ def write_json(result: CampaignResult, path: Path) -> Path:
                 text = json.dumps(record, indent=1, allow_nan=False)
                 fh.write(separator + textwrap.indent(text, '  '))
                 separator = ',\n'
-        fh.write('\n ]\n}\n')
+        fh.write('\n ]')
+        for key, value in (extra or {}).items():
+            fh.write(',\n' + json.dumps({key: value}, indent=1, allow_nan=False)[2:-2])
+        fh.write('\n}\n')
     return path
