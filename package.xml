@@ -30,6 +30,8 @@
   <!-- Not in rosdep's base keys on every distro: install from PyPI (requirements.txt). -->
   <exec_depend>python3-mcap-pip</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- Only for campaigns on a dask cluster (imported then); from PyPI. -->
+  <exec_depend>python3-distributed-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-mcap-ros2-support-pip</test_depend>

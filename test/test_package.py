@@ -48,7 +48,7 @@ KEYS = {'rclpy': 'rclpy', 'rcl_interfaces': 'rcl_interfaces',
         'ament_index_python': 'ament_index_python', 'numpy': 'python3-numpy',
         'yaml': 'python3-yaml', 'matplotlib': 'python3-matplotlib',
         'mcap': 'python3-mcap-pip', 'mcap_ros2': 'python3-mcap-ros2-support-pip',
-        'rosbags': 'python3-rosbags-pip'}
+        'rosbags': 'python3-rosbags-pip', 'distributed': 'python3-distributed-pip'}
 STDLIB = set(sys.stdlib_module_names) | {'loom_avoid_ros', '__future__'}
 
 
