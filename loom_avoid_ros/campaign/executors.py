@@ -8,8 +8,8 @@ scheduler address is given; the rest of the package does not need them.
 
 Locally, ``workers`` > 1 runs plain ``spawn`` processes (``concurrent.futures``):
 ``bench/campaign_scale.py`` measures a dask ``LocalCluster`` beside them on the same
-encounters: no clear gain on a 2-core machine (1.12-1.17x their speed in two runs, 0.96-1.07x
-counting the cluster's start-up of 2-8 s), so locally no scheduler is started.
+encounters: no gain on a 2-core machine (0.65-1.17x their speed in three runs, 0.57-1.07x
+counting the cluster's start-up of 2-13 s), so locally no scheduler is started.
 """
 
 from __future__ import annotations
