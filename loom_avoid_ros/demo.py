@@ -19,7 +19,7 @@ from typing import Any
 from .core.errors import LoomAvoidError
 from .core.metrics import json_safe
 from .core.scenario import load_scenario, resolve_scenario
-from .launcher import ProcessGroup, node_parameters, write_params_file
+from .launcher import ProcessGroup, multi_obstacle_topics, node_parameters, write_params_file
 
 __all__ = ['run_loop', 'realtime_parameters', 'SUMMARY_FILE', 'VIEW_TOPICS']
 
@@ -93,6 +93,9 @@ def run_loop(scenario_name: str, out_dir: Path, *, record: bool = False,
     else:
         params['sim']['perception'] = 'tracker'  # even if the scenario has a camera: section
     if rate_factor is not None:
+        if multi_obstacle_topics(scenario):
+            raise LoomAvoidError(f'{scenario.source}: several obstacles run in lockstep only '
+                                 '(no --realtime yet)')
         realtime_parameters(params, rate_factor)
     params_file = write_params_file(out_dir / 'params.yaml', params)
     violations = scenario.params.violations()
@@ -113,6 +116,8 @@ def run_loop(scenario_name: str, out_dir: Path, *, record: bool = False,
             topics = None if rate_factor is None else [*LOOP_TOPICS, *VIEW_TOPICS]
             if source == 'camera':
                 topics = [*LOOP_TOPICS, *camera_topics(scenario)]
+            if multi_obstacle_topics(scenario):  # several obstacles: theirs too
+                topics = [*(topics or LOOP_TOPICS), *multi_obstacle_topics(scenario)]
             group.start('recorder', 'recorder',
                         recorder_arguments(out_dir / 'bag', params_file=params_file,
                                            topics=topics),

@@ -27,9 +27,11 @@ import yaml
 from .core.errors import LoomAvoidError
 from .core.scenario import Scenario
 from .core.errors import ParameterError
-from .core.node_params import max_range_parameter, mission_parameters
+from .core.node_params import (MULTI_PERCEPTION_TOPIC, max_range_parameter, mission_parameters,
+                               obstacle_pose_topics, selection_parameters)
 
-__all__ = ['node_parameters', 'write_params_file', 'NodeProcess', 'ProcessGroup']
+__all__ = ['node_parameters', 'write_params_file', 'NodeProcess', 'ProcessGroup',
+           'multi_obstacle_parameters', 'multi_obstacle_topics']
 
 _PR_SET_PDEATHSIG = 1
 
@@ -65,7 +67,7 @@ def node_parameters(scenario: Scenario, scenario_file: str | Path, *,
     camera['max_range'] = max_range_parameter(camera['max_range'])
     controller = {k: (v.value if isinstance(v, enum.Enum) else v)
                   for k, v in dataclasses.asdict(scenario.controller).items()}
-    return {
+    params = {
         'sim': {'scenario': str(scenario_file), 'expected_subscribers': expected_subscribers,
                 'summary_path': summary_path, 'trace_path': trace_path, 'executor': executor},
         'perception_emulator': {
@@ -83,6 +85,35 @@ def node_parameters(scenario: Scenario, scenario_file: str | Path, *,
             **dataclasses.asdict(scenario.tracking),
             'trajectory': _mission(scenario)},
     }
+    return multi_obstacle_parameters(scenario, params)
+
+
+def multi_obstacle_parameters(scenario: Scenario, params: dict[str, dict[str, Any]]
+                              ) -> dict[str, dict[str, Any]]:
+    """Add what a scenario with several obstacles needs to lockstep ``params`` (in place).
+
+    The emulator tracks every obstacle on the sim's topics (``obstacle_ids``,
+    ``obstacle_topics``) and publishes perception/obstacles; the avoidance node reads it
+    (``perception_input: multi``) with the scenario's rule (``selection.*``). One obstacle:
+    ``params`` is returned unchanged (the single-obstacle loop, its params file as before).
+    """
+    names = scenario.obstacle_names
+    if len(names) == 1:
+        return params
+    params['perception_emulator'].update(obstacle_ids=list(names),
+                                         obstacle_topics=list(obstacle_pose_topics(names)),
+                                         perception_output='multi')
+    params['avoidance'].update(perception_input='multi',
+                               selection=selection_parameters(scenario.selection))
+    return params
+
+
+def multi_obstacle_topics(scenario: Scenario) -> list[str]:
+    """Topics to record beyond the loop's for a scenario with several obstacles (else none)."""
+    names = scenario.obstacle_names
+    if len(names) == 1:
+        return []
+    return [*obstacle_pose_topics(names), MULTI_PERCEPTION_TOPIC, 'ground_truth/ranges']
 
 
 def write_params_file(path: Path, parameters: Mapping[str, Mapping[str, Any]]) -> Path:

@@ -36,8 +36,10 @@ from ..core.controller import ControllerConfig
 from ..core.errors import BagError, LoomAvoidError, ParameterError
 from ..core.params import AvoidanceParams
 from ..core.perception import PerceptionConfig
+from ..core.multi_threat import SelectionConfig
 from ..core.node_params import (AVOIDANCE, CAMERA_PARAMETERS, DEBUG_FIELDS, PERCEPTION_EMULATOR,
-                                 defaults, max_range_from_parameter, mission_from_parameters)
+                                 defaults, max_range_from_parameter, mission_from_parameters,
+                                 obstacle_trackers, selection_from_parameters)
 from ..core.session import PathMission
 from ..core.tracking import TrackingGains, Trajectory
 from .read import NS_PER_S, Bag, absolute_topic
@@ -63,7 +65,8 @@ _BATCHED = {'u_ca', 'u_tr', 'engaged', 'target'}  # also in avoidance/debug (DEB
 # the emulator's parameters that shape what the re-run perceives (its table's camera part and
 # the pairing); 'lockstep' is read from the avoidance section
 _PERCEPTION_KEYS = set(CAMERA_PARAMETERS) | {
-    'seed', 'pairing', 'max_pair_age', 'velocity_time_constant', 'los_frame'}
+    'seed', 'pairing', 'max_pair_age', 'velocity_time_constant', 'los_frame', 'obstacle_ids',
+    'obstacle_topics'}
 
 
 def topic_map(namespace: str = '', overrides: Mapping[str, str] | None = None
@@ -385,6 +388,9 @@ class RunParameters:
         scenario_text: The scenario file's text, else empty.
         accel_time_constant: The avoidance node's low-pass of d(speed)/dt [s].
         accel_min_dt: Its smallest odometry spacing that is differentiated [s].
+        obstacle_ids: The emulator's obstacle ids (several obstacles: more than one).
+        obstacle_topics: Their tracker topics, in the same order.
+        selection: The avoidance node's multi-obstacle rule (``selection.*``).
     """
 
     source: str
@@ -403,6 +409,14 @@ class RunParameters:
     scenario_text: str = ''
     accel_time_constant: float = 0.0
     accel_min_dt: float = 0.005
+    obstacle_ids: tuple[str, ...] = ('obstacle',)
+    obstacle_topics: tuple[str, ...] = ('obstacle/pose',)
+    selection: SelectionConfig = SelectionConfig()
+
+    @property
+    def multi(self) -> bool:
+        """Several obstacles (the emulator's ``obstacle_ids``)."""
+        return len(self.obstacle_ids) > 1
 
     @property
     def dt(self) -> float:
@@ -501,7 +515,7 @@ def run_parameters(bag: Bag | None, params_file: str | Path | None = None,
               for f in dataclasses.fields(cls)} | {'control_rate', 'lockstep'} | _ODOMETRY_KEYS
              | _PERCEPTION_KEYS)
     for name, value in (overrides or {}).items():
-        if name not in known and not name.startswith('trajectory.'):
+        if name not in known and not name.startswith(('trajectory.', 'selection.')):
             camera_names = ', '.join(sorted(_PERCEPTION_KEYS))
             raise ParameterError(name, 'unknown parameter (known: law, controller and tracking '
                                        'parameters, control_rate, lockstep, accel_time_constant, '
@@ -531,6 +545,8 @@ def run_parameters(bag: Bag | None, params_file: str | Path | None = None,
         rate = float(node_values['control_rate'])
         accel_tau = float(node_values['accel_time_constant'])
         accel_min_dt = float(node_values['accel_min_dt'])
+        trackers = obstacle_trackers(cam_values['obstacle_ids'], cam_values['obstacle_topics'])
+        selection = selection_from_parameters(rest)
     except (TypeError, ValueError) as exc:
         raise ParameterError('', f'{source}: {exc}') from None
     except ParameterError as exc:
@@ -549,4 +565,6 @@ def run_parameters(bag: Bag | None, params_file: str | Path | None = None,
             name = ''
     return RunParameters(source, law, controller, tracking, _trajectory(rest, source), rate,
                          bool(node_values['lockstep']), perception, seed, pairing,
-                         max_pair_age, tau, name, scenario_text, accel_tau, accel_min_dt)
+                         max_pair_age, tau, name, scenario_text, accel_tau, accel_min_dt,
+                         tuple(i for i, _ in trackers), tuple(t for _, t in trackers),
+                         selection)

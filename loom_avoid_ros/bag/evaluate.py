@@ -144,11 +144,15 @@ def evaluate_run(run: RunData, params: RunParameters) -> Evaluation:
     """Re-run perception and avoidance on the bag's poses and compare with what was recorded.
 
     Needs robot/pose, obstacle/pose and odom (nav_msgs/Odometry); uses cmd_vel and the
-    avoidance debug topics when present.
+    avoidance debug topics when present. A run with several obstacles (the emulator's
+    ``obstacle_ids``) is :func:`~.multi.evaluate_multi`.
 
     Raises:
         BagError: A needed topic is missing or has the wrong type.
     """
+    if params.multi:
+        from .multi import evaluate_multi
+        return evaluate_multi(run, params)
     robot = run.poses('robot', 'the offline re-run (robot tracker poses)')
     obstacle = run.poses('obstacle', 'the offline re-run (obstacle tracker poses)')
     run.bag.require(run.topics['odom'], 'the offline re-run (robot odometry)',

@@ -45,6 +45,7 @@ FIGURE_TOPICS: dict[str, tuple[str, ...]] = {
 """Quantities (keys of :data:`~.data.TOPICS`) each figure needs."""
 
 _ROBOT, _OBSTACLE, _PATH, _ENGAGED = '#1f5fbf', '#d0591e', '0.45', '#c8102e'
+_OTHER_COLORS = ('#6a3d9a', '#2ca02c', '#8c564b', '#e377c2', '#17becf')  # obstacles 2, 3, ...
 
 
 @dataclass
@@ -119,9 +120,35 @@ def _truth(ctx: PlotContext) -> dict[str, np.ndarray]:
     rxy = np.stack([robot.x, robot.y], axis=-1)
     geo = los_geometry(rxy, _velocity(robot), oxy, ov)
     rho, rho_dot = np.atleast_1d(geo.rho), np.atleast_1d(geo.rho_dot)
+    others = _other_obstacles(ctx, robot, rxy)
+    if others:  # several obstacles: rho and TTC of the nearest one at each step
+        all_rho = np.stack([rho, *(o['rho'] for o in others)], axis=-1)
+        all_dot = np.stack([rho_dot, *(o['rho_dot'] for o in others)], axis=-1)
+        near = np.argmin(all_rho, axis=-1)
+        pick = np.arange(rho.size)
+        rho, rho_dot = all_rho[pick, near], all_dot[pick, near]
     return {'t': robot.t - ctx.t0, 't_ns': robot.t_ns, 'robot_x': robot.x, 'robot_y': robot.y,
             'obstacle_x': oxy[:, 0], 'obstacle_y': oxy[:, 1], 'rho': rho, 'rho_dot': rho_dot,
-            'ttc': time_to_collision(rho, rho_dot)}
+            'ttc': time_to_collision(rho, rho_dot), 'others': others}
+
+
+def _other_obstacles(ctx: PlotContext, robot: PoseSeries, rxy: np.ndarray
+                     ) -> list[dict[str, Any]]:
+    """The obstacles after the first (several-obstacle runs), at the robot's stamps."""
+    if ctx.params is None or not ctx.params.multi:
+        return []
+    from .multi import obstacle_poses
+
+    out = []
+    series = obstacle_poses(ctx.run, ctx.params, 'the figures')
+    for name in ctx.params.obstacle_ids[1:]:
+        o = series[name]
+        idx = np.clip(np.searchsorted(o.t_ns, robot.t_ns, side='right') - 1, 0, None)
+        oxy = np.stack([o.x[idx], o.y[idx]], axis=-1)
+        geo = los_geometry(rxy, _velocity(robot), oxy, _velocity(o)[idx])
+        out.append({'name': name, 'x': oxy[:, 0], 'y': oxy[:, 1],
+                    'rho': np.atleast_1d(geo.rho), 'rho_dot': np.atleast_1d(geo.rho_dot)})
+    return out
 
 
 def _engaged(ctx: PlotContext, truth: dict[str, np.ndarray]
@@ -166,8 +193,14 @@ def _trajectories(ctx: PlotContext) -> Any:
                 label='desired path (mission parameters)')
     ax.plot(truth['robot_x'], truth['robot_y'], '-', color=_ROBOT, lw=1.8, gid='robot',
             label='robot')
+    first = ctx.params.obstacle_ids[0] if ctx.params is not None and ctx.params.multi else ''
     ax.plot(truth['obstacle_x'], truth['obstacle_y'], '-', color=_OBSTACLE, lw=1.8,
-            gid='obstacle', label='obstacle')
+            gid='obstacle', label=f'obstacle {first}' if first else 'obstacle')
+    for k, other in enumerate(truth['others']):
+        color = _OTHER_COLORS[k % len(_OTHER_COLORS)]
+        ax.plot(other['x'], other['y'], '-', color=color, lw=1.8,
+                gid=f'obstacle_{other["name"]}', label=f'obstacle {other["name"]}')
+        ax.plot(other['x'][0], other['y'][0], '^', color=color, ms=8)
     engaged = _engaged(ctx, truth)
     if engaged is not None:
         t_e, on, dt = engaged
@@ -202,6 +235,9 @@ def _trajectories(ctx: PlotContext) -> Any:
         i = int(np.nanargmin(truth['rho']))
         rx, ry = truth['robot_x'][i], truth['robot_y'][i]
         ox, oy = truth['obstacle_x'][i], truth['obstacle_y'][i]
+        for other in truth['others']:  # the nearest obstacle at the closest approach
+            if np.hypot(other['x'][i] - rx, other['y'][i] - ry) < np.hypot(ox - rx, oy - ry):
+                ox, oy = other['x'][i], other['y'][i]
         ax.plot([rx, ox], [ry, oy], ':', color='k', lw=1, gid='closest',
                 label=rf'closest approach: $\rho$ = {truth["rho"][i]:.2f} m at t = {t[i]:.2f} s')
         from matplotlib.patches import Circle
@@ -278,7 +314,12 @@ def _histories(ctx: PlotContext) -> Any:
 
 
 def _perception(ctx: PlotContext) -> Any:
-    p = ctx.run.perception()
+    if ctx.params is not None and ctx.params.multi and not ctx.run.has('perception'):
+        from .multi import multi_perception
+        streams = multi_perception(ctx.run)
+    else:
+        streams = {'': ctx.run.perception()}
+    p = next(iter(streams.values()))
     t = seconds(p['t_ns']) - ctx.t0
     engaged = _engaged(ctx, {}) if ctx.run.has('engaged') else None
     intervals = engaged_intervals(*engaged) if engaged is not None else []
@@ -297,6 +338,14 @@ def _perception(ctx: PlotContext) -> Any:
     ax_a.set_ylabel(r'LOS angle $\lambda$ [rad]')
     ax_r.plot(t, p['los_rate'], color=_ROBOT, lw=1.2, gid='los_rate',
               label=r'LOS rate $\dot\lambda$')
+    if len(streams) > 1 or '' not in streams:  # several obstacles: one line per id
+        for ax in (ax_l, ax_a, ax_r):
+            ax.lines[0].set_label(f'{ax.lines[0].get_label()}: {next(iter(streams))}')
+        for k, (name, q) in enumerate(list(streams.items())[1:]):
+            color = _OTHER_COLORS[k % len(_OTHER_COLORS)]
+            tq = seconds(q['t_ns']) - ctx.t0
+            for ax, key in ((ax_l, 'loom'), (ax_a, 'los'), (ax_r, 'los_rate')):
+                ax.plot(tq, q[key], color=color, lw=1.2, gid=f'{key}_{name}', label=name)
     ax_r.set_ylabel(r'LOS rate $\dot\lambda$ [rad/s]')
     ax_r.set_xlabel(_time_label(ctx))
     for k, ax in enumerate((ax_l, ax_a, ax_r)):
@@ -341,8 +390,14 @@ def build_figures(run: RunData, params: RunParameters | None,
     if unknown:
         raise BagError(f'unknown figure {unknown[0]!r} (known: {", ".join(FIGURES)})')
     skipped: dict[str, str] = {}
+    if params is not None and params.multi:  # several obstacles: the first on 'obstacle'
+        from .multi import resolve_topic
+        run.topics['obstacle'] = resolve_topic(run, params.obstacle_topics[0])
     for name in list(wanted):
         missing = run.missing(FIGURE_TOPICS[name])
+        if name == 'perception' and missing and params is not None and params.multi:
+            from .multi import has_multi_perception
+            missing = [] if has_multi_perception(run) else missing
         if missing and not figures and name == 'perception':
             skipped[name] = f'topic {missing[0]} is missing'
             wanted.remove(name)

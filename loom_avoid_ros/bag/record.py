@@ -52,6 +52,8 @@ LOOP_TOPICS: dict[str, str] = {
     'perception/los_rate': 'std_msgs/msg/Float64',
     'perception/loom': 'std_msgs/msg/Float64',
     'perception/frame': 'sensor_msgs/msg/TimeReference',
+    'perception/obstacles': 'sensor_msgs/msg/JointState',
+    'ground_truth/ranges': 'sensor_msgs/msg/JointState',
     'cmd_vel': 'geometry_msgs/msg/TwistStamped',
     'avoidance/u_ca': 'std_msgs/msg/Float64',
     'avoidance/u_tr': 'std_msgs/msg/Float64',
@@ -62,7 +64,9 @@ LOOP_TOPICS: dict[str, str] = {
 }
 """The simulated loop's topics (relative names resolve in the recorder's namespace) and the types
 the loop publishes on them. The recorder records the types it discovers, so a robot whose
-trackers publish PoseStamped on ``robot/pose`` is recorded as such."""
+trackers publish PoseStamped on ``robot/pose`` is recorded as such. With several obstacles the
+demo adds their tracker topics (``obstacles/<name>/pose``, see
+:func:`~loom_avoid_ros.launcher.multi_obstacle_topics`)."""
 
 PARAMS_KEY = 'loom_avoid_ros.params'
 """custom_data key: the run's ROS params file (YAML text, one section per node)."""

@@ -18,6 +18,7 @@ from typing import Any
 from .config import split_parameters
 from .controller import ControllerConfig
 from .errors import ParameterError
+from .multi_threat import SelectionConfig, SelectionRule
 from .pairing import PAIRINGS
 from .params import AvoidanceParams
 from .perception import PerceptionConfig
@@ -29,7 +30,9 @@ __all__ = ['ParamSpec', 'AVOIDANCE', 'DEBUG_TOPICS', 'DEBUG_FIELDS', 'PERCEPTION
            'CAMERA_PARAMETERS', 'MISSION_TYPES', 'TRACKER_INPUT_TYPES', 'defaults',
            'mission_from_parameters', 'mission_parameters', 'max_range_from_parameter',
            'max_range_parameter', 'law_from_parameters', 'law_update_error',
-           'session_from_parameters']
+           'session_from_parameters', 'PERCEPTION_INPUTS', 'MULTI_PERCEPTION_TOPIC',
+           'obstacle_trackers', 'perception_output', 'obstacle_pose_topics',
+           'selection_from_parameters', 'selection_parameters']
 
 
 @dataclass(frozen=True)
@@ -141,6 +144,13 @@ _MISSION = (
               '[s]; mission time 0 is the first odometry message', 0.0, 1e6),
 )
 
+PERCEPTION_INPUTS = ('single', 'multi')
+"""Values of the avoidance node's ``perception_input`` (and, with ``auto``, of the emulator's
+``perception_output``)."""
+
+MULTI_PERCEPTION_TOPIC = 'perception/obstacles'
+"""The multi-obstacle measurement topic (sensor_msgs/JointState, one message per frame)."""
+
 DEBUG_TOPICS = ('separate', 'batched')
 """Values of the avoidance node's ``debug_topics``."""
 
@@ -196,9 +206,34 @@ _AVOIDANCE_NODE = (
               "(another child frame) is refused; '' unknown"),
     ParamSpec('shared_frame', False, "the trackers' world frame and the odometry frame are "
               'declared one frame (a name match in a robot frame name is then accepted)'),
+    ParamSpec('perception_input', 'single', 'single: one obstacle, geometry_msgs/Vector3Stamped '
+              'on perception; multi: several obstacles, sensor_msgs/JointState on '
+              'perception/obstacles (name = obstacle id, position = LOS angle [rad], velocity = '
+              'LOS rate [rad/s], effort = loom [1/s]; one message per frame)',
+              choices=PERCEPTION_INPUTS),
 )
 
-AVOIDANCE: tuple[ParamSpec, ...] = _law() + _AVOIDANCE_NODE + _MISSION
+def _selection() -> tuple[ParamSpec, ...]:
+    """The multi-obstacle rule (:class:`~.multi_threat.SelectionConfig`; no effect with one)."""
+    c = SelectionConfig()
+    return (
+        ParamSpec('selection.rule', c.rule.value, 'several obstacles: which one the controller '
+                  'acts on: hold (most threatening, switched with a margin and a dwell) | greedy '
+                  '(most threatening every step) | loom (most negative loom every step)',
+                  choices=tuple(r.value for r in SelectionRule)),
+        ParamSpec('selection.switch_margin', c.switch_margin, 'hold: a challenger of the same '
+                  "threat class must have its closest approach this much earlier [s]", 0.0,
+                  1e6),
+        ParamSpec('selection.switch_dwell', c.switch_dwell, 'hold: and be so this long before '
+                  'the switch [s]', 0.0, 1e6),
+        ParamSpec('selection.reselect_side', c.reselect_side, 'on a switch, re-choose the '
+                  'escape side when the new obstacle needs the other one'),
+    )
+
+
+_SELECTION = _selection()
+
+AVOIDANCE: tuple[ParamSpec, ...] = _law() + _AVOIDANCE_NODE + _MISSION + _SELECTION
 """The avoidance node's parameters: law, controller and tracker (settable at run time), node
 options and the mission (read-only)."""
 
@@ -264,11 +299,68 @@ PERCEPTION_EMULATOR: tuple[ParamSpec, ...] = (
     ParamSpec('hardware_id', '', "diagnostics hardware_id; '' means the node's namespace"),
     ParamSpec('tilt_limit', 30.0, 'tracker poses tilted more than this warn (not z-up, or not '
               'mounted flat) [deg]', 1.0, 180.0),
+    ParamSpec('obstacle_ids', ['obstacle'], 'stable id of each tracked obstacle, one per entry '
+              'of obstacle_topics (the name[] of the multi-obstacle message); distinct, '
+              'non-empty'),
+    ParamSpec('obstacle_topics', ['obstacle/pose'], "tracker topic of each obstacle, in "
+              "obstacle_ids' order (all of type obstacle_input_type)"),
+    ParamSpec('perception_output', 'auto', 'single: geometry_msgs/Vector3Stamped on perception '
+              '(one obstacle only); multi: sensor_msgs/JointState on perception/obstacles (one '
+              'message per frame: name = obstacle id, position = LOS angle [rad], velocity = '
+              'LOS rate [rad/s], effort = loom [1/s]; obstacles not detected in the frame are '
+              'omitted); auto: single for one obstacle, multi for several',
+              choices=('auto', *PERCEPTION_INPUTS)),
     ParamSpec('value_topics', True, 'also publish perception/los, perception/los_rate and '
               'perception/loom (Float64, for plotting; the same values as perception); the '
               'lockstep simulation turns them off (3 of its messages per step)'),
 ) + _CAMERA
 """The perception emulator's parameters (all read-only)."""
+
+
+def obstacle_trackers(ids: Any, topics: Any) -> tuple[tuple[str, str], ...]:
+    """(id, topic) of each tracked obstacle from ``obstacle_ids`` and ``obstacle_topics``.
+
+    Raises:
+        ParameterError: The lists differ in length, are empty, or an id is empty or repeated
+            (a topic repeated too).
+    """
+    ids, topics = [str(i) for i in ids], [str(t) for t in topics]
+    if not ids:
+        raise ParameterError('obstacle_ids', 'needs at least one obstacle')
+    if len(ids) != len(topics):
+        raise ParameterError('obstacle_topics', f'{len(topics)} topic(s) for {len(ids)} '
+                             f'obstacle id(s) {ids}: give one topic per id')
+    for name, values in (('obstacle_ids', ids), ('obstacle_topics', topics)):
+        if any(not v.strip() for v in values):
+            raise ParameterError(name, f'empty entry in {values}')
+        repeated = sorted({v for v in values if values.count(v) > 1})
+        if repeated:
+            raise ParameterError(name, f'{", ".join(repeated)} appears more than once: '
+                                 'every obstacle needs its own id and tracker topic')
+    return tuple(zip(ids, topics))
+
+
+def obstacle_pose_topics(names: tuple[str, ...] | list[str]) -> tuple[str, ...]:
+    """The sim's tracker topic of each obstacle: ``obstacle/pose`` for a single obstacle,
+    ``obstacles/<name>/pose`` for each of several."""
+    names = tuple(names)
+    if len(names) == 1:
+        return ('obstacle/pose',)
+    return tuple(f'obstacles/{name}/pose' for name in names)
+
+
+def perception_output(value: str, count: int) -> str:
+    """``single`` or ``multi`` for the emulator's ``perception_output`` and ``count`` obstacles.
+
+    Raises:
+        ParameterError: ``single`` with more than one obstacle.
+    """
+    if value == 'auto':
+        return 'single' if count == 1 else 'multi'
+    if value == 'single' and count != 1:
+        raise ParameterError('perception_output', f'single (Vector3Stamped) carries one '
+                             f'obstacle, {count} are configured: use multi or auto')
+    return value
 
 
 def defaults(table: tuple[ParamSpec, ...]) -> dict[str, Any]:
@@ -360,6 +452,26 @@ def law_update_error(values: Mapping[str, Any], allow_unproven: bool) -> str | N
     return None
 
 
+def selection_from_parameters(values: Mapping[str, Any]) -> SelectionConfig:
+    """The multi-obstacle rule of ``selection.*`` values (missing: the table's defaults).
+
+    Raises:
+        ParameterError: A bad value (named ``selection.<field>``).
+    """
+    v = {**defaults(_SELECTION), **{k: x for k, x in values.items() if k.startswith('selection.')}}
+    try:
+        return SelectionConfig(**{k.split('.', 1)[1]: x for k, x in v.items()})
+    except ParameterError as exc:
+        raise ParameterError(f'selection.{exc.field}', exc.reason) from None
+
+
+def selection_parameters(selection: SelectionConfig) -> dict[str, Any]:
+    """The nested ``selection`` parameters of a rule (inverse of selection_from_parameters)."""
+    return {'rule': selection.rule.value, 'switch_margin': float(selection.switch_margin),
+            'switch_dwell': float(selection.switch_dwell),
+            'reselect_side': bool(selection.reselect_side)}
+
+
 def session_from_parameters(values: Mapping[str, Any]) -> AvoidanceSession:
     """The avoidance node's session from its parameters (missing ones: the table's defaults).
 
@@ -379,4 +491,5 @@ def session_from_parameters(values: Mapping[str, Any]) -> AvoidanceSession:
                             goal_tolerance=float(v['goal_tolerance']),
                             freeze_mission_clock=bool(v['freeze_mission_clock']),
                             tracker_child_frame=str(v['tracker_child_frame']),
-                            shared_frame=bool(v['shared_frame']))
+                            shared_frame=bool(v['shared_frame']),
+                            selection=selection_from_parameters(v))

@@ -4,6 +4,10 @@ Subscriptions:
     perception (geometry_msgs/Vector3Stamped): x = LOS angle [rad], y = LOS rate [rad/s],
         z = loom [1/s]; header.frame_id must be the odometry's frame (world-frame LOS angle) or
         its child frame (body-frame bearing).
+    perception/obstacles (sensor_msgs/JointState): instead of perception with
+        ``perception_input: multi`` (several obstacles, one message per frame: name = obstacle
+        id, position = LOS angle [rad], velocity = LOS rate [rad/s], effort = loom [1/s]; see
+        :mod:`.avoidance_inputs`); ``selection.*`` is the rule choosing the one acted on.
     odom (nav_msgs/Odometry): the robot's own heading, speed (twist.linear.x) and position;
         the acceleration comes from successive speeds. On a Jackal remap to
         platform/odom/filtered.
@@ -51,7 +55,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import TimeReference
+from sensor_msgs.msg import JointState, TimeReference
 from std_msgs.msg import Bool, Header
 from std_srvs.srv import SetBool
 from visualization_msgs.msg import MarkerArray
@@ -60,12 +64,13 @@ from ..core.controller import Mode
 from ..core.errors import LoomAvoidError, ParameterError
 from ..core.lockstep import LockstepBuffer
 from ..core.monitor import EventWindow
-from ..core.node_params import (AVOIDANCE, LAW_PARAMETERS, law_from_parameters,
-                                 law_update_error, session_from_parameters)
+from ..core.node_params import (AVOIDANCE, LAW_PARAMETERS, MULTI_PERCEPTION_TOPIC,
+                                 law_from_parameters, law_update_error, session_from_parameters)
 from ..core.pairing import Rejection
 from ..core.perception import Measurement
 from ..core.session import WAITING, Command, ControlLoop, OdometrySample, PathMission
 from .avoidance_diagnostics import diagnostics, hardware_id, markers, state_text
+from .avoidance_inputs import on_arm, on_enable, on_multi_perception, on_path, resolve_all
 from .avoidance_outputs import CommandOutputs
 from .common import (ThrottledCounter, declare_table, latched_qos, reliable_qos, run_node,
                      sensor_qos, to_nanoseconds, to_seconds, tracker_from_msg)
@@ -116,7 +121,12 @@ class AvoidanceNode(Node):
 
         qos_in = (latched_qos(100) if lock else reliable_qos(100)
                   if p['input_qos'] == 'reliable' else sensor_qos())
-        self.create_subscription(Vector3Stamped, 'perception', self._on_perception, qos_in)
+        self._multi_input = p['perception_input'] == 'multi'  # several obstacles
+        if self._multi_input:
+            self.create_subscription(JointState, MULTI_PERCEPTION_TOPIC,
+                                     lambda m: on_multi_perception(self, m), qos_in)
+        else:
+            self.create_subscription(Vector3Stamped, 'perception', self._on_perception, qos_in)
         self.create_subscription(Odometry, 'odom', self._on_odom, qos_in)
         # best effort matches Clearpath's best-effort platform/emergency_stop and reliable ones
         self.estop_subscription = self.create_subscription(Bool, 'estop', self._on_estop,
@@ -125,7 +135,8 @@ class AvoidanceNode(Node):
             self.create_subscription(TimeReference, 'perception/frame', self._on_frame, qos_in)
         if isinstance(session.mission, PathMission):  # the mission arrives on a topic
             # volatile: matches latched and volatile (e.g. Nav2 /plan) publishers alike
-            self.create_subscription(Path, 'mission/path', self._on_path, reliable_qos(1))
+            self.create_subscription(Path, 'mission/path', lambda m: on_path(self, m),
+                                     reliable_qos(1))
         out = latched_qos(100) if lock else reliable_qos(10)
         self._batched = p['debug_topics'] == 'batched'
         self._out = CommandOutputs(self, out, stamped=p['cmd_vel_type'] == 'twist_stamped',
@@ -135,8 +146,8 @@ class AvoidanceNode(Node):
         # relative: <namespace>/diagnostics, where Clearpath's aggregator listens
         self._pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
         self._pub_markers = self.create_publisher(MarkerArray, '~/markers', 10)
-        self.create_service(SetBool, '~/enable', self._on_enable)
-        self.create_service(SetBool, '~/arm', self._on_arm)
+        self.create_service(SetBool, '~/enable', lambda q, r: on_enable(self, q, r))
+        self.create_service(SetBool, '~/arm', lambda q, r: on_arm(self, q, r))
         if lock:
             self.get_logger().info(
                 'lockstep: one command per odometry + perception frame; inputs are '
@@ -239,36 +250,6 @@ class AvoidanceNode(Node):
             self.get_logger().warn(f'e-stop {"asserted" if msg.data else "released"}')
         self._estop = bool(msg.data)
 
-    def _on_path(self, msg: Path) -> None:
-        self.received['path'] += 1
-        points = tuple((ps.pose.position.x, ps.pose.position.y) for ps in msg.poses)
-        if len(points) < 2 or not all(math.isfinite(c) for p in points for c in p):
-            self._rejects.reject('path_invalid', f'{len(points)} poses (need >= 2, finite)')
-            return
-        rejection = self.session.set_path(points, self._now(), msg.header.frame_id)
-        if rejection is not None:
-            self.get_logger().error(f'mission path rejected ({rejection.reason}): '
-                                    f'{rejection.detail}')
-            return self._reject(rejection)
-        self.get_logger().info(f'mission path with {len(points)} poses received '
-                               f'(frame {msg.header.frame_id!r})')
-
-    def _on_enable(self, request: SetBool.Request, response: SetBool.Response
-                   ) -> SetBool.Response:
-        self._enabled = bool(request.data)
-        response.success = True
-        response.message = f'avoidance {"enabled" if self._enabled else "disabled"}'
-        self.get_logger().info(response.message)
-        return response
-
-    def _on_arm(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
-        self.received['arm'] += 1
-        self.session.armed = bool(request.data)
-        response.success = True
-        response.message = 'armed: motion allowed' if request.data else 'disarmed: no motion'
-        self.get_logger().warn(response.message)
-        return response
-
     # control -----------------------------------------------------------------------------
 
     def _now(self) -> float:
@@ -290,14 +271,18 @@ class AvoidanceNode(Node):
                           instant.measurement)
 
     def _control(self, now: float, odom: OdometrySample | None, accel: float | None,
-                 received: Measurement | None) -> None:
-        measurement = self.session.resolve(received) if received is not None else None
+                 received: Any) -> None:
+        measurement = measurements = None  # several obstacles: a tuple was received
+        if self._multi_input:
+            measurements = resolve_all(self, received)
+        elif received is not None:
+            measurement = self.session.resolve(received)
         if isinstance(measurement, Rejection):
             measurement = self._reject(measurement)
         while self.session.notices:
             self.get_logger().warn(self.session.notices.pop(0))
         cmd = self.session.step(now, measurement, odometry=odom, accel=accel, estop=self._estop,
-                                enabled=self._enabled)
+                                enabled=self._enabled, measurements=measurements)
         why = state_text(cmd, self.session)
         if cmd.mode is Mode.WAITING:
             self._publish(now, cmd, why)

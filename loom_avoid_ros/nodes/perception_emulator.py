@@ -44,10 +44,11 @@ from sensor_msgs.msg import TimeReference
 from std_msgs.msg import Float64, Header
 
 from ..core.angles import wrap_angle
-from ..core.errors import LoomAvoidError
+from ..core.errors import LoomAvoidError, ParameterError
 from ..core.frames import reserved_frame_warning, tilt_warning
 from ..core.monitor import EventWindow, Level
-from ..core.node_params import CAMERA_PARAMETERS, PERCEPTION_EMULATOR, max_range_from_parameter
+from ..core.node_params import (CAMERA_PARAMETERS, PERCEPTION_EMULATOR, max_range_from_parameter,
+                                 obstacle_trackers, perception_output)
 from ..core.pairing import PosePairer, PoseSample, Rejection
 from ..core.perception import PerceptionConfig, PerceptionModel, Reason
 from .avoidance_diagnostics import hardware_id, status
@@ -85,12 +86,23 @@ class PerceptionEmulator(Node):
         self._frame_warnings: list[str] = []
         self._rejected_reported = 0
 
+        try:
+            trackers = obstacle_trackers(p['obstacle_ids'], p['obstacle_topics'])
+            output = perception_output(p['perception_output'], len(trackers))
+        except ParameterError as exc:
+            raise LoomAvoidError(f'parameter {exc}') from None
         qos = sensor_qos() if qos_name == 'sensor_data' else reliable_qos(100)
         self.create_subscription(TRACKER_TYPES[self._robot_type], 'robot/pose',
                                  lambda m: self._on_pose('robot', m), qos)
-        self.create_subscription(TRACKER_TYPES[self._obstacle_type], 'obstacle/pose',
-                                 lambda m: self._on_pose('obstacle', m), qos)
         out = latched_qos(100) if lockstep else reliable_qos(100)
+        self._multi = None  # several obstacles (perception_output multi): .multi_perception
+        if output == 'multi':
+            from .multi_perception import MultiEmulator
+            self._multi = MultiEmulator(self, trackers, TRACKER_TYPES[self._obstacle_type], qos,
+                                        out, self._model.config, seed, tau)
+        else:
+            self.create_subscription(TRACKER_TYPES[self._obstacle_type], trackers[0][1],
+                                     lambda m: self._on_pose('obstacle', m), qos)
         self._pub = self.create_publisher(Vector3Stamped, 'perception', out)
         self._value_topics = p['value_topics']
         if self._value_topics:
@@ -106,6 +118,8 @@ class PerceptionEmulator(Node):
     # input -------------------------------------------------------------------------------
 
     def _on_pose(self, which: str, msg) -> None:
+        if self._multi is not None:  # only the robot's stream comes here
+            return self._multi.on_pose(msg)
         try:
             tracked = tracker_from_msg(msg)
         except LoomAvoidError as exc:

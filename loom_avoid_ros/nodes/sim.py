@@ -134,7 +134,13 @@ class SimNode(Node):
         self._pub_clock = self.create_publisher(Clock, '/clock', 10)
         tracker_type = TRACKER_TYPES[self._tracker]
         self._pub_robot = self.create_publisher(tracker_type, 'robot/pose', qos)
-        self._pub_obstacle = self.create_publisher(tracker_type, 'obstacle/pose', qos)
+        self._multi = None  # several obstacles: nodes/sim_obstacles.py runs the loop
+        if len(self.scenario.obstacles) > 1:
+            from .sim_obstacles import MultiObstacleSim
+            self._multi = MultiObstacleSim(self, tracker_type, qos)
+            self._pub_obstacle = self._multi.pubs[0]
+        else:
+            self._pub_obstacle = self.create_publisher(tracker_type, 'obstacle/pose', qos)
         self._pub_odom = self.create_publisher(Odometry, 'odom', qos)
         self._pub_range = self.create_publisher(Range, 'ground_truth/range', qos)
         self._pub_collision = self.create_publisher(Bool, 'ground_truth/collision', qos)
@@ -259,7 +265,14 @@ class SimNode(Node):
                 self.scenario.trajectory, self.scenario.duration))
             self._pub_path.publish(path_message(to_stamp(0.0), self._world,
                                                 self._view.path_xy))
-        if self.mode == 'realtime':
+        if self._multi is not None:
+            if self.mode == 'realtime' or self._camera is not None:
+                self.get_logger().error('several obstacles run in lockstep with trackers only '
+                                        '(no realtime mode, no camera yet)')
+                self.exit_status = 1
+                return
+            self._multi.run_lockstep(executor)
+        elif self.mode == 'realtime':
             self._run_realtime(executor)
         else:
             self._run_lockstep(executor)
@@ -433,7 +446,8 @@ class SimNode(Node):
 
     def _finish(self, names, rows, wall: float, dt: float, *,
                 extra: dict[str, Any] | None = None,
-                debug: dict[str, np.ndarray] | None = None) -> None:
+                debug: dict[str, np.ndarray] | None = None,
+                more: dict[str, Any] | None = None) -> None:
         """Write the summary (and trace); ``debug`` per step, default: the lockstep record."""
         sc = self.scenario
         cols = {k: np.array([float(r[i]) for r in rows]) for i, k in enumerate(names)}
@@ -459,6 +473,7 @@ class SimNode(Node):
                        missed_deadlines=self.missed_deadlines, steps=n,
                        debug_complete=complete, perception_source=self.perception_source)
         summary.update(extra or {})
+        summary.update(more or {})  # several obstacles: per_obstacle and the overall metrics
         self.summary = summary
         late = (f', {summary["late_steps"]} late step(s), max lag {summary["max_lag"]:.3f} s'
                 if extra else f', missed deadlines {self.missed_deadlines}')
