@@ -17,8 +17,10 @@ from .obstacles import (BoundedRandom, ConstantVelocity, ObstacleModel, Obstacle
                         WaypointFollower, ZigZag)
 from .params import PAPER_PARAMS, AvoidanceParams, Condition
 from .reference import ReferenceResult, run_reference
-from .perception import Measurement, PerceptionConfig, PerceptionModel, Reason, VelocityEstimator
-from .scenario import (Scenario, dump_scenario, load_scenario, resolve_scenario,
+from .multi_threat import SelectionConfig, SelectionRule
+from .perception import (Measurement, MultiPerception, PerceptionConfig, PerceptionModel, Reason,
+                         VelocityEstimator)
+from .scenario import (NamedObstacle, Scenario, dump_scenario, load_scenario, resolve_scenario,
                        scenario_from_mapping)
 from .simulate import ControlLoop, OdometryDifferentiator, SimResult, simulate
 from .tracking import (LineTrajectory, PolynomialTrajectory, TrackingGains, Trajectory,
@@ -30,11 +32,13 @@ __all__ = [
     'ConstantVelocity',
     'ControlInputs', 'ControlLoop', 'ControlOutput', 'ControllerConfig', 'ControllerState',
     'Engagement', 'JACKAL_LIMITS', 'LineTrajectory', 'LoomAvoidError', 'LosGeometry',
-    'Measurement', 'Mode', 'ObstacleModel', 'ObstacleState', 'OdometryDifferentiator',
+    'Measurement', 'Mode', 'MultiPerception', 'NamedObstacle', 'ObstacleModel',
+    'ObstacleState', 'OdometryDifferentiator',
     'PAPER_PARAMS', 'ParameterError', 'PerceptionConfig', 'PerceptionModel',
     'PolynomialTrajectory', 'Pursuit', 'Reason', 'ReferenceResult', 'RobotLimits',
     'SUMMARY_KEYS', 'Scenario',
-    'ScenarioError', 'SideRule', 'SimResult', 'SpeedPolicy', 'TrackingGains', 'Trajectory',
+    'ScenarioError', 'SelectionConfig', 'SelectionRule', 'SideRule', 'SimResult', 'SpeedPolicy',
+    'TrackingGains', 'Trajectory',
     'UnicycleState', 'VelocityEstimator', 'WaypointFollower', 'WaypointTrajectory', 'ZigZag',
     'controller_step', 'dump_scenario', 'format_summary', 'initial_state', 'json_safe',
     'load_scenario', 'loom_from_range', 'los_geometry', 'path_distance', 'quaternion_from_yaw',

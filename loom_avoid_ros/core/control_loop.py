@@ -13,16 +13,18 @@ from __future__ import annotations
 import enum
 import math
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from .angles import wrap_angle
-from .controller import ControlInputs, ControllerConfig, ControllerState, Mode, controller_step, \
-    initial_state
+from .controller import ControlInputs, ControllerConfig, ControllerState, Mode, SideRule, \
+    controller_step, initial_state
 from .errors import ParameterError
 from .fast_step import ScalarState, covers, from_arrays, scalar_step, scalar_tracking, to_arrays
+from .multi_threat import SelectionConfig, ThreatSelector, reset_for_switch, switch_side
 from .perception import Measurement
 from .tracking import tracking_command
 
@@ -184,17 +186,25 @@ class ControlLoop:
 
     Holds the controller memory and the previous speed command. :class:`AvoidanceSession`
     drives it; a caller with its own odometry handling may call :meth:`step` directly.
+
+    Several obstacles: pass each step's measurements as ``measurements`` (each with its
+    ``obstacle_id``); :attr:`selector` (:class:`~.multi_threat.ThreatSelector`) decides which
+    obstacle's measurement the one controller gets (:mod:`.multi_threat`). With a single
+    obstacle id that is exactly its new measurement, so the result equals passing it as
+    ``measurement``.
     """
 
     def __init__(self, scenario_or_parts: Any = None, *, params: Any = None,
                  controller: ControllerConfig | None = None, tracking: Any = None,
-                 trajectory: Any = None, dt: float | None = None, v_prev: float = 0.0) -> None:
+                 trajectory: Any = None, dt: float | None = None, v_prev: float = 0.0,
+                 selection: SelectionConfig | None = None) -> None:
         if scenario_or_parts is not None:
             params = params or scenario_or_parts.params
             controller = controller or scenario_or_parts.controller
             tracking = tracking or scenario_or_parts.tracking
             trajectory = trajectory or scenario_or_parts.trajectory
             dt = dt or scenario_or_parts.dt
+            selection = selection or getattr(scenario_or_parts, 'selection', None)
         self.params = params
         self.controller = controller
         self.tracking = tracking
@@ -203,11 +213,40 @@ class ControlLoop:
         self.state: ControllerState | ScalarState = initial_state()
         self.v_prev = float(v_prev)
         self.fast = True  # the scalar fast path (core.fast_step), bit-identical; False: arrays
+        self.selector = ThreatSelector(selection or SelectionConfig(), controller)
+        self.switches = 0  # times the obstacle acted on changed
 
-    def step(self, t: float, *, measurement: Measurement | None, x: float, y: float,
+    def select(self, t: float, measurements: Sequence[Measurement], heading: float,
+               speed: float) -> Measurement | None:
+        """Apply the multi-obstacle rule to this step's measurements; what the controller gets.
+
+        On a switch of obstacle the controller memory keeps its engagement; its threat filter
+        restarts on the new obstacle and the escape side is re-chosen where
+        :func:`~.multi_threat.switch_side` says so.
+        """
+        self.selector.controller = self.controller  # the node may retune it at run time
+        sel = self.selector.update(t, measurements, heading, speed)
+        if sel.switched and sel.measurement is not None:
+            self.switches += 1
+            side = None
+            m = sel.measurement
+            if (self.selector.config.reselect_side and bool(self.state.engaged)
+                    and self.controller.side_rule is SideRule.ESCAPE):
+                rel = float(wrap_angle(float(heading) - float(m.los)))
+                side = switch_side(self.controller, float(self.state.side), float(m.los_rate),
+                                   rel)
+            self.state = reset_for_switch(self.state, side)
+        return sel.measurement
+
+    @property
+    def acting_on(self) -> str | None:
+        """The obstacle id the controller acts on (None before any ``measurements``)."""
+        return self.selector.current
+
+    def step(self, t: float, *, measurement: Measurement | None = None, x: float, y: float,
              heading: float, speed: float, accel: float, odometry_stamp: float,
              target: np.ndarray | None = None, estop: bool = False,
-             enabled: bool = True) -> Command:
+             enabled: bool = True, measurements: Sequence[Measurement] | None = None) -> Command:
         """One control period at time ``t`` [s].
 
         Args:
@@ -222,10 +261,17 @@ class ControlLoop:
             target: Virtual target [m]; default: the trajectory at ``t``.
             estop: Emergency stop asserted.
             enabled: Avoidance enabled.
+            measurements: Instead of ``measurement``: this step's world-frame measurements of
+                any number of obstacles (each with its ``obstacle_id``), see :meth:`select`.
 
         Returns:
             The command as the controller computed it (no non-finite guard here).
         """
+        if measurements is not None:
+            if measurement is not None:
+                raise ParameterError('measurements', 'give measurement or measurements, '
+                                                     'not both')
+            measurement = self.select(t, measurements, heading, speed)
         if target is None:
             target = self.trajectory.position(t)
         if self.fast and covers(self.controller):

@@ -13,12 +13,20 @@ from .angles import wrap_angle
 from .params import AvoidanceParams
 
 __all__ = ['SUMMARY_KEYS', 'summarize', 'saturated_commands', 'theorem_assumptions',
-           'format_summary', 'format_table', 'json_safe']
+           'format_summary', 'format_table', 'json_safe', 'obstacle_summaries',
+           'multi_obstacle_assumptions', 'OBSTACLE_KEYS']
 
 SUMMARY_KEYS = ('rho_min', 'tau_min', 'entered_anti_target', 'collided', 'max_abs_u_ca',
                 'engaged_time', 'engagements', 'saturated_fraction', 'max_tracking_error',
                 'sim_duration')
 """Keys of :func:`summarize` in order (``wall_time`` is added by whoever measured it)."""
+
+OBSTACLE_KEYS = ('name', 'rho_min', 'tau_min', 'entered_anti_target')
+"""Keys of each ``per_obstacle`` entry of a multi-obstacle summary (:func:`obstacle_summaries`).
+
+A single-obstacle summary has no ``per_obstacle`` (its keys stay :data:`SUMMARY_KEYS`, so bags
+and summaries of one obstacle compare as before); with several obstacles ``rho_min``,
+``tau_min``, ``entered_anti_target`` and ``collided`` are over all of them."""
 
 _UNITS = {'rho_min': 'm', 'tau_min': 's', 'max_abs_u_ca': 'rad/s', 'engaged_time': 's',
           'max_tracking_error': 'm', 'sim_duration': 's', 'wall_time': 's'}
@@ -32,8 +40,9 @@ def summarize(params: AvoidanceParams, *, t: ArrayLike, rho: ArrayLike, rho_dot:
     Args:
         params: Supplies r and tau_safe of the anti-target set.
         t: Step times [s].
-        rho: True range per step [m].
-        rho_dot: True range rate per step [m/s].
+        rho: True range per step [m]; shape (steps, N) for N obstacles (the safety metrics are
+            then over all of them).
+        rho_dot: True range rate per step [m/s], the shape of ``rho``.
         u_ca: Applied avoidance turn rate per step [rad/s].
         engaged: Avoidance engaged per step.
         saturated: Turn rate saturated per step.
@@ -72,6 +81,28 @@ def summarize(params: AvoidanceParams, *, t: ArrayLike, rho: ArrayLike, rho_dot:
         'max_tracking_error': float(np.max(tracking_error)) if np.size(tracking_error) else 0.0,
         'sim_duration': float(t[-1] - t[0] + dt) if t.size else 0.0,
     }
+
+
+def obstacle_summaries(params: AvoidanceParams, names: tuple[str, ...] | list[str],
+                       rho: ArrayLike, rho_dot: ArrayLike) -> list[dict[str, Any]]:
+    """``per_obstacle`` of a summary: name, rho_min [m], tau_min [s], entered_anti_target.
+
+    Args:
+        params: Supplies r and tau_safe.
+        names: Obstacle names, in column order.
+        rho: True range [m], shape (steps, N).
+        rho_dot: True range rate [m/s], shape (steps, N).
+    """
+    rho = np.asarray(rho, dtype=float)
+    rho_dot = np.asarray(rho_dot, dtype=float)
+    out = []
+    for j, name in enumerate(names):
+        one = summarize(params, t=np.zeros(0), rho=rho[:, j], rho_dot=rho_dot[:, j],
+                        u_ca=np.zeros(0), engaged=np.zeros(0, dtype=bool),
+                        saturated=np.zeros(0, dtype=bool), tracking_error=np.zeros(0), dt=0.0)
+        out.append({'name': name, 'rho_min': one['rho_min'], 'tau_min': one['tau_min'],
+                    'entered_anti_target': one['entered_anti_target']})
+    return out
 
 
 def saturated_commands(omega: ArrayLike, engaged: ArrayLike,
@@ -150,10 +181,39 @@ def theorem_assumptions(params: AvoidanceParams, columns: Mapping[str, ArrayLike
     return {'theorem_applies': not out, 'theorem_violations': out}
 
 
+def multi_obstacle_assumptions(params: AvoidanceParams, columns: Mapping[str, ArrayLike],
+                               dt: float, names: tuple[str, ...] | list[str]
+                               ) -> dict[str, Any]:
+    """:func:`theorem_assumptions` of every obstacle (``obstacles_*`` columns), merged.
+
+    The theorem is about one obstacle, so with several it never applies; each obstacle's own
+    failed assumptions are listed with its name.
+    """
+    out = [f'Theorem: {len(names)} obstacles (the theorem covers one)']
+    for j, name in enumerate(names):
+        one = dict(columns)
+        for key in ('x', 'y', 'heading', 'speed', 'rho', 'rho_dot'):
+            target = f'obstacle_{key}' if key in ('x', 'y', 'heading', 'speed') else key
+            one[target] = np.asarray(columns[f'obstacles_{key}'])[:, j]
+        for text in theorem_assumptions(params, one, dt)['theorem_violations']:
+            if not text.startswith('Sufficient condition') or j == 0:
+                out.append(text if text.startswith('Sufficient') else f'{name}: {text}')
+    return {'theorem_applies': False, 'theorem_violations': out}
+
+
+def _safe(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, Mapping):
+        return {k: _safe(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_safe(v) for v in value]
+    return value
+
+
 def json_safe(summary: Mapping[str, Any]) -> dict[str, Any]:
-    """Copy with non-finite floats replaced by None (JSON has no inf)."""
-    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-            for k, v in summary.items()}
+    """Copy with non-finite floats replaced by None (JSON has no inf), also in nested lists."""
+    return {k: _safe(v) for k, v in summary.items()}
 
 
 def format_summary(summary: Mapping[str, Any], title: str = '') -> str:
@@ -166,6 +226,15 @@ def format_summary(summary: Mapping[str, Any], title: str = '') -> str:
             text = str(value).lower() if value is not None else 'n/a'
         elif isinstance(value, float):
             text = 'inf' if math.isinf(value) else f'{value:.4g}'
+        elif isinstance(value, (list, tuple)) and value and all(
+                isinstance(v, Mapping) for v in value):
+            lines.append(f'  {key}')
+            for entry in value:
+                cells = [str(entry.get('name', ''))] + [
+                    f'{k} {_text(v)} {_UNITS.get(k, "")}'.rstrip()
+                    for k, v in entry.items() if k != 'name']
+                lines.append('    ' + '  '.join(cells))
+            continue
         elif isinstance(value, (list, tuple)):
             text = '; '.join(str(v) for v in value) or 'none'
         else:

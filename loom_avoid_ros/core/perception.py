@@ -11,7 +11,7 @@ from __future__ import annotations
 import enum
 import math
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Protocol
 
 import numpy as np
@@ -22,7 +22,7 @@ from .errors import ParameterError
 from .geometry import los_geometry
 
 __all__ = ['PerceptionConfig', 'Reason', 'Measurement', 'RandomStream', 'PerceptionModel',
-           'VelocityEstimator', 'frame_outcome']
+           'VelocityEstimator', 'frame_outcome', 'obstacle_streams', 'MultiPerception']
 
 
 class Reason(enum.IntEnum):
@@ -100,6 +100,9 @@ class Measurement:
         loom: Loom [1/s].
         reason: :class:`Reason` per element; only DETECTED elements are measurements.
         frame_id: Frame of ``los``; empty: the world frame of the poses.
+        obstacle_id: Which obstacle it measures (a scenario's obstacle name, a tracker's id);
+            empty: the single obstacle of a stream without ids. With several obstacles each
+            frame yields one measurement per obstacle (:class:`MultiPerception`).
     """
 
     stamp: float
@@ -108,18 +111,20 @@ class Measurement:
     loom: np.ndarray | float
     reason: np.ndarray | int = int(Reason.DETECTED)
     frame_id: str = ''
+    obstacle_id: str = ''
 
     @classmethod
     def detected(cls, stamp: float, los: float, los_rate: float, loom: float,
-                 frame_id: str = '') -> Measurement:
+                 frame_id: str = '', obstacle_id: str = '') -> Measurement:
         """One detected measurement of floats (LOS [rad], LOS rate [rad/s], loom [1/s])."""
         return cls(float(stamp), float(los), float(los_rate), float(loom),
-                   int(Reason.DETECTED), frame_id)
+                   int(Reason.DETECTED), frame_id, obstacle_id)
 
     def scalar(self) -> Measurement:
-        """This single-element measurement with float values (same stamp and frame)."""
+        """This single-element measurement with float values (same stamp, frame and id)."""
         return Measurement(float(self.stamp), float(self.los), float(self.los_rate),
-                           float(self.loom), int(np.asarray(self.reason)), self.frame_id)
+                           float(self.loom), int(np.asarray(self.reason)), self.frame_id,
+                           self.obstacle_id)
 
     @property
     def valid(self) -> np.ndarray:
@@ -196,6 +201,65 @@ class PerceptionModel:
     def pending(self) -> int:
         """Frames waiting in the delay line."""
         return len(self._queue)
+
+
+def obstacle_streams(seed: int | None, index: int) -> tuple[RandomStream, RandomStream]:
+    """(noise, dropout) streams of the ``index``-th obstacle of a run seeded ``seed``.
+
+    Index 0 gets exactly the streams of ``PerceptionModel(config, seed)`` (a single-obstacle
+    run is unchanged); index k > 0 gets independent streams of its own.
+    """
+    if index == 0:
+        children = np.random.SeedSequence(seed).spawn(2)
+    else:
+        children = np.random.SeedSequence(seed, spawn_key=(1000 + index,)).spawn(2)
+    return np.random.default_rng(children[0]), np.random.default_rng(children[1])
+
+
+class MultiPerception:
+    """One camera model per obstacle: one measurement per obstacle per frame, with its id.
+
+    Each obstacle has its own noise and dropout streams (:func:`obstacle_streams`; the first
+    obstacle's are a single-obstacle run's) and its own delay line.
+
+    Args:
+        config: Camera realism (shared).
+        names: The obstacles' ids (``Measurement.obstacle_id``), in order.
+        seed: The run's seed.
+        shape: Shape of one frame (as :class:`PerceptionModel`).
+    """
+
+    def __init__(self, config: PerceptionConfig, names: tuple[str, ...] | list[str],
+                 seed: int | None = 0, shape: tuple[int, ...] = ()) -> None:
+        if not names or len(set(names)) != len(names):
+            raise ParameterError('names', f'expected unique obstacle ids, got {names!r}')
+        self.config = config
+        self.names = tuple(names)
+        self.models = [PerceptionModel(config, shape=shape, streams=obstacle_streams(seed, k))
+                       for k in range(len(self.names))]
+
+    def observe(self, t: float, robot_xy: ArrayLike, robot_vxy: ArrayLike,
+                robot_yaw: ArrayLike, obstacles: list[tuple[ArrayLike, ArrayLike]]
+                ) -> list[Measurement]:
+        """The frame at ``t`` [s] of every obstacle ((position, velocity) in ``names`` order).
+
+        Returns:
+            The measurements released now, with their ``obstacle_id``: obstacle by obstacle,
+            each obstacle's oldest first.
+        """
+        if len(obstacles) != len(self.models):
+            raise ParameterError('obstacles', f'expected {len(self.models)} obstacles, '
+                                              f'got {len(obstacles)}')
+        out: list[Measurement] = []
+        for name, model, (xy, vxy) in zip(self.names, self.models, obstacles):
+            for m in model.observe(t, robot_xy, robot_vxy, robot_yaw, xy, vxy):
+                out.append(replace(m, obstacle_id=name))
+        return out
+
+    @property
+    def last_reason(self) -> list[np.ndarray]:
+        """Each obstacle's outcome of the last frame."""
+        return [m.last_reason for m in self.models]
 
 
 class VelocityEstimator:

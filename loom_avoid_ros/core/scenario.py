@@ -9,16 +9,19 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from .camera import CameraConfig, camera_config_from_mapping
 from .controller import ControllerConfig, check_limits
 from .errors import ParameterError, ScenarioError
+from .multi_threat import SelectionConfig
 from .obstacles import (BoundedRandom, ConstantVelocity, ObstacleModel, ObstacleState, Pursuit,
                         WaypointFollower, ZigZag)
 from .params import AvoidanceParams
@@ -26,11 +29,17 @@ from .perception import PerceptionConfig
 from .tracking import PolynomialTrajectory, TrackingGains, Trajectory, WaypointTrajectory
 from .unicycle import ROBOT_PROFILES, RobotLimits, UnicycleState
 
-__all__ = ['Scenario', 'load_scenario', 'scenario_from_mapping', 'dump_scenario',
-           'SCENARIO_DIR', 'builtin_scenarios', 'resolve_scenario']
+__all__ = ['Scenario', 'NamedObstacle', 'SINGLE_OBSTACLE_NAME', 'load_scenario',
+           'scenario_from_mapping', 'dump_scenario',
+           'SCENARIO_DIR', 'builtin_scenarios', 'resolve_scenario', 'obstacle_seed']
 
 SCENARIO_DIR = Path(__file__).resolve().parents[2] / 'config' / 'scenarios'
 """Scenario folder of a source checkout (installed copies live under share/)."""
+
+SINGLE_OBSTACLE_NAME = 'obstacle'
+"""Name of the obstacle of a scenario with a single ``obstacle:`` section."""
+
+_NAME_RE = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
 
 _MISSING = object()
 _TYPE_NAMES = {float: 'a number', int: 'an integer', str: 'a string', bool: 'true or false',
@@ -102,6 +111,21 @@ class _Node:
 
 
 @dataclass(frozen=True)
+class NamedObstacle:
+    """One obstacle of a scenario.
+
+    Attributes:
+        name: Unique name, a valid ROS name token (ids of measurements, topics, columns).
+        start: Initial state.
+        model: Motion model.
+    """
+
+    name: str
+    start: ObstacleState
+    model: ObstacleModel
+
+
+@dataclass(frozen=True)
 class Scenario:
     """Everything a closed-loop run needs, validated.
 
@@ -114,8 +138,8 @@ class Scenario:
         robot_start: Initial robot state.
         limits: Robot velocity and acceleration limits.
         trajectory: Desired trajectory (the mission).
-        obstacle_start: Initial obstacle state.
-        obstacle: Obstacle motion model.
+        obstacle_start: Initial state of the first obstacle (the only one of ``obstacle:``).
+        obstacle: Motion model of the first obstacle.
         perception: Camera realism.
         params: Avoidance-law parameters.
         controller: Controller-layer tuning.
@@ -123,6 +147,10 @@ class Scenario:
         source: File it came from (or ``<mapping>``).
         raw: The normalised mapping (what :func:`dump_scenario` writes).
         camera: The monocular camera of the ``camera:`` section (None: tracker perception).
+        more_obstacles: The obstacles after the first (``obstacles:`` list entries 2..N).
+        obstacle_name: Name of the first obstacle ('obstacle' for an ``obstacle:`` section).
+        selection: Multi-obstacle threat selection (:class:`~.multi_threat.SelectionConfig`,
+            the ``selection:`` section); it has no effect with one obstacle.
     """
 
     name: str
@@ -142,6 +170,20 @@ class Scenario:
     source: str = dataclasses.field(default='<mapping>', compare=False)
     raw: Mapping[str, Any] = dataclasses.field(default_factory=dict, repr=False, compare=False)
     camera: CameraConfig | None = None
+    more_obstacles: tuple[NamedObstacle, ...] = ()
+    obstacle_name: str = SINGLE_OBSTACLE_NAME
+    selection: SelectionConfig = SelectionConfig()
+
+    @property
+    def obstacles(self) -> tuple[NamedObstacle, ...]:
+        """Every obstacle, the first (``obstacle_start``, ``obstacle``) first."""
+        return (NamedObstacle(self.obstacle_name, self.obstacle_start, self.obstacle),
+                *self.more_obstacles)
+
+    @property
+    def obstacle_names(self) -> tuple[str, ...]:
+        """The obstacles' names, in order."""
+        return (self.obstacle_name,) + tuple(o.name for o in self.more_obstacles)
 
     @property
     def dt(self) -> float:
@@ -248,6 +290,53 @@ def _obstacle(node: _Node, duration: float, seed: int) -> ObstacleModel:
     return model
 
 
+def _named_obstacle(obs: _Node, name: str, duration: float, seed: int) -> NamedObstacle:
+    ostart = obs.child('start')
+    start = ObstacleState(ostart.get('x', float), ostart.get('y', float),
+                          ostart.get('heading', float), ostart.get('speed', float, 0.0))
+    ostart.finish()
+    model = _obstacle(obs, duration, seed)
+    obs.finish()
+    return NamedObstacle(name, start, model)
+
+
+def obstacle_seed(seed: int, index: int) -> int:
+    """Default ``seed`` of the ``index``-th obstacle's random model (0: the scenario's own)."""
+    if index == 0:
+        return seed
+    return int(np.random.SeedSequence([seed, index]).generate_state(1)[0])
+
+
+def _obstacles(top: _Node, duration: float, seed: int) -> list[NamedObstacle]:
+    """``obstacle:`` (one, named 'obstacle') or ``obstacles:`` (a list, not both)."""
+    if 'obstacle' in top.data and 'obstacles' in top.data:
+        top.used.update(('obstacle', 'obstacles'))
+        raise ScenarioError(top.source, 'obstacles',
+                            'give either obstacle: (one) or obstacles: (a list), not both')
+    if 'obstacles' not in top.data:
+        obs = top.child('obstacle')
+        if 'name' in obs.data:
+            raise ScenarioError(top.source, 'obstacle.name',
+                                "a single obstacle: is named 'obstacle'; use an obstacles: "
+                                'list to name obstacles')
+        return [_named_obstacle(obs, SINGLE_OBSTACLE_NAME, duration, seed)]
+    entries = top.get('obstacles', list)
+    if not entries:
+        raise ScenarioError(top.source, 'obstacles', 'expected a non-empty list of obstacles')
+    out: list[NamedObstacle] = []
+    for i, entry in enumerate(entries):
+        obs = _Node(top.source, entry, f'obstacles[{i}]')
+        name = obs.get('name', str, f'obstacle_{i + 1}')
+        if not _NAME_RE.match(name) or '__' in name:
+            raise ScenarioError(top.source, obs.key('name'),
+                                f'expected a ROS name token (a letter, then letters, digits '
+                                f'and single underscores), got {name!r}')
+        if name in (o.name for o in out):
+            raise ScenarioError(top.source, obs.key('name'), f'duplicate obstacle name {name!r}')
+        out.append(_named_obstacle(obs, name, duration, obstacle_seed(seed, i)))
+    return out
+
+
 def scenario_from_mapping(data: Any, source: str = '<mapping>') -> Scenario:
     """Validate a scenario mapping (as read from YAML).
 
@@ -276,19 +365,15 @@ def scenario_from_mapping(data: Any, source: str = '<mapping>') -> Scenario:
 
     trajectory = _trajectory(top.child('trajectory'))
 
-    obs = top.child('obstacle')
-    ostart = obs.child('start')
-    obstacle_start = ObstacleState(ostart.get('x', float), ostart.get('y', float),
-                                   ostart.get('heading', float), ostart.get('speed', float, 0.0))
-    ostart.finish()
-    obstacle = _obstacle(obs, duration, seed)
-    obs.finish()
+    obstacles = _obstacles(top, duration, seed)
 
     perception = _dataclass_from(top.child('perception', {}), PerceptionConfig)
     params = _dataclass_from(top.child('params', {}), AvoidanceParams)
     controller = _dataclass_from(top.child('controller', {}), ControllerConfig,
                                  strings=('engagement', 'side_rule', 'speed_policy'))
     tracking = _dataclass_from(top.child('tracking', {}), TrackingGains)
+    selection = _dataclass_from(top.child('selection', {}), SelectionConfig, strings=('rule',),
+                                bools=('reselect_side',))
     camera_section = top.get('camera', dict, None)
     try:
         camera = None if camera_section is None else camera_config_from_mapping(camera_section)
@@ -299,9 +384,11 @@ def scenario_from_mapping(data: Any, source: str = '<mapping>') -> Scenario:
         check_limits(params, controller)
     except ParameterError as exc:
         raise ScenarioError(source, f'params.{exc.field}', exc.reason) from None
+    first = obstacles[0]
     return Scenario(name, description, duration, control_rate, seed, robot_start, limits,
-                    trajectory, obstacle_start, obstacle, perception, params, controller,
-                    tracking, source, copy.deepcopy(dict(data)), camera)
+                    trajectory, first.start, first.model, perception, params, controller,
+                    tracking, source, copy.deepcopy(dict(data)), camera, tuple(obstacles[1:]),
+                    first.name, selection)
 
 
 def load_scenario(path: str | Path) -> Scenario:

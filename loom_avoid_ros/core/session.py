@@ -16,6 +16,7 @@ controller, no session state beyond the controller memory), :class:`OdometryDiff
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -27,6 +28,7 @@ from .errors import ParameterError
 from .pairing import Rejection
 from .perception import Measurement
 from .frames import FramePairing, check_frame_pairing
+from .multi_threat import SelectionConfig
 from .tracking import PolynomialTrajectory, Trajectory, WaypointTrajectory
 
 __all__ = ['Command', 'ControlLoop', 'OdometrySample', 'OdometryDifferentiator',
@@ -111,6 +113,13 @@ class AvoidanceSession:
             trackers' world frame (refuses name-accident pairings, see
             :func:`~.frames.check_frame_pairing`); '' unknown.
         shared_frame: The trackers' world frame and the odometry frame are declared one frame.
+        selection: Several obstacles: the rule choosing the one the controller acts on
+            (:mod:`.multi_threat`; default :class:`~.multi_threat.SelectionConfig`).
+
+    Several obstacles: each measurement carries its ``obstacle_id`` ('' for a stream without
+    ids); :meth:`check_measurement` keeps stamps in order per obstacle, and :meth:`step` takes
+    a step's measurements as ``measurements`` (the list may hold several obstacles, or none).
+    With one obstacle id the commands are exactly those of ``measurement=``.
     """
 
     def __init__(self, *, params: Any, controller: ControllerConfig, tracking: Any,
@@ -119,15 +128,17 @@ class AvoidanceSession:
                  max_future_stamp: float = math.inf, armed: bool = True,
                  perception_required: bool = False, stop_at_goal: bool = False,
                  goal_tolerance: float = 0.3, freeze_mission_clock: bool = True,
-                 tracker_child_frame: str = '', shared_frame: bool = False) -> None:
+                 tracker_child_frame: str = '', shared_frame: bool = False,
+                 selection: SelectionConfig | None = None) -> None:
         if not (math.isfinite(goal_tolerance) and goal_tolerance > 0.0):
             raise ParameterError('goal_tolerance', f'must be > 0 m, got {goal_tolerance!r}')
         self.mission = mission
         self.max_future_stamp = max_future_stamp
-        self.last_measurement_stamp = -math.inf
+        self.last_measurement_stamp = -math.inf  # newest accepted stamp of any obstacle
+        self._obstacle_stamps: dict[str, float] = {}  # newest accepted stamp per obstacle id
         trajectory = None if isinstance(mission, PathMission) else mission
         self.loop = ControlLoop(params=params, controller=controller, tracking=tracking,
-                                trajectory=trajectory, dt=dt)
+                                trajectory=trajectory, dt=dt, selection=selection)
         self.differentiator = OdometryDifferentiator(accel_time_constant, accel_min_dt)
         self.headings = HeadingHistory()
         self.odometry: OdometrySample | None = None
@@ -183,8 +194,8 @@ class AvoidanceSession:
         """Why a received measurement must not be used, or None (then it is the newest).
 
         Refused: non-finite values, a positive loom (loom <= 0 by definition, eq. ``loom``),
-        a stamp older than the last accepted one, a stamp too far in the future (``now`` as in
-        :meth:`check_odometry`).
+        a stamp older than the last accepted one of the same obstacle (``obstacle_id``), a
+        stamp too far in the future (``now`` as in :meth:`check_odometry`).
         """
         los, rate, loom = float(m.los), float(m.los_rate), float(m.loom)
         if not (math.isfinite(los) and math.isfinite(rate) and math.isfinite(loom)):
@@ -192,13 +203,15 @@ class AvoidanceSession:
         if loom > 0.0:
             return Rejection('perception_positive_loom', f'loom {loom} > 0 (loom <= 0 by '
                                                          'definition)')
-        if m.stamp < self.last_measurement_stamp:
+        last = self._obstacle_stamps.get(m.obstacle_id, -math.inf)
+        if m.stamp < last:
             return Rejection('perception_stamp_backwards',
-                             f'{m.stamp:.9f} after {self.last_measurement_stamp:.9f}')
+                             f'{m.stamp:.9f} after {last:.9f}')
         if self._future(m.stamp, now):
             return Rejection('perception_stamp_in_future', f'{m.stamp:.9f} s is more than '
                              f'{self.max_future_stamp:g} s ahead of the node clock')
-        self.last_measurement_stamp = m.stamp
+        self._obstacle_stamps[m.obstacle_id] = m.stamp
+        self.last_measurement_stamp = max(self.last_measurement_stamp, m.stamp)
         return None
 
     def add_odometry(self, sample: OdometrySample,
@@ -330,13 +343,16 @@ class AvoidanceSession:
 
     def step(self, now: float, measurement: Measurement | None = None, *,
              odometry: OdometrySample | None = None, accel: float | None = None,
-             estop: bool = False, enabled: bool = True) -> Command:
+             estop: bool = False, enabled: bool = True,
+             measurements: Sequence[Measurement] | None = None) -> Command:
         """One control period at ``now`` [s].
 
         Args:
             now: Current time [s].
             measurement: A world-frame measurement new since the last step (see
                 :meth:`resolve`), or None.
+            measurements: Instead of ``measurement``: every world-frame measurement new since
+                the last step, of any obstacles (see :meth:`.ControlLoop.select`).
             odometry: The odometry to use (default: the newest).
             accel: Its acceleration [m/s^2] (default: the newest estimate).
             estop: Emergency stop asserted.
@@ -367,7 +383,8 @@ class AvoidanceSession:
                              heading=odom.yaw, speed=odom.speed,
                              accel=self.accel if accel is None else accel,
                              odometry_stamp=odom.stamp, target=target,
-                             estop=estop or hold is not Hold.NONE, enabled=enabled)
+                             estop=estop or hold is not Hold.NONE, enabled=enabled,
+                             measurements=measurements)
         if hold is not Hold.NONE and not estop:
             mode = Mode.STOP_STALE_PERCEPTION if hold is Hold.NO_PERCEPTION else Mode.WAITING
             cmd = replace(cmd, mode=mode, hold=hold)
