@@ -158,9 +158,14 @@ def run_evaluate(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     bag = _open(args)
     run = _run_data(args, bag)
-    for key in ('robot', 'obstacle', 'odom'):  # the topics first: they are what a bag is for
-        run.poses(key, 'the offline re-run')
+    from .multi import is_multi_bag, obstacle_poses
+
+    multi = is_multi_bag(run)  # several obstacles: their topics come from the parameters
+    for key in ('robot', 'odom') if multi else ('robot', 'obstacle', 'odom'):
+        run.poses(key, 'the offline re-run')  # the topics first: they are what a bag is for
     params = _parameters(args, bag, required=True)
+    if params.multi:
+        obstacle_poses(run, params, 'the offline re-run')
     if run.has('cmd'):
         run.commands()
         for key in ('u_ca', 'u_tr', 'engaged'):
@@ -177,8 +182,16 @@ def run_evaluate(args: argparse.Namespace) -> int:
     columns = {'re-run': result.summary}
     if result.recorded_summary is not None:
         columns['recorded'] = result.recorded_summary
+    per = {k: c.get('per_obstacle') for k, c in columns.items()}
+    columns = {k: {n: v for n, v in c.items() if n != 'per_obstacle'}
+               for k, c in columns.items()}
     print(format_table(columns, '  metrics (re-run: open loop on the recorded poses; recorded: '
                                 "the bag's controller outputs):"))
+    for which, entries in per.items():  # several obstacles
+        for e in entries or ():
+            print(f'  {which} {e["name"]}: rho_min {e["rho_min"]:.4g} m, tau_min '
+                  f'{e["tau_min"]:.4g} s, entered_anti_target '
+                  f'{str(e["entered_anti_target"]).lower()}')
     if result.agreement is not None:
         print('\n'.join(_gap_lines(result.agreement)))
     if result.rejected:

@@ -35,6 +35,7 @@ from .data import PoseSeries, RunData, RunParameters, _ns, _poses, seconds
 from .read import absolute_topic
 
 __all__ = ['resolve_topic', 'obstacle_poses', 'multi_perception', 'has_multi_perception',
+           'is_multi_bag',
            'evaluate_multi']
 
 _SAFETY = ('rho_min', 'tau_min', 'entered_anti_target', 'collided')
@@ -88,6 +89,14 @@ def multi_perception(run: RunData) -> dict[str, dict[str, np.ndarray]]:
                    'loom': np.array([r[3] for r in v], dtype=float)}
             for name, v in rows.items()}
     return run._cache['multi_perception']
+
+
+def is_multi_bag(run: RunData) -> bool:
+    """A bag of several obstacles: no ``obstacle`` topic, but ``obstacles/<name>/pose`` ones."""
+    if run.bag.has(run.topics['obstacle']):
+        return False
+    prefix = resolve_topic(run, 'obstacles/')
+    return any(t.startswith(prefix) for t in run.bag.topics)
 
 
 def has_multi_perception(run: RunData) -> bool:

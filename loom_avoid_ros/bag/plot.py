@@ -219,6 +219,9 @@ def _trajectories(ctx: PlotContext) -> Any:
             gid='robot_marks')
     ax.plot(truth['obstacle_x'][idx], truth['obstacle_y'][idx], 's', ms=4, color=_OBSTACLE,
             gid='obstacle_marks', label=f'time marks every {ctx.mark_every:g} s')
+    for k, other in enumerate(truth['others']):
+        ax.plot(other['x'][idx], other['y'][idx], 's', ms=4,
+                color=_OTHER_COLORS[k % len(_OTHER_COLORS)], gid=f'obstacle_{other["name"]}_marks')
     span = max(float(np.ptp(truth['robot_x'])) if t.size else 1.0, 1e-6)
     for key, dy in (('robot', 7), ('obstacle', -11)):
         last = None
