@@ -93,7 +93,7 @@ def multi_obstacle_parameters(scenario: Scenario, params: dict[str, dict[str, An
     """Add what a scenario with several obstacles needs to lockstep ``params`` (in place).
 
     The emulator tracks every obstacle on the sim's topics (``obstacle_ids``,
-    ``obstacle_topics``) and publishes perception/obstacles; the avoidance node reads it
+    ``obstacle_topics``) and publishes perception/multi; the avoidance node reads it
     (``perception_input: multi``) with the scenario's rule (``selection.*``). One obstacle:
     ``params`` is returned unchanged (the single-obstacle loop, its params file as before).
     """

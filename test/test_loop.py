@@ -87,11 +87,15 @@ def test_two_runs_give_identical_commands(tmp_path):
     assert np.count_nonzero(runs[0]['debug_engaged']) > 0
 
 
-def test_avoidance_process_subscribes_to_no_obstacle_or_ground_truth_topic(ros, tmp_path):
+@pytest.mark.parametrize('name, perception', [
+    ('paper_scenario_1', '/perception'), ('crowd_crossing', '/perception/multi')])
+def test_avoidance_process_subscribes_to_no_obstacle_or_ground_truth_topic(ros, tmp_path, name,
+                                                                          perception):
+    # crowd_crossing: 3 obstacles, their measurements by id on perception/multi (JointState)
     context, executor = ros
-    scenario = load_scenario(SHIPPED['paper_scenario_1'])
+    scenario = load_scenario(SHIPPED[name])
     params = write_params_file(tmp_path / 'params.yaml',
-                               node_parameters(scenario, SHIPPED['paper_scenario_1']))
+                               node_parameters(scenario, SHIPPED[name]))
     probe = Node('graph_probe', context=context)
     executor.add_node(probe)
     with ProcessGroup() as group:
@@ -107,8 +111,9 @@ def test_avoidance_process_subscribes_to_no_obstacle_or_ground_truth_topic(ros, 
         topics = subscriptions()
     # (rclpy adds /parameter_events only when the node uses parameter event handlers)
     assert set(topics) - {'/parameter_events'} == {
-        '/perception', '/perception/frame', '/odom', '/estop', '/clock'}, topics
+        perception, '/perception/frame', '/odom', '/estop', '/clock'}, topics
     assert topics['/odom'] == ['nav_msgs/msg/Odometry']
+    assert not any('obstacle' in t or 'ground_truth' in t for t in topics), topics
     assert not processes_mentioning(str(params))
 
 

@@ -70,7 +70,7 @@ def test_a_three_obstacle_bag_re_evaluates_to_its_commands_and_plots_every_obsta
     assert bag.closed_cleanly and bag.topics['/cmd_vel'].count == 800
     for name in names:
         assert bag.has(f'/obstacles/{name}/pose')
-    assert bag.has('/perception/obstacles') and not bag.has('/perception')
+    assert bag.has('/perception/multi') and not bag.has('/perception')
     assert bag.has('/ground_truth/ranges')
     run, params = RunData(bag), run_parameters(bag)
     assert params.multi and params.obstacle_ids == names

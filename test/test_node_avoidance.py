@@ -117,6 +117,19 @@ def test_subscribes_only_to_distance_free_inputs(ros, params):
     assert topics['/odom'] == ['nav_msgs/msg/Odometry']
 
 
+@pytest.mark.parametrize('params', [{'perception_input': 'multi'},
+                                    {'perception_input': 'multi', 'lockstep': True}],
+                         ids=['timer', 'lockstep'])
+def test_with_several_obstacles_it_subscribes_only_to_distance_free_inputs(ros, params):
+    # several obstacles: the LOS, LOS rate and loom of each, by id; still no range or pose
+    topics = subscriptions_of_a_fresh_node(ros, **params)
+    assert set(topics) <= ALLOWED | {'/perception/multi'}, set(topics) - ALLOWED
+    assert '/perception/multi' in topics and '/perception' not in topics
+    for name in topics:
+        assert not any(w in name for w in ('obstacle', 'ground_truth', 'range', 'pose'))
+    assert topics['/perception/multi'] == ['sensor_msgs/msg/JointState']
+
+
 def test_without_obstacle_the_command_is_exactly_tracking(ros):
     rig = Rig(ros)
     first = rig.tick(x=0.0, y=0.1, yaw=0.2, speed=0.3)

@@ -2,7 +2,7 @@
 
 A multi-obstacle run (the emulator's ``obstacle_ids`` has more than one id) records every
 obstacle's tracker topic (``obstacle_topics``, the sim's ``obstacles/<name>/pose``), the
-measurements of all obstacles on ``perception/obstacles`` (sensor_msgs/JointState: name = id,
+measurements of all obstacles on ``perception/multi`` (sensor_msgs/JointState: name = id,
 position = LOS angle, velocity = LOS rate, effort = loom) and ``ground_truth/ranges``.
 
 :func:`evaluate_multi` is :func:`~.evaluate.evaluate_run` for such a bag, with the nodes'
@@ -69,7 +69,7 @@ def obstacle_poses(run: RunData, params: RunParameters, purpose: str = 'the obst
 
 
 def multi_perception(run: RunData) -> dict[str, dict[str, np.ndarray]]:
-    """perception/obstacles per obstacle id: t_ns, los [rad], los_rate [rad/s], loom [1/s].
+    """perception/multi per obstacle id: t_ns, los [rad], los_rate [rad/s], loom [1/s].
 
     Raises:
         BagError: The topic is missing or has another type.

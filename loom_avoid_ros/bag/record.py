@@ -52,7 +52,7 @@ LOOP_TOPICS: dict[str, str] = {
     'perception/los_rate': 'std_msgs/msg/Float64',
     'perception/loom': 'std_msgs/msg/Float64',
     'perception/frame': 'sensor_msgs/msg/TimeReference',
-    'perception/obstacles': 'sensor_msgs/msg/JointState',
+    'perception/multi': 'sensor_msgs/msg/JointState',
     'ground_truth/ranges': 'sensor_msgs/msg/JointState',
     'cmd_vel': 'geometry_msgs/msg/TwistStamped',
     'avoidance/u_ca': 'std_msgs/msg/Float64',

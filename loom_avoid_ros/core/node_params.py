@@ -148,7 +148,7 @@ PERCEPTION_INPUTS = ('single', 'multi')
 """Values of the avoidance node's ``perception_input`` (and, with ``auto``, of the emulator's
 ``perception_output``)."""
 
-MULTI_PERCEPTION_TOPIC = 'perception/obstacles'
+MULTI_PERCEPTION_TOPIC = 'perception/multi'
 """The multi-obstacle measurement topic (sensor_msgs/JointState, one message per frame)."""
 
 DEBUG_TOPICS = ('separate', 'batched')
@@ -208,7 +208,7 @@ _AVOIDANCE_NODE = (
               'declared one frame (a name match in a robot frame name is then accepted)'),
     ParamSpec('perception_input', 'single', 'single: one obstacle, geometry_msgs/Vector3Stamped '
               'on perception; multi: several obstacles, sensor_msgs/JointState on '
-              'perception/obstacles (name = obstacle id, position = LOS angle [rad], velocity = '
+              'perception/multi (name = obstacle id, position = LOS angle [rad], velocity = '
               'LOS rate [rad/s], effort = loom [1/s]; one message per frame)',
               choices=PERCEPTION_INPUTS),
 )
@@ -222,7 +222,7 @@ def _selection() -> tuple[ParamSpec, ...]:
                   '(most threatening every step) | loom (most negative loom every step)',
                   choices=tuple(r.value for r in SelectionRule)),
         ParamSpec('selection.switch_margin', c.switch_margin, 'hold: a challenger of the same '
-                  "threat class must have its closest approach this much earlier [s]", 0.0,
+                  'threat class must have its closest approach this much earlier [s]', 0.0,
                   1e6),
         ParamSpec('selection.switch_dwell', c.switch_dwell, 'hold: and be so this long before '
                   'the switch [s]', 0.0, 1e6),
@@ -305,7 +305,7 @@ PERCEPTION_EMULATOR: tuple[ParamSpec, ...] = (
     ParamSpec('obstacle_topics', ['obstacle/pose'], "tracker topic of each obstacle, in "
               "obstacle_ids' order (all of type obstacle_input_type)"),
     ParamSpec('perception_output', 'auto', 'single: geometry_msgs/Vector3Stamped on perception '
-              '(one obstacle only); multi: sensor_msgs/JointState on perception/obstacles (one '
+              '(one obstacle only); multi: sensor_msgs/JointState on perception/multi (one '
               'message per frame: name = obstacle id, position = LOS angle [rad], velocity = '
               'LOS rate [rad/s], effort = loom [1/s]; obstacles not detected in the frame are '
               'omitted); auto: single for one obstacle, multi for several',
@@ -341,8 +341,10 @@ def obstacle_trackers(ids: Any, topics: Any) -> tuple[tuple[str, str], ...]:
 
 
 def obstacle_pose_topics(names: tuple[str, ...] | list[str]) -> tuple[str, ...]:
-    """The sim's tracker topic of each obstacle: ``obstacle/pose`` for a single obstacle,
-    ``obstacles/<name>/pose`` for each of several."""
+    """The sim's tracker topic of each obstacle.
+
+    ``obstacle/pose`` for a single obstacle, ``obstacles/<name>/pose`` for each of several.
+    """
     names = tuple(names)
     if len(names) == 1:
         return ('obstacle/pose',)

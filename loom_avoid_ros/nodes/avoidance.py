@@ -4,7 +4,7 @@ Subscriptions:
     perception (geometry_msgs/Vector3Stamped): x = LOS angle [rad], y = LOS rate [rad/s],
         z = loom [1/s]; header.frame_id must be the odometry's frame (world-frame LOS angle) or
         its child frame (body-frame bearing).
-    perception/obstacles (sensor_msgs/JointState): instead of perception with
+    perception/multi (sensor_msgs/JointState): instead of perception with
         ``perception_input: multi`` (several obstacles, one message per frame: name = obstacle
         id, position = LOS angle [rad], velocity = LOS rate [rad/s], effort = loom [1/s]; see
         :mod:`.avoidance_inputs`); ``selection.*`` is the rule choosing the one acted on.

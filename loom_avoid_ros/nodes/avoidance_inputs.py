@@ -1,7 +1,9 @@
-"""The avoidance node's input callbacks beyond the single-obstacle stream (helpers of
-:mod:`.avoidance`): several obstacles' measurements, the mission path and the two services.
+"""The avoidance node's input callbacks beyond the single-obstacle stream (helpers).
 
-Several obstacles (``perception_input: multi``): the node subscribes ``perception/obstacles``
+Helpers of :mod:`.avoidance`: several obstacles' measurements, the mission path and the two
+services.
+
+Several obstacles (``perception_input: multi``): the node subscribes ``perception/multi``
 (sensor_msgs/JointState, :mod:`.multi_perception`: name = obstacle id, position = LOS angle
 [rad], velocity = LOS rate [rad/s], effort = loom [1/s], one message per frame) instead of
 ``perception``. Each entry is checked by the session on its own (per-obstacle stamp order,
@@ -29,7 +31,7 @@ __all__ = ['on_multi_perception', 'resolve_all', 'on_path', 'on_enable', 'on_arm
 
 
 def on_multi_perception(node: Any, msg: JointState) -> None:
-    """A frame's measurements of several obstacles (``perception/obstacles``)."""
+    """A frame's measurements of several obstacles (``perception/multi``)."""
     node.received['perception'] += 1
     stamp_ns = to_nanoseconds(msg.header.stamp)
     error = message_error(msg)

@@ -95,7 +95,7 @@ class MultiEmulator:
     (:class:`~loom_avoid_ros.core.multi_pairing.MultiPosePairer`), measures each obstacle with
     its own camera model (:class:`~loom_avoid_ros.core.perception.MultiPerception`: the first
     obstacle's random streams are a single-obstacle run's) and publishes one JointState per
-    released frame on ``perception/obstacles``, then the frame marker. An obstacle missing
+    released frame on ``perception/multi``, then the frame marker. An obstacle missing
     from a frame (``latest`` pairing, its pose too old) is measured as invalid input, so every
     obstacle's random streams stay aligned. The frame marker's ``source`` is ``detected`` (or
     ``delayed``) when any obstacle was detected in the frame, else the first obstacle's

@@ -103,7 +103,7 @@ class PerceptionEmulator(Node):
         else:
             self.create_subscription(TRACKER_TYPES[self._obstacle_type], trackers[0][1],
                                      lambda m: self._on_pose('obstacle', m), qos)
-        if self._multi is None:  # several obstacles: perception/obstacles instead
+        if self._multi is None:  # several obstacles: perception/multi instead
             self._pub = self.create_publisher(Vector3Stamped, 'perception', out)
         self._value_topics = p['value_topics']
         if self._value_topics:
