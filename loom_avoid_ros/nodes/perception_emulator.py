@@ -8,6 +8,8 @@ Subscriptions (type chosen by parameter, QoS by ``tracker_qos``):
         geometry_msgs/PoseWithCovarianceStamped. Velocities come from the Odometry twist, or,
         for pose types, from successive poses (finite difference through a first-order
         low-pass, ``velocity_time_constant``).
+    Several obstacles: one tracker topic per id instead of obstacle/pose (``obstacle_ids``,
+        ``obstacle_topics``; the default is the one obstacle ``obstacle`` on obstacle/pose).
 
 Publications:
     perception (geometry_msgs/Vector3Stamped): the avoidance node's input, one message per
@@ -23,6 +25,10 @@ Publications:
         (``detected``, ``invalid_input``, ``out_of_range``, ``out_of_fov``, ``dropout``, or
         ``delayed``).
         Lockstep simulation uses it to know a frame is complete; it carries no geometry.
+    perception/multi (sensor_msgs/JointState): instead of perception with several obstacles
+        (``perception_output``: auto, multi): one message per frame, name = obstacle id,
+        position = LOS angle [rad], velocity = LOS rate [rad/s], effort = loom [1/s]; only
+        obstacles detected in the frame (:mod:`.multi_perception`). No perception/los etc.
     diagnostics (diagnostic_msgs/DiagnosticArray, relative: the robot namespace's, every
         ``diagnostics_period``): tracker input rates, pairing rejections, output rate, tracker
         frame and tilt warnings; ``hardware_id`` from the parameter (default the namespace).

@@ -28,6 +28,10 @@ Publications (all stamped t_n):
         latched): the live view for RViz/Foxglove (:mod:`.sim_view`; on by default in real
         time only, so a lockstep step does the same work as before).
 
+Several obstacles (a scenario's ``obstacles:`` list, lockstep and trackers only): their poses
+on obstacles/<name>/pose, ground_truth/ranges per obstacle and per_obstacle in the summary;
+see :mod:`.sim_obstacles`.
+
 Subscriptions:
     cmd_vel (lockstep: geometry_msgs/TwistStamped; realtime: ``cmd_vel_type``) and, in real
     time, ``teleop_topic``; avoidance/u_ca, avoidance/u_tr (std_msgs/Float64) and
