@@ -89,3 +89,19 @@ def test_a_three_obstacle_bag_re_evaluates_to_its_commands_and_plots_every_obsta
     assert {'obstacle', *(f'obstacle_{n}' for n in names[1:])} <= gids, gids
     loom = {ln.get_gid() for ln in figures['perception'].axes[0].get_lines()}
     assert {'loom', *(f'loom_{n}' for n in names[1:])} <= loom, loom
+
+
+def test_a_noisy_delayed_camera_on_two_obstacles_matches_the_core(tmp_path):
+    # each obstacle's own seeded noise and dropout streams and delay line go through DDS
+    noisy = load_scenario(builtin_scenarios()['two_converging']).with_changes(
+        duration=14.0, perception={'los_noise_std': 0.01, 'los_rate_noise_std': 0.02,
+                                   'loom_noise_std': 0.05, 'delay': 0.06, 'dropout': 0.1})
+    path = dump_scenario(noisy, tmp_path / 'two_converging_noisy.yaml')
+    summary = run_loop(str(path), tmp_path / 'run', trace=True)
+    trace = np.load(tmp_path / 'run' / 'trace.npz')
+    core = simulate(load_scenario(path))
+    assert core.summary['engaged_time'] > 0.0
+    valid = core.columns['obstacles_meas_valid']
+    assert 0 < valid.sum() < valid.size  # dropouts (and the delay's first frames) happen
+    assert_same_run(summary, trace, core)
+    assert_same_obstacles(summary['per_obstacle'], core.summary['per_obstacle'])

@@ -86,6 +86,8 @@ def test_the_avoidance_node_takes_every_obstacle_and_rejects_a_malformed_message
                                                                                           'b']
     cmd = rig.tick()
     assert rig.node.session.loop.acting_on in ('a', 'b')
+    perception = {kv.key: kv.value for kv in rig.node.diagnostics()[0].values}
+    assert perception['acting_on'] == rig.node.session.loop.acting_on
     assert math.isfinite(cmd.twist.angular.z)
     bad = multi_message(rig.t, 'map', [('a', 0.0, 0.0, -0.9)])
     bad.effort = []

@@ -130,7 +130,9 @@ def diagnostics(node: AvoidanceNode, now: float) -> list[DiagnosticStatus]:
                else (Level.OK, 'disarmed') if not session.armed
                else (Level.OK, 'armed'))
     return [
-        status(node, 'perception', *perception, age=age, rate=rate, engaged=engaged),
+        status(node, 'perception', *perception, age=age, rate=rate, engaged=engaged,
+               **({'acting_on': session.loop.acting_on or '',
+                   'switches': session.loop.switches} if node._multi_input else {})),
         status(node, 'control', *control, mode=mode, engaged=engaged,
                 saturated_fraction=saturated, rate=stats.rate, period_mean=stats.period_mean,
                 jitter_max=stats.jitter_max),
