@@ -205,3 +205,28 @@ def test_single_obstacle_simulate_is_bit_identical_to_the_single_measurement_pat
     for key, col in single.columns.items():
         np.testing.assert_array_equal(multi.columns[key], col, err_msg=key)
     assert multi.summary == single.summary and 'per_obstacle' not in multi.summary
+
+
+def test_the_one_robot_float_path_decides_as_the_array_form():
+    from loom_avoid_ros.core.multi_threat import _select_one
+
+    rng = np.random.default_rng(11)
+    for config in (HOLD, SelectionConfig(rule='greedy'), SelectionConfig(rule='loom'),
+                   SelectionConfig(switch_dwell=0.1, switch_margin=0.2)):
+        for _ in range(20):
+            k = int(rng.integers(2, 5))
+            state = initial_selection()
+            index, since = -1, math.inf
+            for i in range(40):
+                t = 0.02 * i
+                loom = -rng.random(k) * 0.6 * (rng.random(k) < 0.9)
+                rate = rng.normal(size=k) * rng.choice([0.0, 0.02, 0.3])
+                los = rng.uniform(-4, 4, size=k)
+                valid = rng.random(k) < 0.85
+                heading, speed = float(rng.uniform(-4, 4)), float(rng.uniform(0.0, 0.5))
+                a, state = select_threat(config, CTRL, state, t=t, loom=loom, los=los,
+                                         los_rate=rate, valid=valid, heading=heading,
+                                         speed=speed)
+                index, since = _select_one(config, CTRL, index, since, t,
+                                           list(zip(loom, los, rate, valid)), heading, speed)
+                assert index == int(a) and since == float(state.since)

@@ -3,7 +3,7 @@ description: >
   Three people cross and walk down the robot's straight path within about five seconds of
   each other: one from the left at 0.5 m/s (at the robot's virtual target at 8 s), one from
   the right at 0.6 m/s (at 10 s), one walking down the path at 0.7 m/s, 0.3 m to its left.
-duration: 40.0
+duration: 24.0
 control_rate: 50.0
 seed: 12
 robot:

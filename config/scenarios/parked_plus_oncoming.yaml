@@ -3,7 +3,7 @@ description: >
   A parked obstacle stands 0.1 m beside the robot's straight path at x = 5 m, and a second one
   comes down the path at 0.8 m/s, 0.5 m to its right, reaching the parked one about a second
   after the robot does: the robot dodges the first into the second one's way.
-duration: 40.0
+duration: 26.0
 control_rate: 50.0
 seed: 14
 robot:

@@ -3,7 +3,7 @@ description: >
   Two obstacles converge on the robot's path from ahead-left and ahead-right at 0.45 m/s,
   both aimed at its virtual target at 10 s (x = 4 m): whichever side the robot dodges to, one
   of them is there.
-duration: 36.0
+duration: 22.0
 control_rate: 50.0
 seed: 13
 robot:

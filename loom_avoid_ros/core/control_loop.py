@@ -215,6 +215,7 @@ class ControlLoop:
         self.fast = True  # the scalar fast path (core.fast_step), bit-identical; False: arrays
         self.selector = ThreatSelector(selection or SelectionConfig(), controller)
         self.switches = 0  # times the obstacle acted on changed
+        self.engaged_switches = 0  # of which while avoidance was engaged
 
     def select(self, t: float, measurements: Sequence[Measurement], heading: float,
                speed: float) -> Measurement | None:
@@ -228,6 +229,7 @@ class ControlLoop:
         sel = self.selector.update(t, measurements, heading, speed)
         if sel.switched and sel.measurement is not None:
             self.switches += 1
+            self.engaged_switches += int(bool(self.state.engaged))
             side = None
             m = sel.measurement
             if (self.selector.config.reselect_side and bool(self.state.engaged)

@@ -230,6 +230,74 @@ def select_threat(config: SelectionConfig, controller: Any, state: SelectionStat
     return index, SelectionState(index, since)
 
 
+def _scalar_level(c: Any, l_: float, rate: float, rel: float, v: float) -> tuple[int, float]:
+    """(threat class, time to CPA) of one valid obstacle, as :func:`threat_scores` (floats)."""
+    w2 = l_ * l_ + rate * rate
+    if w2 > 0.0:
+        ratio = abs(rate) / math.sqrt(w2)
+        tcpa = -l_ / w2
+        miss_time = abs(rate) / w2
+        rho_slow = max(0.0, -v * (l_ * math.cos(rel) + rate * math.sin(rel))) / w2
+        slow_miss = rho_slow * ratio if rho_slow > 0.0 else math.inf
+    else:
+        tcpa = miss_time = slow_miss = math.inf
+    approaching = l_ < 0.0
+    if not approaching:
+        return 0, math.inf
+    near = slow_miss < c.threat_miss or 2.0 * miss_time < c.threat_ttc
+    if near and tcpa <= c.engage_ttc:
+        return 3, tcpa
+    k = c.release_margin
+    clear = slow_miss >= k * c.threat_miss and 2.0 * miss_time >= k * c.threat_ttc
+    return (2 if not clear and tcpa <= c.release_ttc else 1), tcpa
+
+
+def _select_one(config: SelectionConfig, controller: Any, index: int, since: float, t: float,
+                values: list[tuple[float, float, float, bool]], heading: float,
+                speed: float) -> tuple[int, float]:
+    """:func:`select_threat` for one robot on floats: (index, since); values (l, los, rate, ok).
+
+    The same decisions as the array form (tested); used by :class:`ThreatSelector`.
+    """
+    levels, times, scores = [], [], []
+    for l_, los, rate, ok in values:
+        if ok:
+            level, time = _scalar_level(controller, l_, rate, _wrap(heading - los), speed)
+            score = level + 0.5 / (1.0 + time)
+        else:
+            level, time, score = -1, math.inf, -1.0
+        levels.append(level)
+        times.append(time)
+        scores.append(score)
+    best = max(range(len(scores)), key=lambda j: (scores[j], -j))
+    any_valid = any(level >= 0 for level in levels)
+    if config.rule is SelectionRule.LOOM:
+        looms = [v[0] if v[3] else math.inf for v in values]
+        best = min(range(len(looms)), key=lambda j: (looms[j], j))
+    keep = index if index >= 0 else 0
+    if config.rule is not SelectionRule.HOLD:
+        return (best if any_valid else keep), math.inf
+    lost = index < 0 or levels[keep] < 0
+    better = (levels[best] > levels[keep] or (levels[best] == levels[keep]
+                                              and times[best] < times[keep]
+                                              - config.switch_margin))
+    better = better and not lost and best != index
+    since = min(since, t) if better else math.inf
+    dwell = better and t - since >= config.switch_dwell - 1e-9
+    if (lost and any_valid) or dwell:
+        return best, math.inf
+    return keep, since
+
+
+def _wrap(a: float) -> float:
+    """:func:`~.angles.wrap_angle` on a float (np.rint: round half to even)."""
+    if a - a != 0.0:
+        return math.nan
+    x = a * (0.5 / math.pi)
+    wrapped = a - 2.0 * math.pi * math.copysign(float(round(x)), x)
+    return wrapped + 2.0 * math.pi if wrapped <= -math.pi else wrapped
+
+
 def switch_side(controller: Any, held_side: float, los_rate: float, rel: float) -> float:
     """The escape side after a switch to an obstacle with LOS rate ``los_rate`` [rad/s].
 
@@ -309,14 +377,14 @@ class ThreatSelector:
         if len(self.ids) == 1:
             self.current = self.ids[0]
             return Selection(new.get(self.current), self.current, False)
-        ms = [self.latest[k] for k in self.ids]
-        valid = [t - float(m.stamp) <= self.controller.perception_timeout for m in ms]
-        index, self.state = select_threat(
-            self.config, self.controller, self.state, t=t,
-            loom=np.array([float(m.loom) for m in ms]), los=np.array([float(m.los) for m in ms]),
-            los_rate=np.array([float(m.los_rate) for m in ms]), valid=np.array(valid),
-            heading=heading, speed=speed)
-        chosen = self.ids[int(index)]
+        timeout = self.controller.perception_timeout
+        values = [(float(m.loom), float(m.los), float(m.los_rate),
+                   t - float(m.stamp) <= timeout) for m in (self.latest[k] for k in self.ids)]
+        index, since = _select_one(self.config, self.controller, int(self.state.index),
+                                   float(self.state.since), float(t), values, float(heading),
+                                   float(speed))
+        self.state = SelectionState(np.asarray(index, dtype=np.int64), np.asarray(since))
+        chosen = self.ids[index]
         switched = self.current is not None and chosen != self.current
         self.current = chosen
         if switched:

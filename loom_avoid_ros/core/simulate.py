@@ -158,6 +158,7 @@ def simulate(scenario: Scenario, *, avoidance: bool = True,
     if multi:
         summary['per_obstacle'] = obstacle_summaries(scenario.params, names, rho, rho_dot)
         summary['switches'] = session.loop.switches
+        summary['engaged_switches'] = session.loop.engaged_switches
     summary.update(theorem_assumptions(scenario.params, cols, dt))
     if multi:
         summary.update(multi_obstacle_assumptions(scenario.params, cols, dt, names))
