@@ -91,7 +91,7 @@ def _with_id(m: Measurement, obstacle_id: str) -> Measurement:
 class MultiEmulator:
     """The perception emulator's several-obstacle path (``perception_output: multi``).
 
-    Subscribes every obstacle's tracker topic, pairs the robot with each
+    Subscribes robot/pose and every obstacle's tracker topic, pairs the robot with each
     (:class:`~loom_avoid_ros.core.multi_pairing.MultiPosePairer`), measures each obstacle with
     its own camera model (:class:`~loom_avoid_ros.core.perception.MultiPerception`: the first
     obstacle's random streams are a single-obstacle run's) and publishes one JointState per
@@ -104,18 +104,21 @@ class MultiEmulator:
     Args:
         node: The emulator node (its ``_pub_frame``, counters, pairing and camera settings).
         trackers: (id, topic) of each obstacle.
+        robot_type: Tracker message type of robot/pose.
         msg_type: Tracker message type of the obstacle topics.
         qos: Their subscription QoS.
         out: QoS of the published messages.
     """
 
-    def __init__(self, node: Any, trackers: tuple[tuple[str, str], ...], msg_type: type,
-                 qos: Any, out: Any, config: PerceptionConfig, seed: int, tau: float) -> None:
+    def __init__(self, node: Any, trackers: tuple[tuple[str, str], ...], robot_type: type,
+                 msg_type: type, qos: Any, out: Any, config: PerceptionConfig, seed: int,
+                 tau: float) -> None:
         self.node = node
         self.ids = tuple(i for i, _ in trackers)
         self.pairer = MultiPosePairer(self.ids, node._pairing, node._max_pair_age, tau)
         self.model = MultiPerception(config, self.ids, seed)
         self.pub = node.create_publisher(JointState, MULTI_PERCEPTION_TOPIC, out)
+        node.create_subscription(robot_type, 'robot/pose', self.on_pose, qos)
         for obstacle_id, topic in trackers:
             node.create_subscription(msg_type, topic,
                                      lambda m, i=obstacle_id: self.on_pose(m, i), qos)

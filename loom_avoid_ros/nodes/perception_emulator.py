@@ -98,18 +98,18 @@ class PerceptionEmulator(Node):
         except ParameterError as exc:
             raise LoomAvoidError(f'parameter {exc}') from None
         qos = sensor_qos() if qos_name == 'sensor_data' else reliable_qos(100)
-        self.create_subscription(TRACKER_TYPES[self._robot_type], 'robot/pose',
-                                 lambda m: self._on_pose('robot', m), qos)
         out = latched_qos(100) if lockstep else reliable_qos(100)
         self._multi = None  # several obstacles (perception_output multi): .multi_perception
-        if output == 'multi':
+        if output == 'multi':  # it subscribes every tracker and publishes perception/multi
             from .multi_perception import MultiEmulator
-            self._multi = MultiEmulator(self, trackers, TRACKER_TYPES[self._obstacle_type], qos,
-                                        out, self._model.config, seed, tau)
+            self._multi = MultiEmulator(self, trackers, TRACKER_TYPES[self._robot_type],
+                                        TRACKER_TYPES[self._obstacle_type], qos, out,
+                                        self._model.config, seed, tau)
         else:
+            self.create_subscription(TRACKER_TYPES[self._robot_type], 'robot/pose',
+                                     lambda m: self._on_pose('robot', m), qos)
             self.create_subscription(TRACKER_TYPES[self._obstacle_type], trackers[0][1],
                                      lambda m: self._on_pose('obstacle', m), qos)
-        if self._multi is None:  # several obstacles: perception/multi instead
             self._pub = self.create_publisher(Vector3Stamped, 'perception', out)
         self._value_topics = p['value_topics']
         if self._value_topics:
@@ -125,8 +125,6 @@ class PerceptionEmulator(Node):
     # input -------------------------------------------------------------------------------
 
     def _on_pose(self, which: str, msg) -> None:
-        if self._multi is not None:  # only the robot's stream comes here
-            return self._multi.on_pose(msg)
         try:
             tracked = tracker_from_msg(msg)
         except LoomAvoidError as exc:
