@@ -95,3 +95,27 @@ def test_the_avoidance_node_takes_every_obstacle_and_rejects_a_malformed_message
     pub.publish(bad)
     spin_until(rig.executor, lambda: rig.node.received['perception'] > seen, 5)
     assert rig.node.rejected.get('perception_malformed') == 1
+
+
+def test_the_sim_publishes_every_obstacle_and_draws_it(ros):
+    from loom_avoid_ros.nodes.common import to_stamp
+    from loom_avoid_ros.nodes.sim import SimNode
+
+    context, executor = ros
+    sim = SimNode(context=context, parameter_overrides=[
+        Parameter('scenario', value='crowd_crossing')])
+    try:
+        names = sim.scenario.obstacle_names
+        assert sim._multi is not None and sim._multi.topics == tuple(
+            f'obstacles/{n}/pose' for n in names)
+        assert {t for t, _ in sim.get_topic_names_and_types()} >= {
+            f'/obstacles/{n}/pose' for n in names} | {'/ground_truth/ranges'}
+        states = [o.start for o in sim.scenario.obstacles]
+        drawn = sim._multi.markers(to_stamp(0.0), states).markers
+        # a disc and a safety circle for every obstacle after the first (the first: sim_view)
+        assert sorted((m.ns, m.id) for m in drawn) == sorted(
+            (ns, k) for k in range(1, len(names)) for ns in ('obstacle', 'safety_radius'))
+        disc = next(m for m in drawn if m.ns == 'obstacle' and m.id == 2)
+        assert (disc.pose.position.x, disc.pose.position.y) == (states[2].x, states[2].y)
+    finally:
+        sim.destroy_node()
