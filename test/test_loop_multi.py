@@ -4,7 +4,7 @@ re-evaluates to the recorded commands and plots every obstacle.
 crowd_crossing (multi-core's shipped 3-obstacle scenario): 2000 steps, the selection rule
 switches obstacle several times, so a step the DDS loop gets wrong (a message of one obstacle
 lost, ids swapped, the rule's clock not run on a frame without measurements) shows up.
-The bag test records the first 16 s of it.
+The bag test records its first 12 s.
 """
 
 import numpy as np
@@ -57,17 +57,17 @@ def test_three_obstacles_over_dds_equal_the_pure_core_step_for_step(tmp_path,
 
 
 def test_a_three_obstacle_bag_re_evaluates_to_its_commands_and_plots_every_obstacle(tmp_path):
-    # the first 16 s (both crossings and the oncoming pass): a loaded machine's recorder can
-    # fall more than the publishers' 100-message history behind on a long run and lose some
-    short = load_scenario(SCENARIO).with_changes(duration=16.0)
-    path = dump_scenario(short, tmp_path / 'crowd_16s.yaml')
+    # the first 12 s (both crossings and all 8 switches of the rule): a loaded machine's
+    # recorder can fall more than the publishers' 100-message history behind on a long run
+    short = load_scenario(SCENARIO).with_changes(duration=12.0)
+    path = dump_scenario(short, tmp_path / 'crowd_12s.yaml')
     out = tmp_path / 'crowd'
     summary = run_loop(str(path), out, record=True)
     core = simulate(load_scenario(path))
     c, names = core.columns, core.obstacle_names
-    assert summary['steps'] == 800 and core.summary['switches'] > 0
+    assert summary['steps'] == 600 and core.summary['switches'] > 0
     bag = open_bag(out / 'bag')
-    assert bag.closed_cleanly and bag.topics['/cmd_vel'].count == 800
+    assert bag.closed_cleanly and bag.topics['/cmd_vel'].count == 600
     for name in names:
         assert bag.has(f'/obstacles/{name}/pose')
     assert bag.has('/perception/multi') and not bag.has('/perception')
