@@ -96,9 +96,6 @@ def run_loop(scenario_name: str, out_dir: Path, *, record: bool = False,
     else:
         params['sim']['perception'] = 'tracker'  # even if the scenario has a camera: section
     if rate_factor is not None:
-        if multi_obstacle_topics(scenario):
-            raise LoomAvoidError(f'{scenario.source}: several obstacles run in lockstep only '
-                                 '(no --realtime yet)')
         realtime_parameters(params, rate_factor)
     params_file = write_params_file(out_dir / 'params.yaml', params)
     violations = scenario.params.violations()

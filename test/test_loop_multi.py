@@ -105,3 +105,21 @@ def test_a_noisy_delayed_camera_on_two_obstacles_matches_the_core(tmp_path):
     assert 0 < valid.sum() < valid.size  # dropouts (and the delay's first frames) happen
     assert_same_run(summary, trace, core)
     assert_same_obstacles(summary['per_obstacle'], core.summary['per_obstacle'])
+
+
+def test_several_obstacles_in_real_time_with_the_live_view(tmp_path):
+    # not deterministic (the nodes on their timers): every obstacle moves, is summarised
+    # and drawn, and the avoidance node's commands arrive
+    short = load_scenario(builtin_scenarios()['two_converging']).with_changes(duration=4.0)
+    path = dump_scenario(short, tmp_path / 'two_4s.yaml')
+    summary = run_loop(str(path), tmp_path / 'run', record=True, rate_factor=4.0)
+    core = simulate(load_scenario(path))
+    assert summary['mode'] == 'realtime' and summary['steps'] == 200
+    assert [o['name'] for o in summary['per_obstacle']] == list(core.obstacle_names)
+    assert summary['steps_without_command'] < summary['steps']
+    bag = open_bag(tmp_path / 'run' / 'bag')
+    for name in core.obstacle_names:
+        assert bag.topics[f'/obstacles/{name}/pose'].count == 200
+    assert bag.has('/perception/multi')
+    drawn = {(m.ns, m.id) for msg in bag.decode('/sim/markers') for m in msg.markers}
+    assert {('obstacle', 0), ('obstacle', 1), ('safety_radius', 1)} <= drawn, drawn

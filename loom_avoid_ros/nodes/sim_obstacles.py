@@ -12,6 +12,8 @@ robot's position, as the core ``simulate`` does) and publishes, stamped t_n:
     ground_truth/ranges (sensor_msgs/JointState): name = obstacle names, position = true
         range rho [m], velocity = rho_dot [m/s] of each obstacle; ground_truth/collision
         (std_msgs/Bool): any obstacle within r. For tests and bags only.
+    The real-time loop (``mode: realtime``) is the sim's, with every obstacle (no
+    per-command-input statistics in the summary).
     sim/markers (``marker_rate`` > 0): the single-obstacle view for the first obstacle plus a
         body disc and safety circle (namespaces ``obstacle``, ``safety_radius``, marker id =
         index) for every other one.
@@ -192,6 +194,77 @@ class MultiObstacleSim:
         node._finish(names, rows, wall, dt,
                      more=multi_summary(sc.params, self.names, names, rows, dt))
 
+
+    def run_realtime(self, executor: Executor) -> None:
+        """The real-time loop with every obstacle (the sim's ``_run_realtime`` for N > 1)."""
+        node = self.node
+        sc = node.scenario
+        if node._wait_controller:
+            node._wait_realtime(executor)
+        dt_ns = round(1e9 / sc.control_rate)
+        dt = dt_ns * 1e-9
+        period = dt / node._rate_factor  # wall-clock time of one step [s]
+        obstacles = sc.obstacles
+        robot, states = sc.robot_start, [o.start for o in obstacles]
+        names = ('t', 'robot_x', 'robot_y', 'robot_yaw', 'robot_v', 'obstacle_x', 'obstacle_y',
+                 'rho', 'rho_dot', 'v_cmd', 'w_cmd', 'command_source', 'held_u_ca',
+                 'held_engaged', 'obstacle_heading', 'obstacle_speed',
+                 *(f'obs_{k}_{q}' for k in range(len(obstacles))
+                   for q in ('x', 'y', 'heading', 'speed', 'rho', 'rho_dot')))
+        rows = []
+        late = resets = idle = 0
+        max_lag = 0.0
+        wall_start = time.perf_counter()
+        start = time.monotonic()
+        for n in range(sc.steps):
+            due = start + n * period
+            executor.spin_once(timeout_sec=0.0)  # callbacks run even when behind
+            while (remaining := due - time.monotonic()) > 0:
+                executor.spin_once(timeout_sec=remaining)
+                check_stop()
+            lag = -remaining
+            max_lag = max(max_lag, lag)
+            late += lag > period
+            if lag > node._max_lag:
+                start += lag  # drop the debt: restart the schedule from now
+                resets += 1
+            if n % 25 == 0:
+                for inp in node._inputs:
+                    inp.discover()
+            t = n * dt_ns * 1e-9
+            node._t = t
+            stamp = to_stamp(t)
+            robot_xy, robot_vxy = robot.position_xy(), robot.velocity_xy()
+            truths = [los_geometry(robot_xy, robot_vxy, o.position_xy(), o.velocity_xy())
+                      for o in states]
+            self.publish_state(stamp, robot, states, truths)
+            first = states[0]
+            if node._marker_rate > 0:
+                node._publish_view(n, stamp, robot, first, float(truths[0].rho))
+                every = max(1, round(sc.control_rate / node._marker_rate))
+                if n % every == 0 or n == sc.steps - 1:
+                    node._pub_markers.publish(self.markers(stamp, states))
+            command, source = node._held_command(t)
+            idle += source < 0
+            debug = [float(node._debug[k][-1]) if node._debug[k] else 0.0
+                     for k in ('u_ca', 'engaged')]
+            near = int(np.argmin([float(g.rho) for g in truths]))
+            rows.append((t, robot.x, robot.y, robot.yaw, robot.v, first.x, first.y,
+                         truths[near].rho, truths[near].rho_dot, *command, source, *debug,
+                         first.heading, first.speed, *(v for o, g in zip(states, truths)
+                                                       for v in (o.x, o.y, o.heading, o.speed,
+                                                                 g.rho, g.rho_dot))))
+            states = [o.model.step(x, t, dt, robot_xy) for o, x in zip(obstacles, states)]
+            robot = robot_step(robot, command[0], command[1], dt, sc.limits)
+        wall = time.perf_counter() - wall_start
+        cols = np.array(rows, dtype=float).reshape(len(rows), len(names))
+        extra = {'mode': 'realtime', 'rate_factor': node._rate_factor, 'late_steps': late,
+                 'max_lag': max_lag, 'schedule_resets': resets, 'steps_without_command': idle}
+        got = all(node._debug[k] for k in ('u_ca', 'engaged'))
+        debug = ({'u_ca': cols[:, names.index('held_u_ca')], 'u_tr': np.zeros(len(rows)),
+                  'engaged': cols[:, names.index('held_engaged')]} if got else None)
+        node._finish(names, rows, wall, dt, extra=extra, debug=debug,
+                     more=multi_summary(sc.params, self.names, names, rows, dt))
 
 def multi_summary(params: Any, obstacle_names: tuple[str, ...], names: tuple[str, ...],
                   rows: list[tuple[float, ...]], dt: float) -> dict[str, Any]:
