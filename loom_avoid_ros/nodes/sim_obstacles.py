@@ -1,9 +1,9 @@
 """The sim with several obstacles (a scenario's ``obstacles:`` list; helper of :mod:`.sim`).
 
 A scenario with one obstacle runs the sim's own loop, unchanged (``obstacle/pose``,
-``ground_truth/range``). With N > 1 obstacles the lockstep loop here moves every obstacle
-(``scenario.obstacles``, each with its own motion model, stepped before the robot from the
-robot's position, as the core ``simulate`` does) and publishes, stamped t_n:
+``ground_truth/range``). With N > 1 obstacles the loops here (lockstep and real time) move
+every obstacle (``scenario.obstacles``, each with its own motion model, stepped before the
+robot from the robot's position, as the core ``simulate`` does) and publish, stamped t_n:
 
     obstacles/<name>/pose: each obstacle's tracker stream (``tracker_type``, world frame);
         :func:`~loom_avoid_ros.core.node_params.obstacle_pose_topics` names them (the
