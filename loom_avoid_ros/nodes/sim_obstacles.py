@@ -12,11 +12,12 @@ robot from the robot's position, as the core ``simulate`` does) and publish, sta
     ground_truth/ranges (sensor_msgs/JointState): name = obstacle names, position = true
         range rho [m], velocity = rho_dot [m/s] of each obstacle; ground_truth/collision
         (std_msgs/Bool): any obstacle within r. For tests and bags only.
-    The real-time loop (``mode: realtime``) is the sim's, with every obstacle (no
-    per-command-input statistics in the summary).
     sim/markers (``marker_rate`` > 0): the single-obstacle view for the first obstacle plus a
         body disc and safety circle (namespaces ``obstacle``, ``safety_radius``, marker id =
         index) for every other one.
+
+The real-time loop (``mode: realtime``) is the sim's, with every obstacle (without the
+per-command-input statistics of its summary).
 
 summary.json holds, over all obstacles, ``rho_min``, ``tau_min``, ``collided`` and
 ``entered_anti_target`` (rho = range to the nearest obstacle at each step), and
