@@ -51,10 +51,8 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry, Path
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState, TimeReference
 from std_msgs.msg import Bool, Header
 from std_srvs.srv import SetBool
@@ -65,12 +63,13 @@ from ..core.errors import LoomAvoidError, ParameterError
 from ..core.lockstep import LockstepBuffer
 from ..core.monitor import EventWindow
 from ..core.node_params import (AVOIDANCE, LAW_PARAMETERS, MULTI_PERCEPTION_TOPIC,
-                                 law_from_parameters, law_update_error, session_from_parameters)
+                                 session_from_parameters)
 from ..core.pairing import Rejection
 from ..core.perception import Measurement
 from ..core.session import WAITING, Command, ControlLoop, OdometrySample, PathMission
 from .avoidance_diagnostics import diagnostics, hardware_id, markers, state_text
-from .avoidance_inputs import on_arm, on_enable, on_multi_perception, on_path, resolve_all
+from .avoidance_inputs import (after_set_parameters, on_arm, on_enable, on_estop,
+                               on_multi_perception, on_path, on_set_parameters, resolve_all)
 from .avoidance_outputs import CommandOutputs
 from .common import (ThrottledCounter, declare_table, latched_qos, reliable_qos, run_node,
                      sensor_qos, to_nanoseconds, to_seconds, tracker_from_msg)
@@ -101,8 +100,8 @@ class AvoidanceNode(Node):
         if violations:
             self.get_logger().warn('running with unproven gains (allow_unproven_gains):\n  '
                                    + '\n  '.join(violations))
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.add_post_set_parameters_callback(self._after_set_parameters)
+        self.add_on_set_parameters_callback(lambda c: on_set_parameters(self, c))
+        self.add_post_set_parameters_callback(lambda c: after_set_parameters(self, c))
         self._rejects = ThrottledCounter(self)
         self._pending: Measurement | None = None
         self._lock = LockstepBuffer()
@@ -129,8 +128,8 @@ class AvoidanceNode(Node):
             self.create_subscription(Vector3Stamped, 'perception', self._on_perception, qos_in)
         self.create_subscription(Odometry, 'odom', self._on_odom, qos_in)
         # best effort matches Clearpath's best-effort platform/emergency_stop and reliable ones
-        self.estop_subscription = self.create_subscription(Bool, 'estop', self._on_estop,
-                                                           sensor_qos(10))
+        self.estop_subscription = self.create_subscription(
+            Bool, 'estop', lambda m: on_estop(self, m), sensor_qos(10))
         if lock:
             self.create_subscription(TimeReference, 'perception/frame', self._on_frame, qos_in)
         if isinstance(session.mission, PathMission):  # the mission arrives on a topic
@@ -175,25 +174,6 @@ class AvoidanceNode(Node):
     def last_command(self) -> dict[str, Any]:
         """The last published command as a mapping (``t`` [s] added), for tests and tools."""
         return {**dataclasses.asdict(self.last), 't': self.last_time}
-
-    # parameters --------------------------------------------------------------------------
-
-    def _current_law(self) -> dict[str, Any]:
-        return {name: self.get_parameter(name).value for name in LAW_PARAMETERS}
-
-    def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
-        reason = law_update_error({**self._current_law(), **{c.name: c.value for c in changes}},
-                                  self._allow_unproven)
-        return SetParametersResult(successful=reason is None, reason=reason or '')
-
-    def _after_set_parameters(self, changes: list[Parameter]) -> None:
-        if any(change.name in LAW_PARAMETERS for change in changes):
-            loop = self.session.loop
-            loop.params, loop.controller, loop.tracking = law_from_parameters(
-                self._current_law())
-            self._unproven = loop.params.violations()
-            self.get_logger().info('law parameters updated: '
-                                   + ', '.join(f'{c.name}={c.value}' for c in changes))
 
     # inputs ------------------------------------------------------------------------------
 
@@ -243,12 +223,6 @@ class AvoidanceNode(Node):
         self.received['frame'] += 1
         self._lock.add_frame(to_nanoseconds(msg.header.stamp), to_nanoseconds(msg.time_ref))
         self._run_lockstep()
-
-    def _on_estop(self, msg: Bool) -> None:
-        self.received['estop'] += 1
-        if msg.data != self._estop:
-            self.get_logger().warn(f'e-stop {"asserted" if msg.data else "released"}')
-        self._estop = bool(msg.data)
 
     # control -----------------------------------------------------------------------------
 

@@ -1,7 +1,7 @@
 """The avoidance node's input callbacks beyond the single-obstacle stream (helpers).
 
-Helpers of :mod:`.avoidance`: several obstacles' measurements, the mission path and the two
-services.
+Helpers of :mod:`.avoidance`: several obstacles' measurements, the mission path, the e-stop,
+the two services and the run-time law parameters.
 
 Several obstacles (``perception_input: multi``): the node subscribes ``perception/multi``
 (sensor_msgs/JointState, :mod:`.multi_perception`: name = obstacle id, position = LOS angle
@@ -19,15 +19,20 @@ import math
 from typing import Any
 
 from nav_msgs.msg import Path
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
+from ..core.node_params import LAW_PARAMETERS, law_from_parameters, law_update_error
 from ..core.pairing import Rejection
 from ..core.perception import Measurement
 from .common import to_nanoseconds
 from .multi_perception import measurements_from_message, message_error
 
-__all__ = ['on_multi_perception', 'resolve_all', 'on_path', 'on_enable', 'on_arm']
+__all__ = ['on_multi_perception', 'resolve_all', 'on_path', 'on_enable', 'on_arm', 'on_estop',
+           'on_set_parameters', 'after_set_parameters']
 
 
 def on_multi_perception(node: Any, msg: JointState) -> None:
@@ -104,3 +109,32 @@ def on_arm(node: Any, request: SetBool.Request, response: SetBool.Response
     response.message = 'armed: motion allowed' if request.data else 'disarmed: no motion'
     node.get_logger().warn(response.message)
     return response
+
+
+def on_estop(node: Any, msg: Bool) -> None:
+    """``estop``: true forces zero velocity."""
+    node.received['estop'] += 1
+    if msg.data != node._estop:
+        node.get_logger().warn(f'e-stop {"asserted" if msg.data else "released"}')
+    node._estop = bool(msg.data)
+
+
+def _current_law(node: Any) -> dict[str, Any]:
+    return {name: node.get_parameter(name).value for name in LAW_PARAMETERS}
+
+
+def on_set_parameters(node: Any, changes: list[Parameter]) -> SetParametersResult:
+    """Refuse law parameters that are invalid or (unless allowed) unproven."""
+    reason = law_update_error({**_current_law(node), **{c.name: c.value for c in changes}},
+                              node._allow_unproven)
+    return SetParametersResult(successful=reason is None, reason=reason or '')
+
+
+def after_set_parameters(node: Any, changes: list[Parameter]) -> None:
+    """Apply accepted law parameters to the session's control loop."""
+    if any(change.name in LAW_PARAMETERS for change in changes):
+        loop = node.session.loop
+        loop.params, loop.controller, loop.tracking = law_from_parameters(_current_law(node))
+        node._unproven = loop.params.violations()
+        node.get_logger().info('law parameters updated: '
+                               + ', '.join(f'{c.name}={c.value}' for c in changes))
