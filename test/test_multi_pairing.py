@@ -78,3 +78,22 @@ def test_obstacle_list_parameters():
         perception_output('single', 2)
     assert obstacle_pose_topics(['obstacle']) == ('obstacle/pose',)
     assert obstacle_pose_topics(['a', 'b']) == ('obstacles/a/pose', 'obstacles/b/pose')
+
+
+def test_the_avoidance_table_carries_every_field_of_the_selection_rule():
+    import dataclasses
+
+    from loom_avoid_ros.core.multi_threat import SelectionConfig
+    from loom_avoid_ros.core.node_params import (AVOIDANCE, selection_from_parameters,
+                                                 selection_parameters)
+
+    names = {s.name for s in AVOIDANCE}
+    fields = {f.name for f in dataclasses.fields(SelectionConfig)}
+    assert {f'selection.{f}' for f in fields} <= names
+    rule = SelectionConfig(rule='greedy', switch_margin=1.25, switch_dwell=0.0,
+                           reselect_side=False)
+    flat = {f'selection.{k}': v for k, v in selection_parameters(rule).items()}
+    assert selection_from_parameters(flat) == rule
+    assert selection_from_parameters({}) == SelectionConfig()
+    with pytest.raises(ParameterError, match='selection.switch_dwell'):
+        selection_from_parameters({'selection.switch_dwell': -1.0})
