@@ -82,6 +82,9 @@ def test_a_three_obstacle_bag_re_evaluates_to_its_commands_and_plots_every_obsta
     assert compare_summaries(result.summary, core.summary, atol=1e-9) == []
     assert compare_summaries(result.recorded_summary, result.summary, atol=1e-9) == []
     assert_same_obstacles(result.summary['per_obstacle'], core.summary['per_obstacle'])
+    # the re-run does use the recorded rule: another one gives other commands
+    other = evaluate_run(run, run_parameters(bag, overrides={'selection.rule': 'loom'}))
+    assert other.agreement['omega']['max'] > 0.1
 
     # the figures draw every obstacle's path and perception
     figures, skipped = build_figures(run, params, figures=['trajectories', 'perception'])
