@@ -85,6 +85,12 @@ def encounter(index: int, seed: int, duration: float, noise: bool) -> dict[str, 
     return base
 
 
+def start_range(index: int, seed: int, duration: float) -> float:
+    """The smallest initial robot-obstacle distance of encounter ``index`` [m]."""
+    mapping = encounter(index, seed, duration, False)
+    return min(math.hypot(o['start']['x'], o['start']['y']) for o in mapping['obstacles'])
+
+
 def _flips(u_ca: np.ndarray, engaged: np.ndarray) -> int:
     """Sign changes of u_ca between consecutive engaged steps with |u_ca| > 0.05 rad/s."""
     signs = np.sign(u_ca[engaged & (np.abs(u_ca) > 0.05)])
@@ -172,7 +178,20 @@ def main() -> None:
     ap.add_argument('--progress', type=int, default=0,
                     help='print the table every this many encounters (workers 1)')
     ap.add_argument('--json', help='write every summary here')
+    ap.add_argument('--from-json', help='re-print the table of a --json file (no runs)')
+    ap.add_argument('--min-start-range', type=float, default=0.0,
+                    help='leave out encounters with an obstacle starting closer than this [m]')
     args = ap.parse_args()
+    if args.from_json:
+        import json
+        with open(args.from_json, encoding='utf-8') as f:
+            results = json.load(f)
+        for name in list(RULES):
+            if name not in results[0]:
+                del RULES[name]
+        args.json = None
+        table(results, args, 0.0)
+        return
     if args.rules:
         for name in list(RULES):
             if name not in args.rules and name != 'none':
@@ -194,6 +213,12 @@ def main() -> None:
 def table(results: list[dict[str, dict[str, Any]]], args: argparse.Namespace,
           wall: float) -> None:
     """Print the comparison of the rules over ``results``."""
+    if args.min_start_range > 0.0:
+        kept = [r for i, r in enumerate(results)
+                if start_range(i, args.seed, args.duration) >= args.min_start_range]
+        print(f'{len(results) - len(kept)} of {len(results)} encounters left out: an obstacle '
+              f'starts within {args.min_start_range:g} m')
+        results = kept
     counts = np.bincount([r['_n']['obstacles'] for r in results], minlength=5)[2:]
     print(f'{len(results)} encounters ({counts[0]} x 2, {counts[1]} x 3, {counts[2]} x 4 '
           f'obstacles), seed {args.seed}, {args.duration:g} s, noise {args.noise}; '

@@ -230,3 +230,39 @@ def test_the_one_robot_float_path_decides_as_the_array_form():
                 index, since = _select_one(config, CTRL, index, since, t,
                                            list(zip(loom, los, rate, valid)), heading, speed)
                 assert index == int(a) and since == float(state.since)
+
+
+def test_a_switch_keeps_the_engagement_and_re_chooses_the_side_only_if_needed():
+    s = load_scenario(builtin_scenarios()['crossing_left'])
+    loop = ControlLoop(s, selection=SelectionConfig(switch_dwell=0.1))
+    kw = dict(x=0.0, y=0.0, heading=0.0, speed=0.4, accel=0.0)
+    # obstacle a dead ahead on a collision course (constant bearing, tcpa 4 s): engaged,
+    # starboard (side -1: psi = lambda, no LOS rate)
+    t = 0.0
+    cmd = loop.step(t, measurements=[m(t, -0.25, 'a')], odometry_stamp=t, **kw)
+    assert cmd.engaged and float(loop.state.side) == -1.0 and loop.acting_on == 'a'
+    # b appears, more urgent (tcpa 1.25 s), its LOS turning clockwise (rate -0.1):
+    # widening its miss wants side +1
+    switched_at = None
+    for k in range(1, 15):
+        t = 0.02 * k
+        cmd = loop.step(t, measurements=[m(t, -0.25, 'a'), m(t, -0.8, 'b', 0.3, -0.1)],
+                        odometry_stamp=t, **kw)
+        assert cmd.engaged
+        if loop.acting_on == 'b' and switched_at is None:
+            switched_at = t
+    assert switched_at == pytest.approx(0.02 + 0.1)
+    assert loop.switches == loop.engaged_switches == 1
+    assert float(loop.state.side) == 1.0
+
+
+def test_no_side_change_when_the_new_obstacle_does_not_decide_it():
+    s = load_scenario(builtin_scenarios()['crossing_left'])
+    loop = ControlLoop(s, selection=SelectionConfig(switch_dwell=0.0))
+    kw = dict(x=0.0, y=0.0, heading=0.0, speed=0.4, accel=0.0)
+    # a: ahead, LOS turning clockwise (rate -0.05): side +1
+    loop.step(0.0, measurements=[m(0.0, -0.25, 'a', 0.0, -0.05)], odometry_stamp=0.0, **kw)
+    assert bool(loop.state.engaged) and float(loop.state.side) == 1.0
+    # b: dead ahead, constant bearing, the robot not moving across its LOS: undecided
+    loop.step(0.02, measurements=[m(0.02, -0.8, 'b')], odometry_stamp=0.02, **kw)
+    assert loop.acting_on == 'b' and float(loop.state.side) == 1.0

@@ -4,7 +4,9 @@
 one period (the scalar fast path of :mod:`.fast_step` where it covers the tuning, the array
 path of :func:`.controller.controller_step` elsewhere); :class:`Command` is what it returns.
 :class:`OdometryDifferentiator` estimates the acceleration from odometry speeds and
-:class:`HeadingHistory` gives the heading at a past stamp (body-frame bearings).
+:class:`HeadingHistory` gives the heading at a past stamp (body-frame bearings). With several
+obstacles :meth:`ControlLoop.step` takes a step's measurements (``measurements=``, each with
+its ``obstacle_id``) and :mod:`.multi_threat` picks the one the controller acts on.
 :class:`~.session.AvoidanceSession` drives all of them.
 """
 

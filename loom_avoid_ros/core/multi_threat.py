@@ -376,6 +376,8 @@ class ThreatSelector:
             return Selection(None, '', False)
         if len(self.ids) == 1:
             self.current = self.ids[0]
+            if int(self.state.index) != 0:  # the incumbent once a second obstacle appears
+                self.state = SelectionState(np.asarray(0, dtype=np.int64), np.asarray(np.inf))
             return Selection(new.get(self.current), self.current, False)
         timeout = self.controller.perception_timeout
         values = [(float(m.loom), float(m.los), float(m.los_rate),

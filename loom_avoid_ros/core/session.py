@@ -8,6 +8,12 @@ LOS angles, the start-up speed slew (the first speed command starts from the rob
 the controller memory and the non-finite guard. The avoidance node only converts messages and
 runs timers; ``simulate`` and ``bag evaluate`` drive the same object, so the three cannot drift.
 
+Several obstacles: :meth:`AvoidanceSession.step` takes ``measurements=`` (a list of world-frame
+measurements, each with its ``obstacle_id``, possibly empty) instead of ``measurement=``; the
+selection rule of :mod:`.multi_threat` (``selection=``) chooses the obstacle the one controller
+acts on (``session.loop.acting_on``). One obstacle id gives exactly the commands of
+``measurement=``.
+
 Built from :mod:`.control_loop`: :class:`ControlLoop` (one control period of tracking +
 controller, no session state beyond the controller memory), :class:`OdometryDifferentiator`,
 :class:`HeadingHistory` and :class:`Command` (re-exported here).
