@@ -19,7 +19,7 @@ from typing import Any
 from .core.errors import LoomAvoidError
 from .core.metrics import json_safe
 from .core.scenario import load_scenario, resolve_scenario
-from .launcher import ProcessGroup, node_parameters, write_params_file
+from .launcher import ProcessGroup, multi_obstacle_topics, node_parameters, write_params_file
 
 __all__ = ['run_loop', 'realtime_parameters', 'SUMMARY_FILE', 'VIEW_TOPICS']
 
@@ -86,6 +86,9 @@ def run_loop(scenario_name: str, out_dir: Path, *, record: bool = False,
     from .camera_launch import PERCEPTION_NODES, camera_parameters, camera_topics
     from .core.camera_estimation import perception_source
     source = perception_source(scenario, perception)[0]
+    if source == 'camera' and multi_obstacle_topics(scenario):
+        raise LoomAvoidError(f'{scenario.source}: several obstacles run with trackers only (no '
+                             'camera yet): --perception tracker')
     if source == 'camera':
         if rate_factor is not None:
             raise LoomAvoidError('--perception camera runs in lockstep only (no --realtime)')
@@ -113,6 +116,8 @@ def run_loop(scenario_name: str, out_dir: Path, *, record: bool = False,
             topics = None if rate_factor is None else [*LOOP_TOPICS, *VIEW_TOPICS]
             if source == 'camera':
                 topics = [*LOOP_TOPICS, *camera_topics(scenario)]
+            if multi_obstacle_topics(scenario):  # several obstacles: theirs too
+                topics = [*(topics or LOOP_TOPICS), *multi_obstacle_topics(scenario)]
             group.start('recorder', 'recorder',
                         recorder_arguments(out_dir / 'bag', params_file=params_file,
                                            topics=topics),

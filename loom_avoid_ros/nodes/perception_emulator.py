@@ -8,6 +8,8 @@ Subscriptions (type chosen by parameter, QoS by ``tracker_qos``):
         geometry_msgs/PoseWithCovarianceStamped. Velocities come from the Odometry twist, or,
         for pose types, from successive poses (finite difference through a first-order
         low-pass, ``velocity_time_constant``).
+    Several obstacles: one tracker topic per id instead of obstacle/pose (``obstacle_ids``,
+        ``obstacle_topics``; the default is the one obstacle ``obstacle`` on obstacle/pose).
 
 Publications:
     perception (geometry_msgs/Vector3Stamped): the avoidance node's input, one message per
@@ -23,6 +25,10 @@ Publications:
         (``detected``, ``invalid_input``, ``out_of_range``, ``out_of_fov``, ``dropout``, or
         ``delayed``).
         Lockstep simulation uses it to know a frame is complete; it carries no geometry.
+    perception/multi (sensor_msgs/JointState): instead of perception with several obstacles
+        (``perception_output``: auto, multi): one message per frame, name = obstacle id,
+        position = LOS angle [rad], velocity = LOS rate [rad/s], effort = loom [1/s]; only
+        obstacles detected in the frame (:mod:`.multi_perception`). No perception/los etc.
     diagnostics (diagnostic_msgs/DiagnosticArray, relative: the robot namespace's, every
         ``diagnostics_period``): tracker input rates, pairing rejections, output rate, tracker
         frame and tilt warnings; ``hardware_id`` from the parameter (default the namespace).
@@ -44,10 +50,11 @@ from sensor_msgs.msg import TimeReference
 from std_msgs.msg import Float64, Header
 
 from ..core.angles import wrap_angle
-from ..core.errors import LoomAvoidError
+from ..core.errors import LoomAvoidError, ParameterError
 from ..core.frames import reserved_frame_warning, tilt_warning
 from ..core.monitor import EventWindow, Level
-from ..core.node_params import CAMERA_PARAMETERS, PERCEPTION_EMULATOR, max_range_from_parameter
+from ..core.node_params import (CAMERA_PARAMETERS, PERCEPTION_EMULATOR, max_range_from_parameter,
+                                 obstacle_trackers, perception_output)
 from ..core.pairing import PosePairer, PoseSample, Rejection
 from ..core.perception import PerceptionConfig, PerceptionModel, Reason
 from .avoidance_diagnostics import hardware_id, status
@@ -85,13 +92,25 @@ class PerceptionEmulator(Node):
         self._frame_warnings: list[str] = []
         self._rejected_reported = 0
 
+        try:
+            trackers = obstacle_trackers(p['obstacle_ids'], p['obstacle_topics'])
+            output = perception_output(p['perception_output'], len(trackers))
+        except ParameterError as exc:
+            raise LoomAvoidError(f'parameter {exc}') from None
         qos = sensor_qos() if qos_name == 'sensor_data' else reliable_qos(100)
-        self.create_subscription(TRACKER_TYPES[self._robot_type], 'robot/pose',
-                                 lambda m: self._on_pose('robot', m), qos)
-        self.create_subscription(TRACKER_TYPES[self._obstacle_type], 'obstacle/pose',
-                                 lambda m: self._on_pose('obstacle', m), qos)
         out = latched_qos(100) if lockstep else reliable_qos(100)
-        self._pub = self.create_publisher(Vector3Stamped, 'perception', out)
+        self._multi = None  # several obstacles (perception_output multi): .multi_perception
+        if output == 'multi':  # it subscribes every tracker and publishes perception/multi
+            from .multi_perception import MultiEmulator
+            self._multi = MultiEmulator(self, trackers, TRACKER_TYPES[self._robot_type],
+                                        TRACKER_TYPES[self._obstacle_type], qos, out,
+                                        self._model.config, seed, tau)
+        else:
+            self.create_subscription(TRACKER_TYPES[self._robot_type], 'robot/pose',
+                                     lambda m: self._on_pose('robot', m), qos)
+            self.create_subscription(TRACKER_TYPES[self._obstacle_type], trackers[0][1],
+                                     lambda m: self._on_pose('obstacle', m), qos)
+            self._pub = self.create_publisher(Vector3Stamped, 'perception', out)
         self._value_topics = p['value_topics']
         if self._value_topics:
             self._pub_los = self.create_publisher(Float64, 'perception/los', out)
