@@ -18,258 +18,26 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
-from typing import Any, Protocol
 
 import numpy as np
 
+from .batch_spec import (BATCH_SUMMARY_KEYS, BOUND_TOLERANCE, COLUMN_NAMES, EXTRA_KEYS,
+                         PER_OBSTACLE_KEYS, BatchSpec, BatchSummary, CommandOverride,
+                         ObstacleTrack, group_scenarios)
 from .controller import ControlInputs, ControllerConfig, controller_step, initial_state
 from .errors import ParameterError
 from .geometry import los_geometry
-from .metrics import SUMMARY_KEYS
-from .obstacles import ObstacleModel, ObstacleState, stack_models, stack_states, take_model
-from .obstacles import take_state
+from .obstacles import ObstacleState
 from .params import AvoidanceParams
-from .perception import PerceptionConfig, PerceptionModel
+from .perception import Measurement, PerceptionConfig, PerceptionModel
 from .regions import in_avoidance_set
 from .scenario import Scenario
-from .tracking import TrackingGains, Trajectory, tracking_command
-from .unicycle import RobotLimits, UnicycleState, robot_step
+from .tracking import tracking_command
+from .unicycle import UnicycleState, robot_step
 
-__all__ = ['EXTRA_KEYS', 'BATCH_SUMMARY_KEYS', 'COLUMN_NAMES', 'BOUND_TOLERANCE', 'BatchSpec',
-           'BatchSummary', 'CommandOverride', 'group_scenarios', 'run_spec', 'simulate_batch']
-
-EXTRA_KEYS = (
-    'min_margin', 't_closest', 't_enter', 'saturated_time_fraction', 'rejoin_time',
-    'outside_avoidance_set', 'obstacle_max_speed', 'obstacle_max_turn_rate',
-    'obstacle_max_accel', 'obstacle_within_bounds', 'robot_min_speed', 'robot_max_speed',
-    'robot_speed_within_bounds', 'theorem_applies')
-"""Per-encounter metrics beyond :data:`~.metrics.SUMMARY_KEYS`:
-
-* min_margin [m]: min over the run of rho - max(r, -tau_safe rho_dot); <= 0 iff T was entered
-  (T = {rho <= r} U {loom <= -1/tau_safe}).
-* t_closest [s]: time of rho_min; t_enter [s]: first time in T (nan: never).
-* saturated_time_fraction: saturated steps / all steps.
-* rejoin_time [s]: from t_closest until the tracking error (distance to the virtual target)
-  is back within the rejoin tolerance for good; inf if it is not by the end of the run.
-* outside_avoidance_set: the true initial state is outside A (regions.in_avoidance_set).
-* obstacle_max_speed [m/s], obstacle_max_turn_rate [rad/s], obstacle_max_accel [m/s^2]: over
-  the obstacle states the run observed; obstacle_within_bounds: all within V_o,max,
-  psi_dot_o,max and a_o,max (Assumptions 1 and 4).
-* robot_min_speed, robot_max_speed [m/s]; robot_speed_within_bounds: in [V_r,min, V_r,max].
-* theorem_applies: outside A at the start, obstacle within bounds, robot speed within bounds.
-"""
-
-BATCH_SUMMARY_KEYS = SUMMARY_KEYS + EXTRA_KEYS
-"""Fields of :class:`BatchSummary` (its per-encounter metrics), in order."""
-
-COLUMN_NAMES = ('t', 'robot_x', 'robot_y', 'robot_yaw', 'robot_v', 'robot_w', 'obstacle_x',
-                'obstacle_y', 'obstacle_heading', 'obstacle_speed', 'rho', 'rho_dot', 'u_ca',
-                'v_cmd', 'w_cmd', 'engaged', 'saturated')
-"""Per-step columns recorded with ``record=True`` (names as in :class:`~.simulate.SimResult`)."""
-
-BOUND_TOLERANCE = 1e-9
-"""Slack on the assumption checks (rounding of the models' own clipping) [SI units]."""
-
-
-class CommandOverride(Protocol):
-    """Replaces the command of some encounters (the full-information reference's manoeuvres)."""
-
-    def take(self, index: np.ndarray) -> CommandOverride:
-        """The override restricted to, or repeated along, ``index``."""
-
-    def command(self, t: float, robot: UnicycleState, obstacle: ObstacleState, v: np.ndarray,
-                omega: np.ndarray, limits: RobotLimits, params: AvoidanceParams,
-                dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """(v [m/s], omega [rad/s]) to send at time ``t`` [s] instead of (v, omega).
-
-        ``robot`` and ``obstacle`` are the true states (the reference has full information).
-        """
-
-
-@dataclass(frozen=True)
-class BatchSpec:
-    """A group of encounters as arrays of one length n.
-
-    They share everything but their initial states, obstacle parameters and seeds.
-
-    Attributes:
-        dt: Control period [s].
-        steps: Number of control steps.
-        params: Law parameters.
-        controller: Controller tuning.
-        tracking: Tracking gains.
-        limits: Robot limits.
-        perception: Camera realism.
-        trajectory: The mission.
-        robot_start: Initial robot states, arrays (n,).
-        obstacle_start: Initial obstacle states, arrays (n,).
-        obstacle: Obstacle model with per-element parameters (see ``obstacles.stack_models``).
-        seeds: Per-encounter seeds, (n,) integers.
-    """
-
-    dt: float
-    steps: int
-    params: AvoidanceParams
-    controller: ControllerConfig
-    tracking: TrackingGains
-    limits: RobotLimits
-    perception: PerceptionConfig
-    trajectory: Trajectory
-    robot_start: UnicycleState
-    obstacle_start: ObstacleState
-    obstacle: ObstacleModel
-    seeds: np.ndarray
-
-    @property
-    def n(self) -> int:
-        """Number of encounters."""
-        return int(len(self.seeds))
-
-    @classmethod
-    def from_scenarios(cls, scenarios: Sequence[Scenario]) -> BatchSpec:
-        """Stack compatible scenarios (same rate, duration, gains, camera, mission).
-
-        Raises:
-            ParameterError: No scenarios, or scenarios that differ in a shared part.
-        """
-        if not scenarios:
-            raise ParameterError('scenarios', 'need at least one scenario')
-        first = scenarios[0]
-        for s in scenarios[1:]:
-            if _shared_key(s) != _shared_key(first):
-                raise ParameterError('scenarios', f'{s.name} cannot share a batch with '
-                                                  f'{first.name} (see group_scenarios)')
-
-        def column(states: Sequence[Any], name: str) -> np.ndarray:
-            return np.array([float(getattr(x, name)) for x in states])
-
-        robots = [s.robot_start for s in scenarios]
-        return cls(
-            dt=first.dt, steps=first.steps, params=first.params, controller=first.controller,
-            tracking=first.tracking, limits=first.limits, perception=first.perception,
-            trajectory=first.trajectory,
-            robot_start=UnicycleState(*(column(robots, k) for k in ('x', 'y', 'yaw', 'v', 'w'))),
-            obstacle_start=stack_states([s.obstacle_start for s in scenarios]),
-            obstacle=stack_models([s.obstacle for s in scenarios]),
-            seeds=np.array([s.seed for s in scenarios], dtype=np.int64))
-
-    def take(self, index: np.ndarray) -> BatchSpec:
-        """The encounters at ``index`` (a subset, or repeats: one encounter run many times)."""
-        index = np.asarray(index, dtype=np.intp)
-        robot = UnicycleState(*(np.asarray(getattr(self.robot_start, f.name))[index]
-                                for f in dataclasses.fields(UnicycleState)))
-        return dataclasses.replace(
-            self, robot_start=robot, obstacle_start=take_state(self.obstacle_start, index),
-            obstacle=take_model(self.obstacle, index, self.n), seeds=self.seeds[index])
-
-
-def _shared_key(s: Scenario) -> tuple[Any, ...]:
-    model = s.obstacle
-    stackable = bool(getattr(type(model), 'stackable', False))
-    return (s.dt, s.steps, s.params, s.controller, s.tracking, s.limits, s.perception,
-            s.trajectory, type(model) if stackable else model)
-
-
-def group_scenarios(scenarios: Sequence[Scenario]) -> list[tuple[np.ndarray, BatchSpec]]:
-    """Split scenarios into batches that can run together.
-
-    Returns:
-        (indices into ``scenarios``, batch) pairs, in order of first appearance.
-    """
-    groups: dict[Any, list[int]] = {}
-    for i, s in enumerate(scenarios):
-        try:
-            key = _shared_key(s)
-            hash(key)
-        except TypeError:  # an unhashable custom model: run it alone
-            key = ('alone', i)
-        groups.setdefault(key, []).append(i)
-    return [(np.array(idx), BatchSpec.from_scenarios([scenarios[i] for i in idx]))
-            for idx in groups.values()]
-
-
-@dataclass(frozen=True)
-class BatchSummary:
-    """Outcome of a batch: per-encounter metrics, one element per encounter, in order.
-
-    Metrics of :func:`~.metrics.summarize` first, then :data:`EXTRA_KEYS` (units and meaning
-    there); every metric is an array (n,).
-
-    Attributes:
-        columns: With ``record=True``: per-step arrays (n, steps) keyed by
-            :data:`COLUMN_NAMES`; otherwise empty.
-    """
-
-    rho_min: np.ndarray
-    tau_min: np.ndarray
-    entered_anti_target: np.ndarray
-    collided: np.ndarray
-    max_abs_u_ca: np.ndarray
-    engaged_time: np.ndarray
-    engagements: np.ndarray
-    saturated_fraction: np.ndarray
-    max_tracking_error: np.ndarray
-    sim_duration: np.ndarray
-    min_margin: np.ndarray
-    t_closest: np.ndarray
-    t_enter: np.ndarray
-    saturated_time_fraction: np.ndarray
-    rejoin_time: np.ndarray
-    outside_avoidance_set: np.ndarray
-    obstacle_max_speed: np.ndarray
-    obstacle_max_turn_rate: np.ndarray
-    obstacle_max_accel: np.ndarray
-    obstacle_within_bounds: np.ndarray
-    robot_min_speed: np.ndarray
-    robot_max_speed: np.ndarray
-    robot_speed_within_bounds: np.ndarray
-    theorem_applies: np.ndarray
-    columns: dict[str, np.ndarray] = field(default_factory=dict)
-
-    @property
-    def n(self) -> int:
-        """Number of encounters."""
-        return int(len(self.rho_min))
-
-    def metrics(self) -> dict[str, np.ndarray]:
-        """The metric arrays keyed by :data:`BATCH_SUMMARY_KEYS` (no columns)."""
-        return {key: getattr(self, key) for key in BATCH_SUMMARY_KEYS}
-
-    @classmethod
-    def from_metrics(cls, metrics: dict[str, np.ndarray],
-                     columns: dict[str, np.ndarray] | None = None) -> BatchSummary:
-        """From arrays keyed by :data:`BATCH_SUMMARY_KEYS` (all of them)."""
-        missing = [key for key in BATCH_SUMMARY_KEYS if key not in metrics]
-        if missing:
-            raise ParameterError('metrics', f'missing {", ".join(missing)}')
-        return cls(**{key: np.asarray(metrics[key]) for key in BATCH_SUMMARY_KEYS},
-                   columns=dict(columns or {}))
-
-    @classmethod
-    def concatenate(cls, parts: Sequence[BatchSummary]) -> BatchSummary:
-        """Encounters of ``parts`` one after the other (columns only if every part has them)."""
-        if not parts:
-            raise ParameterError('parts', 'need at least one summary')
-        columns = ({k: np.concatenate([p.columns[k] for p in parts]) for k in parts[0].columns}
-                   if all(p.columns for p in parts) else {})
-        return cls.from_metrics({k: np.concatenate([getattr(p, k) for p in parts])
-                                 for k in BATCH_SUMMARY_KEYS}, columns)
-
-    def take(self, index: np.ndarray) -> BatchSummary:
-        """The encounters at ``index`` (metrics and columns)."""
-        index = np.asarray(index, dtype=np.intp)
-        return BatchSummary.from_metrics({k: v[index] for k, v in self.metrics().items()},
-                                         {k: v[index] for k, v in self.columns.items()})
-
-    def encounter_summary(self, i: int) -> dict[str, Any]:
-        """Encounter ``i``'s metrics as plain Python values (``SUMMARY_KEYS`` first)."""
-        out: dict[str, Any] = {}
-        for key in BATCH_SUMMARY_KEYS:
-            value = getattr(self, key)[i]
-            out[key] = (bool(value) if value.dtype == bool else
-                        int(value) if np.issubdtype(value.dtype, np.integer) else float(value))
-        return out
+__all__ = ['EXTRA_KEYS', 'BATCH_SUMMARY_KEYS', 'PER_OBSTACLE_KEYS', 'COLUMN_NAMES',
+           'BOUND_TOLERANCE', 'BatchSpec', 'BatchSummary', 'CommandOverride', 'ObstacleTrack',
+           'group_scenarios', 'run_spec', 'simulate_batch']
 
 
 # Per-encounter random streams of the camera --------------------------------------------------
@@ -283,12 +51,12 @@ class _Streams:
     """
 
     def __init__(self, seeds: np.ndarray, which: int, width: int, block: int,
-                 active: bool) -> None:
+                 active: bool, obstacle: int = 0) -> None:
         self._n = len(seeds)
         self._width = width
         self._block = block
         self._active = active
-        self._gens = ([np.random.default_rng(np.random.SeedSequence(int(s)).spawn(2)[which])
+        self._gens = ([np.random.default_rng(_obstacle_seeds(int(s), obstacle)[which])
                        for s in seeds] if active else [])
         self._buffer = np.zeros((0, 0, 0))
         self._next = 0
@@ -317,17 +85,28 @@ class _Streams:
         return self._draw()[0]
 
 
-def _batch_camera(config: PerceptionConfig, seeds: np.ndarray, block: int = 64
-                  ) -> PerceptionModel:
+def _obstacle_seeds(seed: int, obstacle: int) -> list[np.random.SeedSequence]:
+    """(noise, dropout) seed sequences of obstacle ``obstacle`` of a run seeded ``seed``.
+
+    Those of ``perception.obstacle_streams``: obstacle 0 has a single-obstacle run's.
+    """
+    if obstacle == 0:
+        return np.random.SeedSequence(seed).spawn(2)
+    return np.random.SeedSequence(seed, spawn_key=(1000 + obstacle,)).spawn(2)
+
+
+def _batch_camera(config: PerceptionConfig, seeds: np.ndarray, block: int = 64,
+                  obstacle: int = 0) -> PerceptionModel:
     """:class:`PerceptionModel` over a batch, with per-encounter noise and dropout streams.
 
     Same streams as a scalar ``PerceptionModel(seed=e_seed)``: SeedSequence(seed).spawn(2)
-    gives noise, then dropouts.
+    gives noise, then dropouts (obstacle k > 0: those of ``perception.obstacle_streams``).
     """
     noisy = (config.los_noise_std > 0.0 or config.los_rate_noise_std > 0.0
              or config.loom_noise_std > 0.0)
     return PerceptionModel(config, shape=(len(seeds),), streams=(
-        _Streams(seeds, 0, 3, block, noisy), _Streams(seeds, 1, 1, block, config.dropout > 0.0)))
+        _Streams(seeds, 0, 3, block, noisy, obstacle),
+        _Streams(seeds, 1, 1, block, config.dropout > 0.0, obstacle)))
 
 
 # Running metrics -------------------------------------------------------------------------------
@@ -358,14 +137,28 @@ class _Metrics:
         self.o_accel = np.zeros(n)
         self.r_vmin, self.r_vmax = inf.copy(), -inf
         self.outside_a = np.zeros(n, dtype=bool)
+        self.per: dict[str, np.ndarray] = {}   # (n, N) per-obstacle metrics, N > 1 only
 
     def start(self, rho: np.ndarray, rho_dot: np.ndarray, los: np.ndarray,
               robot: UnicycleState) -> None:
-        """Record whether the true initial state is outside the avoidance set A."""
+        """Record whether the true initial state is outside the avoidance set A.
+
+        Arrays (n,), or (n, N) with several obstacles: outside A w.r.t. every one.
+        """
         with np.errstate(divide='ignore', invalid='ignore'):
             loom = np.where(rho > 0.0, np.minimum(rho_dot / rho, 0.0), np.nan)
-        self.outside_a = ~in_avoidance_set(self.p, rho=rho, loom=loom, heading=robot.yaw,
-                                           los=los, speed=robot.v)
+        if rho.ndim == 1:
+            self.outside_a = ~in_avoidance_set(self.p, rho=rho, loom=loom, heading=robot.yaw,
+                                               los=los, speed=robot.v)
+            return
+        yaw, speed = np.asarray(robot.yaw)[:, None], np.asarray(robot.v)[:, None]
+        inside = in_avoidance_set(self.p, rho=rho, loom=loom, heading=yaw, los=los,
+                                  speed=speed)
+        self.outside_a = ~np.any(inside, axis=-1)
+        inf = np.full(rho.shape, np.inf)
+        self.per = {'rho_min': inf.copy(), 'tau_min': inf.copy(), 'min_margin': inf.copy(),
+                    'entered_anti_target': np.zeros(rho.shape, dtype=bool),
+                    'collided': np.zeros(rho.shape, dtype=bool)}
 
     def update(self, t: float, rho: np.ndarray, rho_dot: np.ndarray, robot: UnicycleState,
                obstacle: ObstacleState, u_ca: np.ndarray, engaged: np.ndarray,
@@ -377,13 +170,27 @@ class _Metrics:
             loom = np.where(rho > 0.0, np.minimum(rho_dot / rho, 0.0), -np.inf)
             margin = np.where(np.isfinite(rho_dot),
                               rho - np.maximum(p.r, -p.tau_safe * rho_dot), -p.r)
+        hit = rho <= p.r
+        inside = hit | (loom <= -1.0 / p.tau_safe)
+        if rho.ndim == 2:   # several obstacles (axis 1): per obstacle, then over all
+            per = self.per
+            np.minimum(per['rho_min'], rho, out=per['rho_min'])
+            np.minimum(per['tau_min'], ttc, out=per['tau_min'])
+            np.minimum(per['min_margin'], margin, out=per['min_margin'])
+            per['collided'] |= hit
+            per['entered_anti_target'] |= hit | inside
+            rho, ttc, margin = rho.min(axis=1), ttc.min(axis=1), margin.min(axis=1)
+            hit, inside = hit.any(axis=1), inside.any(axis=1)
+            speed, turn, acc = (np.abs(a).max(axis=1) for a in (
+                obstacle.speed, obstacle.turn_rate, obstacle.accel))
+        else:
+            speed, turn, acc = (np.abs(obstacle.speed), np.abs(obstacle.turn_rate),
+                                np.abs(obstacle.accel))
         closer = rho < self.rho_min
         self.t_closest = np.where(closer, t, self.t_closest)
         self.rho_min = np.where(closer, rho, self.rho_min)
         np.minimum(self.tau_min, ttc, out=self.tau_min)
         np.minimum(self.margin, margin, out=self.margin)
-        hit = rho <= p.r
-        inside = hit | (loom <= -1.0 / p.tau_safe)
         self.t_enter = np.where(inside & ~(self.collided | self.entered), t, self.t_enter)
         self.collided |= hit
         self.entered |= inside
@@ -396,9 +203,9 @@ class _Metrics:
         np.maximum(self.err_max, err, out=self.err_max)
         self.last_bad = np.where(err > self.tol, t, self.last_bad)
         self.err_last = err
-        np.maximum(self.o_speed, np.abs(obstacle.speed), out=self.o_speed)
-        np.maximum(self.o_turn, np.abs(obstacle.turn_rate), out=self.o_turn)
-        np.maximum(self.o_accel, np.abs(obstacle.accel), out=self.o_accel)
+        np.maximum(self.o_speed, speed, out=self.o_speed)
+        np.maximum(self.o_turn, turn, out=self.o_turn)
+        np.maximum(self.o_accel, acc, out=self.o_accel)
         np.minimum(self.r_vmin, robot.v, out=self.r_vmin)
         np.maximum(self.r_vmax, robot.v, out=self.r_vmax)
 
@@ -427,7 +234,11 @@ class _Metrics:
             'robot_min_speed': self.r_vmin, 'robot_max_speed': self.r_vmax,
             'robot_speed_within_bounds': robot_ok,
             'theorem_applies': self.outside_a & obstacle_ok & robot_ok,
-        })
+        }, per_obstacle=self.per or {
+            'rho_min': self.rho_min[:, None], 'tau_min': self.tau_min[:, None],
+            'min_margin': self.margin[:, None],
+            'entered_anti_target': (self.collided | self.entered)[:, None],
+            'collided': self.collided[:, None]})
 
 
 # The loop ------------------------------------------------------------------------------------
@@ -448,9 +259,116 @@ def _range_and_rate(robot_xy: np.ndarray, robot_vxy: np.ndarray, obstacle_xy: np
     return rho, rho_dot
 
 
+def _latest(released: Sequence[Measurement], n: int) -> tuple[np.ndarray, ...]:
+    """(new, stamp, loom, los, los_rate) of the latest valid frame per element, as simulate()."""
+    zeros, falses = np.zeros(n), np.zeros(n, dtype=bool)
+    new, stamp, loom, los, los_rate = falses, zeros, zeros, zeros, zeros
+    for m in released:
+        ok = m.valid
+        new = new | ok
+        stamp = np.where(ok, m.stamp, stamp)
+        loom = np.where(ok, m.loom, loom)
+        los = np.where(ok, m.los, los)
+        los_rate = np.where(ok, m.los_rate, los_rate)
+    return new, stamp, loom, los, los_rate
+
+
+def _nearest(states: Sequence[ObstacleState], rho: np.ndarray) -> ObstacleState:
+    """Per element, the state of the nearest obstacle (rho (n, N))."""
+    pick = np.argmin(np.where(np.isnan(rho), np.inf, rho), axis=1)[:, None]
+    return ObstacleState(*(np.take_along_axis(
+        np.stack([np.broadcast_to(np.asarray(getattr(o, f.name)), rho.shape[:1])
+                  for o in states], axis=1), pick, axis=1)[:, 0]
+        for f in dataclasses.fields(ObstacleState)))
+
+
+def _run_chunk_multi(spec: BatchSpec, *, avoidance: bool, controller: ControllerConfig,
+                     override: CommandOverride | None, record: bool, rejoin_tolerance: float,
+                     tracking_only: bool) -> BatchSummary:
+    """:func:`_run_chunk` with N >= 2 obstacles per encounter (``simulate`` on N obstacles).
+
+    Per obstacle: range, rate and LOS, its own camera streams; the selection rule
+    (:class:`~.batch_multi.BatchSelector`) picks the measurement the one controller gets.
+    An ``override`` gets the nearest obstacle's true state.
+    """
+    from .batch_multi import MEASUREMENT_FIELDS, BatchSelector   # the N-obstacle rule
+    from .multi_threat import SelectionConfig
+    n, dt, steps, params, width = spec.n, spec.dt, spec.steps, spec.params, spec.n_obstacles
+    tracks = spec.tracks()
+    cameras = (None if tracking_only else
+               [_batch_camera(spec.perception, spec.seeds, obstacle=k) for k in range(width)])
+    selector = BatchSelector(spec.selection or SelectionConfig(), controller, n, width)
+    state = initial_state((n,))
+    robot, obstacles = spec.robot_start, [tr.start for tr in tracks]
+    v_prev = np.asarray(robot.v, dtype=float).copy()
+    metrics = _Metrics(n, params, dt, steps, rejoin_tolerance)
+    cols = {k: np.zeros((n, steps)) for k in COLUMN_NAMES} if record else {}
+    zeros, falses = np.zeros(n), np.zeros(n, dtype=bool)
+    accel, last_t, last_v = zeros, 0.0, v_prev
+    for i in range(steps):
+        t = i * dt
+        robot_xy, robot_vxy = robot.position_xy(), robot.velocity_xy()
+        geometry = [(o.position_xy(), o.velocity_xy()) for o in obstacles]
+        ranges = [_range_and_rate(robot_xy, robot_vxy, xy, vxy) for xy, vxy in geometry]
+        rho = np.stack([r for r, _ in ranges], axis=1)
+        rho_dot = np.stack([r for _, r in ranges], axis=1)
+        target = spec.trajectory.position(t)
+        speed = np.asarray(robot.v, dtype=float)
+        if i > 0:
+            accel = (speed - last_v) / (t - last_t)
+        last_t, last_v = t, speed
+        u_tr, v_tr = tracking_command(spec.tracking, params, x=robot.x, y=robot.y,
+                                      heading=robot.yaw, target=target, v_prev=v_prev, dt=dt)
+        if cameras is None:
+            v_cmd, w_cmd, u_ca, engaged, saturated = v_tr, u_tr, zeros, falses, falses
+        else:
+            frames = [_latest(cam.observe(t, robot_xy, robot_vxy, robot.yaw, xy, vxy), n)
+                      for cam, (xy, vxy) in zip(cameras, geometry)]
+            new, *values = (np.stack(c, axis=1) for c in zip(*frames))
+            fresh, m, switched = selector.update(t, new, dict(zip(MEASUREMENT_FIELDS, values)),
+                                                 robot.yaw, speed)
+            state = selector.reset(state, switched, robot.yaw, m)
+            state, out = controller_step(controller, params, state, ControlInputs(
+                t=t, new_measurement=fresh, stamp=m['stamp'], loom=m['loom'], los=m['los'],
+                los_rate=m['los_rate'], heading=robot.yaw, speed=speed, accel=accel,
+                odometry_age=t - t, u_tr=u_tr, v_tr=v_tr, v_prev=v_prev, dt=dt, estop=False,
+                enabled=avoidance))
+            v_cmd, w_cmd, u_ca = out.v, out.omega, out.u_ca
+            engaged, saturated = out.engaged, out.saturated
+        if override is not None:
+            v_cmd, w_cmd = override.command(t, robot, _nearest(obstacles, rho), v_cmd, w_cmd,
+                                            spec.limits, params, dt)
+        v_prev = np.asarray(v_cmd, dtype=float)
+        error = np.hypot(target[0] - robot.x, target[1] - robot.y)
+        if i == 0:
+            los = np.stack([los_geometry(robot_xy, robot_vxy, xy, vxy).los
+                            for xy, vxy in geometry], axis=1)
+            metrics.start(rho, rho_dot, los, robot)
+        stacked = ObstacleState(*(np.stack([np.broadcast_to(np.asarray(getattr(o, f)), (n,))
+                                            for o in obstacles], axis=1)
+                                  for f in ('x', 'y', 'heading', 'speed', 'turn_rate',
+                                            'accel')))
+        metrics.update(t, rho, rho_dot, robot, stacked, u_ca, engaged, saturated, error)
+        if record:
+            first = obstacles[0]
+            row = (t, robot.x, robot.y, robot.yaw, robot.v, robot.w, first.x, first.y,
+                   first.heading, first.speed, rho[:, 0], rho_dot[:, 0], u_ca, v_cmd,
+                   w_cmd, engaged, saturated)
+            for name, value in zip(COLUMN_NAMES, row):
+                cols[name][:, i] = value
+        following = [tr.model.step(o, t, dt, robot_xy) for tr, o in zip(tracks, obstacles)]
+        robot = robot_step(robot, v_cmd, w_cmd, dt, spec.limits)
+        obstacles = following
+    return dataclasses.replace(metrics.result(), columns=cols)
+
+
 def _run_chunk(spec: BatchSpec, *, avoidance: bool, controller: ControllerConfig,
                override: CommandOverride | None, record: bool, rejoin_tolerance: float,
                tracking_only: bool) -> BatchSummary:
+    if spec.n_obstacles > 1:
+        return _run_chunk_multi(spec, avoidance=avoidance, controller=controller,
+                                override=override, record=record,
+                                rejoin_tolerance=rejoin_tolerance, tracking_only=tracking_only)
     n, dt, steps, params = spec.n, spec.dt, spec.steps, spec.params
     camera = None if tracking_only else _batch_camera(spec.perception, spec.seeds)
     state = initial_state((n,))
