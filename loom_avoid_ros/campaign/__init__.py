@@ -29,11 +29,19 @@ This package's ``__init__`` holds only the names the command line needs (stdlib 
 
 from __future__ import annotations
 
-__all__ = ['FAMILIES', 'HARMLESS_FAMILIES', 'CONTROLLERS', 'CONTROLLER_TITLES', 'NOISY_CAMERA']
+__all__ = ['FAMILIES', 'MULTI_FAMILIES', 'ALL_FAMILIES', 'HARMLESS_FAMILIES', 'CONTROLLERS',
+           'CONTROLLER_TITLES', 'NOISY_CAMERA']
 
 FAMILIES = ('head-on', 'crossing', 'overtaking', 'zig-zag', 'pursuit', 'random', 'near-miss',
             'passing')
 """Encounter families (the same as ``core.encounters.FAMILIES``, without importing numpy)."""
+
+MULTI_FAMILIES = ('crowd', 'pair')
+"""Families with several obstacles (:mod:`.multi_families`): ``crowd`` (2-5 obstacles from
+random directions and speeds) and ``pair`` (two simultaneous threats from opposite sides)."""
+
+ALL_FAMILIES = FAMILIES + MULTI_FAMILIES
+"""Every family a campaign can run (new ones go at the end: seeds derive from the index)."""
 
 HARMLESS_FAMILIES = ('near-miss', 'passing')
 """Families where no avoidance stays outside T by construction: every T entry is harm."""

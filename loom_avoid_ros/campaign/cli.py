@@ -14,7 +14,8 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from . import CONTROLLER_TITLES, CONTROLLERS, FAMILIES, NOISY_CAMERA
+from . import ALL_FAMILIES as FAMILIES  # the single- and multi-obstacle families
+from . import CONTROLLER_TITLES, CONTROLLERS, NOISY_CAMERA
 
 if TYPE_CHECKING:
     from .results import CampaignResult

@@ -14,10 +14,11 @@ from ..core.controller import ControllerConfig
 from ..core.encounters import aim_offset, encounter_mapping
 from ..core.params import AvoidanceParams
 from ..core.scenario import scenario_from_mapping
-from . import FAMILIES, HARMLESS_FAMILIES
+from . import ALL_FAMILIES, HARMLESS_FAMILIES, MULTI_FAMILIES
 from .settings import CampaignSettings, Law, controller_dict
 
 __all__ = ['ANGLE_RANGES', 'MISS_RANGES', 'OVERTAKE_MARGIN', 'HARMLESS_MARGIN', 'TRACKING_LAG',
+           'start_far_enough',
            'Swept',
            'encounter_seed', 'sample_encounter', 'harmless_miss', 'encounter_mapping_for',
            'build_spec']
@@ -50,7 +51,7 @@ families by up to that much along the path."""
 
 def encounter_seed(seed: int, family: str, index: int) -> int:
     """The seed of encounter ``index`` of ``family`` in the campaign ``seed`` (a uint32)."""
-    sequence = np.random.SeedSequence(seed, spawn_key=(FAMILIES.index(family), index))
+    sequence = np.random.SeedSequence(seed, spawn_key=(ALL_FAMILIES.index(family), index))
     return int(sequence.generate_state(1, np.uint32)[0])
 
 
@@ -98,6 +99,9 @@ def sample_encounter(family: str, seed: int, settings: CampaignSettings,
     :func:`harmless_miss` where needed), conflict time in the settings' range [s] -- later
     where needed to start ``start_range_min`` away (at most 3/4 of the run).
     """
+    if family in MULTI_FAMILIES:   # the first obstacle's (all of them: multi_families)
+        from .multi_families import sample_obstacles
+        return sample_obstacles(family, seed, settings, params)[0]
     harmless = family in HARMLESS_FAMILIES
     u = np.random.default_rng(seed).random(6 if harmless else 5)
     lo, hi = ANGLE_RANGES[family]
@@ -120,6 +124,16 @@ def sample_encounter(family: str, seed: int, settings: CampaignSettings,
     else:
         miss = settings.miss_max * (2.0 * u[3] - 1.0)
     t_conflict = t_lo + u[4] * (t_hi - t_lo)
+    return Swept(float(speed), float(angle), float(miss),
+                 start_far_enough(family, speed, angle, miss, t_conflict, settings))
+
+
+def start_far_enough(family: str, speed: float, angle: float, miss: float, t_conflict: float,
+                     settings: CampaignSettings) -> float:
+    """The conflict time [s], raised where needed to start ``start_range_min`` away.
+
+    At most 3/4 of the run.
+    """
     # The obstacle starts at t_c (mission + V_o u) + b, with u the unit vector toward where it
     # comes from and b the aim offset (see core.encounters): solve |start| = start_range_min.
     ux, uy = -math.cos(angle), math.sin(angle)
@@ -131,8 +145,7 @@ def sample_encounter(family: str, seed: int, settings: CampaignSettings,
     disc = qb * qb - qa * qc
     if qa > 0.0 and disc > 0.0:
         t_conflict = max(t_conflict, (-qb + math.sqrt(disc)) / qa)
-    return Swept(float(speed), float(angle), float(miss),
-                 float(min(t_conflict, 0.75 * settings.duration)))
+    return float(min(t_conflict, 0.75 * settings.duration))
 
 
 def encounter_mapping_for(family: str, seed: int, settings: CampaignSettings, law: Law,
@@ -140,6 +153,10 @@ def encounter_mapping_for(family: str, seed: int, settings: CampaignSettings, la
                           control_rate: float | None = None,
                           robot_limits: Mapping[str, float] | None = None) -> dict[str, Any]:
     """The scenario mapping of a campaign encounter (what a counterexample YAML holds)."""
+    if family in MULTI_FAMILIES:
+        from .multi_families import multi_mapping
+        return multi_mapping(family, seed, settings, law, controller, control_rate=control_rate,
+                             robot_limits=robot_limits)
     swept = sample_encounter(family, seed, settings, law.params)
     return encounter_mapping(
         family, speed=swept.speed, angle=swept.angle, miss=swept.miss, seed=seed,

@@ -13,7 +13,7 @@ from ..core.controller import PRESETS, ControllerConfig
 from ..core.errors import ParameterError
 from ..core.params import AvoidanceParams
 from ..core.tracking import TrackingGains
-from . import CONTROLLERS, FAMILIES
+from . import ALL_FAMILIES, CONTROLLERS, FAMILIES
 
 __all__ = ['HYSTERESIS', 'CampaignSettings', 'Law', 'load_law_parts', 'controller_configs',
            'controller_dict']
@@ -31,7 +31,8 @@ class CampaignSettings:
     Attributes:
         seed: Campaign seed; every encounter's own seed derives from it.
         n: Encounters per family.
-        families: Families to run.
+        families: Families to run (default: the single-obstacle ones; :data:`ALL_FAMILIES`
+            adds those with several obstacles).
         duration: Simulated time per encounter [s].
         control_rate: Control rate [Hz] (zero-order hold between steps).
         mission_speed: Speed of the virtual target along the path [m/s].
@@ -64,10 +65,10 @@ class CampaignSettings:
     ideal_check: bool = True
 
     def __post_init__(self) -> None:
-        unknown = [f for f in self.families if f not in FAMILIES]
+        unknown = [f for f in self.families if f not in ALL_FAMILIES]
         if unknown or not self.families:
             raise ParameterError('family', f'unknown family {(unknown or ["(none)"])[0]!r} '
-                                           f'(known: {", ".join(FAMILIES)}, all)')
+                                           f'(known: {", ".join(ALL_FAMILIES)}, all)')
         bad = [c for c in self.controllers if c not in CONTROLLERS]
         if bad or not self.controllers:
             raise ParameterError('controllers', f'unknown controller {(bad or ["(none)"])[0]!r}'

@@ -233,7 +233,8 @@ class _Metrics:
             'obstacle_max_accel': self.o_accel, 'obstacle_within_bounds': obstacle_ok,
             'robot_min_speed': self.r_vmin, 'robot_max_speed': self.r_vmax,
             'robot_speed_within_bounds': robot_ok,
-            'theorem_applies': self.outside_a & obstacle_ok & robot_ok,
+            # The paper's theorem is about one obstacle: it never applies to several.
+            'theorem_applies': self.outside_a & obstacle_ok & robot_ok & (not self.per),
         }, per_obstacle=self.per or {
             'rho_min': self.rho_min[:, None], 'tau_min': self.tau_min[:, None],
             'min_margin': self.margin[:, None],

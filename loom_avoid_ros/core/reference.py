@@ -19,7 +19,9 @@ limits (``robot_step``) at the control rate:
 "Tracking only" (no avoidance) is candidate 0. The reference keeps the best candidate by (no
 collision, outside T, then the largest rho_min among collisions or the largest anti-target
 margin min_t rho - max(r, -tau_safe rho_dot) otherwise), ties going to the earliest candidate,
-so it is never worse than no avoidance by construction. An encounter the reference keeps
+so it is never worse than no avoidance by construction. With several obstacles a manoeuvre is ranked on the metrics over all of them (it
+is good if it stays out of T with respect to every obstacle), and a dodge runs from the nearest
+obstacle (the override gets its true state each step). An encounter the reference keeps
 outside T is avoidable by this robot (a witness manoeuvre exists); one it cannot is unavoidable
 *within the searched class* -- a finer or cleverer manoeuvre might exist, so "unavoidable" is an
 estimate from below of what a robot could do.
@@ -465,11 +467,15 @@ def run_reference(spec: BatchSpec, grid: EscapeGrid | None = None, *,
             reference implementation of the search); by default candidates are ranked with
             the ranking metrics only (:func:`_rank`) and only the chosen ones are run in full,
             which chooses the same manoeuvres (a test compares) several times faster.
+            Encounters with several obstacles always run the exhaustive search.
 
     Returns:
         The chosen manoeuvre and its metrics per encounter.
     """
     grid = grid or EscapeGrid()
+    # Several obstacles: every candidate runs in full against all of them (the ranking
+    # shortcuts of _search_fast assume one obstacle track).
+    exhaustive = exhaustive or spec.n_obstacles > 1
     base = run_spec(spec, avoidance=False, tracking_only=True,
                     rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
     if search is None:
