@@ -138,9 +138,10 @@ class _Metrics:
         self.r_vmin, self.r_vmax = inf.copy(), -inf
         self.outside_a = np.zeros(n, dtype=bool)
         self.per: dict[str, np.ndarray] = {}   # (n, N) per-obstacle metrics, N > 1 only
+        self.present = np.ones((n, 1), dtype=bool)   # (n, N) the encounter has obstacle k
 
     def start(self, rho: np.ndarray, rho_dot: np.ndarray, los: np.ndarray,
-              robot: UnicycleState) -> None:
+              robot: UnicycleState, present: np.ndarray | None = None) -> None:
         """Record whether the true initial state is outside the avoidance set A.
 
         Arrays (n,), or (n, N) with several obstacles: outside A w.r.t. every one.
@@ -154,7 +155,8 @@ class _Metrics:
         yaw, speed = np.asarray(robot.yaw)[:, None], np.asarray(robot.v)[:, None]
         inside = in_avoidance_set(self.p, rho=rho, loom=loom, heading=yaw, los=los,
                                   speed=speed)
-        self.outside_a = ~np.any(inside, axis=-1)
+        self.present = present
+        self.outside_a = ~np.any(inside & present, axis=-1)
         inf = np.full(rho.shape, np.inf)
         self.per = {'rho_min': inf.copy(), 'tau_min': inf.copy(), 'min_margin': inf.copy(),
                     'entered_anti_target': np.zeros(rho.shape, dtype=bool),
@@ -173,6 +175,9 @@ class _Metrics:
         hit = rho <= p.r
         inside = hit | (loom <= -1.0 / p.tau_safe)
         if rho.ndim == 2:   # several obstacles (axis 1): per obstacle, then over all
+            absent = ~self.present
+            rho, ttc, margin = (np.where(absent, np.inf, a) for a in (rho, ttc, margin))
+            hit, inside = hit & ~absent, inside & ~absent
             per = self.per
             np.minimum(per['rho_min'], rho, out=per['rho_min'])
             np.minimum(per['tau_min'], ttc, out=per['tau_min'])
@@ -181,7 +186,7 @@ class _Metrics:
             per['entered_anti_target'] |= hit | inside
             rho, ttc, margin = rho.min(axis=1), ttc.min(axis=1), margin.min(axis=1)
             hit, inside = hit.any(axis=1), inside.any(axis=1)
-            speed, turn, acc = (np.abs(a).max(axis=1) for a in (
+            speed, turn, acc = (np.where(absent, 0.0, np.abs(a)).max(axis=1) for a in (
                 obstacle.speed, obstacle.turn_rate, obstacle.accel))
         else:
             speed, turn, acc = (np.abs(obstacle.speed), np.abs(obstacle.turn_rate),
@@ -209,6 +214,11 @@ class _Metrics:
         np.minimum(self.r_vmin, robot.v, out=self.r_vmin)
         np.maximum(self.r_vmax, robot.v, out=self.r_vmax)
 
+    def _per_obstacle(self) -> dict[str, np.ndarray]:
+        """Per-obstacle metrics, nan (False) for absent obstacles."""
+        return {k: np.where(self.present, v, False if v.dtype == bool else np.nan)
+                for k, v in self.per.items()}
+
     def result(self) -> BatchSummary:
         p, dt, tol = self.p, self.dt, BOUND_TOLERANCE
         n_eng = self.n_engaged
@@ -234,8 +244,9 @@ class _Metrics:
             'robot_min_speed': self.r_vmin, 'robot_max_speed': self.r_vmax,
             'robot_speed_within_bounds': robot_ok,
             # The paper's theorem is about one obstacle: it never applies to several.
-            'theorem_applies': self.outside_a & obstacle_ok & robot_ok & (not self.per),
-        }, per_obstacle=self.per or {
+            'theorem_applies': self.outside_a & obstacle_ok & robot_ok & (
+                True if not self.per else self.present.sum(axis=1) == 1),
+        }, per_obstacle=self._per_obstacle() if self.per else {
             'rho_min': self.rho_min[:, None], 'tau_min': self.tau_min[:, None],
             'min_margin': self.margin[:, None],
             'entered_anti_target': (self.collided | self.entered)[:, None],
@@ -296,6 +307,7 @@ def _run_chunk_multi(spec: BatchSpec, *, avoidance: bool, controller: Controller
     from .multi_threat import SelectionConfig
     n, dt, steps, params, width = spec.n, spec.dt, spec.steps, spec.params, spec.n_obstacles
     tracks = spec.tracks()
+    present = np.stack([tr.presence(n) for tr in tracks], axis=1)
     cameras = (None if tracking_only else
                [_batch_camera(spec.perception, spec.seeds, obstacle=k) for k in range(width)])
     selector = BatchSelector(spec.selection or SelectionConfig(), controller, n, width)
@@ -326,6 +338,7 @@ def _run_chunk_multi(spec: BatchSpec, *, avoidance: bool, controller: Controller
             frames = [_latest(cam.observe(t, robot_xy, robot_vxy, robot.yaw, xy, vxy), n)
                       for cam, (xy, vxy) in zip(cameras, geometry)]
             new, *values = (np.stack(c, axis=1) for c in zip(*frames))
+            new = new & present   # an absent obstacle is never seen
             fresh, m, switched = selector.update(t, new, dict(zip(MEASUREMENT_FIELDS, values)),
                                                  robot.yaw, speed)
             state = selector.reset(state, switched, robot.yaw, m)
@@ -337,14 +350,15 @@ def _run_chunk_multi(spec: BatchSpec, *, avoidance: bool, controller: Controller
             v_cmd, w_cmd, u_ca = out.v, out.omega, out.u_ca
             engaged, saturated = out.engaged, out.saturated
         if override is not None:
-            v_cmd, w_cmd = override.command(t, robot, _nearest(obstacles, rho), v_cmd, w_cmd,
-                                            spec.limits, params, dt)
+            v_cmd, w_cmd = override.command(t, robot, _nearest(obstacles,
+                                                               np.where(present, rho, np.inf)),
+                                            v_cmd, w_cmd, spec.limits, params, dt)
         v_prev = np.asarray(v_cmd, dtype=float)
         error = np.hypot(target[0] - robot.x, target[1] - robot.y)
         if i == 0:
             los = np.stack([los_geometry(robot_xy, robot_vxy, xy, vxy).los
                             for xy, vxy in geometry], axis=1)
-            metrics.start(rho, rho_dot, los, robot)
+            metrics.start(rho, rho_dot, los, robot, present)
         stacked = ObstacleState(*(np.stack([np.broadcast_to(np.asarray(getattr(o, f)), (n,))
                                             for o in obstacles], axis=1)
                                   for f in ('x', 'y', 'heading', 'speed', 'turn_rate',
@@ -507,6 +521,8 @@ def simulate_batch(scenarios: Sequence[Scenario], *, avoidance: bool = True,
     n = len(scenarios)
     metrics: dict[str, np.ndarray] = {}
     columns: dict[str, np.ndarray] = {}
+    per: dict[str, np.ndarray] = {}
+    width = max(spec.n_obstacles for _, spec in groups)
     for index, spec in groups:
         part = run_spec(spec, avoidance=avoidance, controller=controller, record=record,
                         rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
@@ -514,4 +530,7 @@ def simulate_batch(scenarios: Sequence[Scenario], *, avoidance: bool = True,
             metrics.setdefault(key, np.zeros(n, dtype=value.dtype))[index] = value
         for key, value in part.columns.items():
             columns.setdefault(key, np.zeros((n, spec.steps), dtype=value.dtype))[index] = value
-    return BatchSummary.from_metrics(metrics, columns)
+        for key, value in part.per_obstacle.items():   # fewer obstacles: nan / False after
+            per.setdefault(key, np.zeros((n, width), dtype=bool) if value.dtype == bool
+                           else np.full((n, width), np.nan))[index, :value.shape[1]] = value
+    return BatchSummary.from_metrics(metrics, columns, per)

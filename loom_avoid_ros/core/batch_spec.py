@@ -140,6 +140,9 @@ class BatchSpec:
     def from_scenarios(cls, scenarios: Sequence[Scenario]) -> BatchSpec:
         """Stack compatible scenarios (same rate, duration, gains, camera, mission).
 
+        Scenarios may have different numbers of obstacles (see :class:`ObstacleTrack`), whose
+        models must stack track by track.
+
         Raises:
             ParameterError: No scenarios, or scenarios that differ in a shared part.
         """
@@ -147,7 +150,7 @@ class BatchSpec:
             raise ParameterError('scenarios', 'need at least one scenario')
         first = scenarios[0]
         for s in scenarios[1:]:
-            if _shared_key(s) != _shared_key(first):
+            if _shared_key(s)[:_BASE] != _shared_key(first)[:_BASE]:
                 raise ParameterError('scenarios', f'{s.name} cannot share a batch with '
                                                   f'{first.name} (see group_scenarios)')
 
@@ -156,9 +159,14 @@ class BatchSpec:
 
         robots = [s.robot_start for s in scenarios]
         obstacles = [scenario_obstacles(s) for s in scenarios]
-        tracks = tuple(ObstacleTrack(stack_states([o[k][0] for o in obstacles]),
-                                     stack_models([o[k][1] for o in obstacles]))
-                       for k in range(len(obstacles[0])))
+        width = max(len(o) for o in obstacles)
+        # An encounter with fewer obstacles is padded with copies of its first one, marked
+        # absent (never seen by the camera, left out of every metric).
+        padded = [o + [o[0]] * (width - len(o)) for o in obstacles]
+        tracks = tuple(ObstacleTrack(
+            stack_states([o[k][0] for o in padded]), stack_models([o[k][1] for o in padded]),
+            None if k == 0 or all(len(o) > k for o in obstacles) else
+            np.array([len(o) > k for o in obstacles])) for k in range(width))
         return cls(
             dt=first.dt, steps=first.steps, params=first.params, controller=first.controller,
             tracking=first.tracking, limits=first.limits, perception=first.perception,
@@ -186,14 +194,22 @@ class ObstacleTrack:
     Attributes:
         start: Initial states, arrays (n,).
         model: Motion model with per-element parameters (see ``obstacles.stack_models``).
+        present: (n,) whether the encounter has this obstacle (None: all have it); an absent
+            one is a placeholder the camera never sees and the metrics leave out.
     """
 
     start: ObstacleState
     model: ObstacleModel
+    present: np.ndarray | None = None
 
     def take(self, index: np.ndarray, n: int) -> ObstacleTrack:
         """The elements at ``index`` of a track of ``n``."""
-        return ObstacleTrack(take_state(self.start, index), take_model(self.model, index, n))
+        return ObstacleTrack(take_state(self.start, index), take_model(self.model, index, n),
+                             None if self.present is None else self.present[index])
+
+    def presence(self, n: int) -> np.ndarray:
+        """(n,) whether each encounter has this obstacle."""
+        return np.ones(n, dtype=bool) if self.present is None else self.present
 
 
 def scenario_obstacles(s: Scenario) -> list[tuple[ObstacleState, ObstacleModel]]:
@@ -206,11 +222,13 @@ def _model_key(model: ObstacleModel) -> Any:
     return type(model) if bool(getattr(type(model), 'stackable', False)) else model
 
 
+_BASE = 10   # _shared_key: rate ... mission, the selection rule, the first obstacle's model
+
+
 def _shared_key(s: Scenario) -> tuple[Any, ...]:
-    more = getattr(s, 'more_obstacles', ())
     return (s.dt, s.steps, s.params, s.controller, s.tracking, s.limits, s.perception,
-            s.trajectory) + tuple(_model_key(m) for _, m in scenario_obstacles(s)) + (
-        (getattr(s, 'selection', None),) if more else ())
+            s.trajectory, getattr(s, 'selection', None)) + tuple(
+        _model_key(m) for _, m in scenario_obstacles(s))
 
 
 def group_scenarios(scenarios: Sequence[Scenario]) -> list[tuple[np.ndarray, BatchSpec]]:

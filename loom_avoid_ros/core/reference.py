@@ -19,12 +19,13 @@ limits (``robot_step``) at the control rate:
 "Tracking only" (no avoidance) is candidate 0. The reference keeps the best candidate by (no
 collision, outside T, then the largest rho_min among collisions or the largest anti-target
 margin min_t rho - max(r, -tau_safe rho_dot) otherwise), ties going to the earliest candidate,
-so it is never worse than no avoidance by construction. With several obstacles a manoeuvre is ranked on the metrics over all of them (it
-is good if it stays out of T with respect to every obstacle), and a dodge runs from the nearest
-obstacle (the override gets its true state each step). An encounter the reference keeps
-outside T is avoidable by this robot (a witness manoeuvre exists); one it cannot is unavoidable
-*within the searched class* -- a finer or cleverer manoeuvre might exist, so "unavoidable" is an
-estimate from below of what a robot could do.
+so it is never worse than no avoidance by construction. With several obstacles a manoeuvre is
+ranked on the metrics over all of them (it is good if it stays out of T with respect to every
+obstacle), and a dodge runs from the nearest obstacle (the override gets its true state each
+step). An encounter the reference keeps outside T is avoidable by this robot (a witness
+manoeuvre exists); one it cannot is unavoidable *within the searched class* -- a finer or
+cleverer manoeuvre might exist, so "unavoidable" is an estimate from below of what a robot
+could do.
 """
 
 from __future__ import annotations
