@@ -18,6 +18,7 @@ import numpy as np
 from . import CONTROLLER_TITLES, HARMLESS_FAMILIES, NOISY_CAMERA
 from .advice import advice_lines
 from .markdown import fmt, harm_ci, pct, rate_ci, rel, table
+from .report_multi import multi_obstacle_section
 from .results import CLASS_TEXT, CampaignResult
 from .sampling import MISS_RANGES, OVERTAKE_MARGIN
 
@@ -587,4 +588,6 @@ def render_report(result: CampaignResult, noisy: CampaignResult | None,
                     _section_results, _section_counterexamples, _section_noisy,
                     _section_variants, _section_tail):
         out += section(ctx)
+        if section is _section_results:
+            out += multi_obstacle_section(result, ctx.doc)
     return '\n'.join(out)

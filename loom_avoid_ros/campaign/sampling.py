@@ -27,10 +27,11 @@ ANGLE_RANGES = {
     'head-on': (180.0, 180.0), 'crossing': (15.0, 165.0), 'overtaking': (0.0, 0.0),
     'zig-zag': (90.0, 180.0), 'pursuit': (0.0, 180.0), 'random': (0.0, 180.0),
     'near-miss': (0.0, 180.0), 'passing': (0.0, 180.0),
+    'crowd': (0.0, 180.0), 'pair': (30.0, 150.0),
 }
 """Swept |approach angle| per family [deg] (180: head-on, 90: from the side, 0: from behind);
 the side (left or right) is drawn too. Passing draws one of the two ends: 0 (the robot's way)
-or 180 (the opposite way)."""
+or 180 (the opposite way). Crowd and pair: the first obstacle's (see ``multi_families``)."""
 
 MISS_RANGES = {'near-miss': (1.0, 3.0), 'passing': (0.8, 2.5)}
 """|Closest approach without avoidance| [m] of the harmless families, drawn on either side
