@@ -10,7 +10,7 @@ position, offset by its aim offset, at its own conflict time, and starts at leas
   in the settings' range;
 * ``pair``: two simultaneous threats from opposite sides: the first from the left (approach
   angle 30 to 150 deg), the second from the right (-30 to -150 deg), conflict times at most
-  0.5 s apart.
+  0.5 s apart (both moved later by the same amount where one must start farther away).
 
 Harm and T entry are as for one obstacle, over all obstacles (``BatchSummary``): no avoidance
 harmless means it stays outside T with respect to every obstacle.
@@ -74,9 +74,13 @@ def sample_obstacles(family: str, seed: int, settings: CampaignSettings,
             out.append((speed, angle, miss, t_c + j * PAIR_SPREAD * (2.0 * float(u[0]) - 1.0)))
     else:
         raise ValueError(f'not a multi-obstacle family: {family!r}')
-    return [Swept(float(v), float(a), float(m),
-                  start_far_enough(_GEOMETRY, v, a, m, min(max(t, t_lo), t_hi), settings))
-            for v, a, m, t in out]
+    out = [(v, a, m, min(max(t, t_lo), t_hi)) for v, a, m, t in out]
+    raised = [start_far_enough(_GEOMETRY, v, a, m, t, settings) for v, a, m, t in out]
+    if family == 'pair':   # later by the same amount: the threats stay simultaneous
+        shift = max(r - t for r, (_, _, _, t) in zip(raised, out))
+        raised = [start_far_enough(_GEOMETRY, v, a, m, t + shift, settings)
+                  for v, a, m, t in out]
+    return [Swept(float(v), float(a), float(m), r) for (v, a, m, _), r in zip(out, raised)]
 
 
 def multi_mapping(family: str, seed: int, settings: CampaignSettings, law: Law,
