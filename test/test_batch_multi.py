@@ -112,3 +112,20 @@ def test_spec_take_keeps_every_obstacle():
     assert np.array_equal(sub.more_obstacles[0].start.x,
                           np.asarray(spec.more_obstacles[0].start.x)[[1, 1, 0]])
     assert dataclasses.replace(spec, more_obstacles=()).n_obstacles == 1
+
+
+@pytest.mark.parametrize('family', ['pair', 'crowd'])
+def test_reference_fast_search_matches_exhaustive_on_several_obstacles(family):
+    """The fast ranking over N obstacle tracks (reference_multi) chooses the manoeuvres the
+    exhaustive search chooses, with the same metrics (crowd: padded, absent obstacles)."""
+    settings = CampaignSettings(n=5, seed=7, families=(family,), duration=16.0)
+    law = load_law_parts(None)
+    spec = build_spec(family, [encounter_seed(7, family, i) for i in range(5)], settings, law)
+    fast, slow = run_reference(spec), run_reference(spec, exhaustive=True)
+    assert fast.searched.any()
+    for f in dataclasses.fields(fast.plan):
+        assert np.array_equal(getattr(fast.plan, f.name), getattr(slow.plan, f.name)), f.name
+    for key, value in slow.summary.metrics().items():
+        assert np.array_equal(getattr(fast.summary, key), value, equal_nan=True), key
+    if family == 'crowd':
+        assert any(o.present is not None for o in spec.tracks())

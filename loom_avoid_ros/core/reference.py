@@ -30,13 +30,15 @@ could do.
 
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 
 import numpy as np
 
 from .angles import wrap_angle
-from .batch import BatchSpec, BatchSummary, run_spec
+from .batch import BatchSpec, BatchSummary, ObstacleTrack, run_spec
 from .errors import ParameterError
 from .obstacles import ObstacleState, take_model, take_state
 from .params import AvoidanceParams
@@ -291,16 +293,17 @@ class _Track:
     straight_from: np.ndarray   # (g,) first step from which it moves in a straight line
 
     @classmethod
-    def of(cls, spec: BatchSpec) -> _Track:
-        """Step the batch's obstacle alone (it does not react to the robot)."""
+    def of(cls, spec: BatchSpec, obstacle: ObstacleTrack | None = None) -> _Track:
+        """Step the batch's (first) obstacle alone (it does not react to the robot)."""
         rows = []
-        state = spec.obstacle_start
+        state = spec.obstacle_start if obstacle is None else obstacle.start
+        model = spec.obstacle if obstacle is None else obstacle.model
         robot_xy = spec.robot_start.position_xy()   # not used by a non-reactive model
         for i in range(spec.steps):
             vxy = state.velocity_xy()
             rows.append((state.x, state.y, state.heading, state.speed, vxy[..., 0],
                          vxy[..., 1]))
-            state = spec.obstacle.step(state, i * spec.dt, spec.dt, robot_xy)
+            state = model.step(state, i * spec.dt, spec.dt, robot_xy)
         x, y, heading, speed, vx, vy = (np.array(col, dtype=float) for col in zip(*rows))
         changed = np.vstack([np.ones((1, spec.n), dtype=bool),
                              (heading[1:] != heading[:-1]) | (speed[1:] != speed[:-1])])
@@ -438,15 +441,23 @@ def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan,
               + [(np.flatnonzero(dodge & ~candidates.flee), math.inf, False)])
     for rows in np.array_split(np.arange(which.size), -(-which.size // _GROUP)):
         group = spec.take(which[rows])
-        track = None if getattr(type(group.obstacle), 'reactive', True) else _Track.of(group)
+        rank: Callable[..., np.ndarray]
+        if group.n_obstacles > 1:   # non-reactive obstacles only (run_reference)
+            from .reference_multi import rank_multi   # noqa: PLC0415
+            rank = functools.partial(
+                rank_multi, tracks=[_Track.of(group, o) for o in group.tracks()],
+                present=np.stack([o.presence(group.n) for o in group.tracks()], axis=1))
+        else:
+            rank = functools.partial(_rank, track=None if getattr(
+                type(group.obstacle), 'reactive', True) else _Track.of(group))
         best = floor[rows].copy()
         for block, until, turn_and_run in blocks:
             if not block.size:
                 continue
             enc = np.repeat(np.arange(rows.size), block.size)
-            ranked = _rank(group.take(enc), candidates.take(np.tile(block, rows.size)), track,
-                           enc, best, tracking_until=until,
-                           turn_and_run=turn_and_run).reshape(rows.size, block.size)
+            ranked = rank(group.take(enc), candidates.take(np.tile(block, rows.size)),
+                          enc=enc, floor=best, tracking_until=until,
+                          turn_and_run=turn_and_run).reshape(rows.size, block.size)
             keys[rows[:, None], block[None, :] - 1] = ranked
             best = np.maximum(best, ranked.max(axis=1))   # exact where it rises
     return keys
@@ -468,15 +479,17 @@ def run_reference(spec: BatchSpec, grid: EscapeGrid | None = None, *,
             reference implementation of the search); by default candidates are ranked with
             the ranking metrics only (:func:`_rank`) and only the chosen ones are run in full,
             which chooses the same manoeuvres (a test compares) several times faster.
-            Encounters with several obstacles always run the exhaustive search.
+            Encounters with several obstacles that react to the robot always run the
+            exhaustive search.
 
     Returns:
         The chosen manoeuvre and its metrics per encounter.
     """
     grid = grid or EscapeGrid()
-    # Several obstacles: every candidate runs in full against all of them (the ranking
-    # shortcuts of _search_fast assume one obstacle track).
-    exhaustive = exhaustive or spec.n_obstacles > 1
+    # Several obstacles that react to the robot: every candidate runs in full against all of
+    # them (the fast ranking of several obstacles steps their tracks once per encounter).
+    exhaustive = exhaustive or (spec.n_obstacles > 1 and any(
+        getattr(type(o.model), 'reactive', True) for o in spec.tracks()))
     base = run_spec(spec, avoidance=False, tracking_only=True,
                     rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
     if search is None:
