@@ -4,7 +4,9 @@
 one period (the scalar fast path of :mod:`.fast_step` where it covers the tuning, the array
 path of :func:`.controller.controller_step` elsewhere); :class:`Command` is what it returns.
 :class:`OdometryDifferentiator` estimates the acceleration from odometry speeds and
-:class:`HeadingHistory` gives the heading at a past stamp (body-frame bearings).
+:class:`HeadingHistory` gives the heading at a past stamp (body-frame bearings). With several
+obstacles :meth:`ControlLoop.step` takes a step's measurements (``measurements=``, each with
+its ``obstacle_id``) and :mod:`.multi_threat` picks the one the controller acts on.
 :class:`~.session.AvoidanceSession` drives all of them.
 """
 
@@ -215,6 +217,7 @@ class ControlLoop:
         self.fast = True  # the scalar fast path (core.fast_step), bit-identical; False: arrays
         self.selector = ThreatSelector(selection or SelectionConfig(), controller)
         self.switches = 0  # times the obstacle acted on changed
+        self.engaged_switches = 0  # of which while avoidance was engaged
 
     def select(self, t: float, measurements: Sequence[Measurement], heading: float,
                speed: float) -> Measurement | None:
@@ -228,6 +231,7 @@ class ControlLoop:
         sel = self.selector.update(t, measurements, heading, speed)
         if sel.switched and sel.measurement is not None:
             self.switches += 1
+            self.engaged_switches += int(bool(self.state.engaged))
             side = None
             m = sel.measurement
             if (self.selector.config.reselect_side and bool(self.state.engaged)
