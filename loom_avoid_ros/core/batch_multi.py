@@ -79,7 +79,11 @@ class BatchSelector:
         for k in MEASUREMENT_FIELDS:
             self.latest[k] = np.where(new, values[k], self.latest[k])
         count = self.seen.sum(axis=1)
-        chosen = np.where(count == 1, np.argmax(self.seen, axis=1), self.current)
+        one = count == 1
+        chosen = np.where(one, np.argmax(self.seen, axis=1), self.current)
+        if one.any():   # the obstacle seen first is the incumbent when a second one appears
+            self.state = SelectionState(np.where(one, 0, self.state.index),
+                                        np.where(one, np.inf, self.state.since))
         switched = np.zeros(self.n, dtype=bool)
         multi = count >= 2
         if multi.any():
