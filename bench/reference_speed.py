@@ -10,7 +10,10 @@ prints both CPU times of this process (``time.process_time``: less sensitive tha
 clock to other processes sharing the cores), the ratio and whether the choices and the chosen
 metrics are identical. With ``--main REV`` (e.g. ``main``) it also runs the default search of
 ``core/reference.py`` as it is at git revision REV (loaded from ``git show`` into this package,
-so it runs on the same batch simulator) and prints this checkout's speed-up over it.
+so it runs on the same batch simulator) and prints this checkout's speed-up over it (single-
+obstacle families only: a revision without the multi-obstacle reference ranks the first
+obstacle alone). ``--families crowd,pair`` times the several-obstacle search (the fast ranking
+over N obstacle tracks, ``core/reference_multi.py``) against the exhaustive one.
 """
 
 import argparse
