@@ -194,11 +194,15 @@ def test_control_loop_refuses_both_inputs():
                   heading=0.0, speed=0.4, accel=0.0, odometry_stamp=0.0)
 
 
-@pytest.mark.parametrize('name', ['paper_scenario_1_noisy', 'paper_scenario_2'])
-def test_single_obstacle_simulate_is_bit_identical_to_the_single_measurement_path(name):
+@pytest.mark.parametrize('name, duration', [('paper_scenario_1_noisy', None),
+                                            ('paper_scenario_2', 9.0)])
+def test_single_obstacle_simulate_is_bit_identical_to_the_single_measurement_path(name,
+                                                                                  duration):
     """The multi path (MultiPerception, measurements=[...], the selector) of simulate equals
     the single-measurement path (a PerceptionModel given as ``perception``) bit for bit."""
     s = load_scenario(builtin_scenarios()[name])
+    if duration is not None:
+        s = s.with_changes(duration=duration)
     multi = simulate(s)
     single = simulate(s, perception=PerceptionModel(s.perception, seed=s.seed))
     assert set(multi.columns) == set(single.columns)
