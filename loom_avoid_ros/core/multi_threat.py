@@ -40,6 +40,21 @@ is on a collision course with the robot moving across the LOS) and differs from 
 ``rule='greedy'`` is the most threatening obstacle every step (no margin, no dwell);
 ``rule='loom'`` the obstacle with the most negative loom (smallest time-to-collision), every
 step. Both are kept for comparison (``bench/multi_obstacle_rules.py``).
+
+Measured
+--------
+``bench/multi_obstacle_rules.py --n 150 --duration 16`` (random 2-4 obstacle encounters,
+ideal perception, the default ``threat`` controller under every rule; the README of
+``config/scenarios`` and the module ``bench/multi_obstacle_rules.py`` describe them). On the
+first 100 encounters (95 of which collide without avoidance): T entries hold 6, hold with
+the side always kept 9, greedy 6, loom 6, blend (every obstacle its own controller, the mean
+of the engaged turn rates) 14; switches of the obstacle acted on per encounter hold 6.2
+(3.1 while engaged), greedy 17.8 (10.8); u_ca sign flips per encounter hold 3.5, greedy 5.9,
+loom 3.9, blend 3.4. A 0.5 s dwell gave the same 6 T entries with 4.0 switches (1.4 engaged)
+and 2.9 flips. Rejected: the blend (more than twice the T entries), greedy (three times
+the switches, 1.7 times the flips, no fewer T entries), loom (no fewer T entries, more
+switches and flips than hold). Re-choosing the side on a switch when the new obstacle decides
+it is kept (9 -> 6 T entries).
 """
 
 from __future__ import annotations
