@@ -19,6 +19,7 @@ from numpy.typing import ArrayLike
 
 from .angles import wrap_angle
 from .errors import ParameterError
+from .fast_perception import scalar_frame
 from .geometry import los_geometry
 
 __all__ = ['PerceptionConfig', 'Reason', 'Measurement', 'RandomStream', 'PerceptionModel',
@@ -169,6 +170,37 @@ class PerceptionModel:
         With no delay the list holds this frame only. Elements that are not DETECTED carry nan.
         :attr:`last_reason` holds this frame's outcome, released or not.
         """
+        if self.shape == ():
+            return self._observe_one(t, robot_xy, robot_vxy, robot_yaw, obstacle_xy,
+                                     obstacle_vxy)
+        return self._observe_arrays(t, robot_xy, robot_vxy, robot_yaw, obstacle_xy,
+                                    obstacle_vxy)
+
+    def _observe_one(self, t: float, robot_xy: ArrayLike, robot_vxy: ArrayLike,
+                     robot_yaw: ArrayLike, obstacle_xy: ArrayLike, obstacle_vxy: ArrayLike,
+                     ) -> list[Measurement]:
+        """:meth:`observe` of one frame on floats (:mod:`.fast_perception`), the same values."""
+        noise = self._noise.standard_normal((3,))
+        drop = self._drop.random(())
+        out = scalar_frame(self.config, robot_xy, robot_vxy, robot_yaw, obstacle_xy,
+                           obstacle_vxy, tuple(noise.tolist()), float(drop))
+        if out is None:  # not a finite single frame: the array path, on the same draws
+            return self._observe_arrays(t, robot_xy, robot_vxy, robot_yaw, obstacle_xy,
+                                        obstacle_vxy, (noise, drop))
+        reason, m_los, m_rate, m_loom = out
+        nan = math.nan
+        valid = reason == int(Reason.DETECTED)
+        code = np.array(reason, dtype=np.int8)
+        frame = Measurement(stamp=float(t), los=np.array(m_los if valid else nan),
+                            los_rate=np.array(m_rate if valid else nan),
+                            loom=np.array(m_loom if valid else nan), reason=code)
+        return self._release(t, frame, code)
+
+    def _observe_arrays(self, t: float, robot_xy: ArrayLike, robot_vxy: ArrayLike,
+                        robot_yaw: ArrayLike, obstacle_xy: ArrayLike, obstacle_vxy: ArrayLike,
+                        draws: tuple[np.ndarray, np.ndarray] | None = None
+                        ) -> list[Measurement]:
+        """:meth:`observe` on arrays (``draws``: this frame's noise and dropout, if drawn)."""
         cfg = self.config
         geo = los_geometry(robot_xy, robot_vxy, obstacle_xy, obstacle_vxy)
         rho, los, los_rate, rho_dot = (np.asarray(v, dtype=float) for v in
@@ -176,8 +208,8 @@ class PerceptionModel:
         yaw = np.asarray(robot_yaw, dtype=float)
         # Draws happen every frame, whatever the outcome, so the streams stay aligned between
         # runs that see the obstacle differently.
-        noise = self._noise.standard_normal((3,) + self.shape)
-        drop = self._drop.random(self.shape)
+        noise, drop = draws if draws is not None else (
+            self._noise.standard_normal((3,) + self.shape), self._drop.random(self.shape))
         reason, m_los, m_rate, m_loom = frame_outcome(cfg, rho, los, los_rate, rho_dot, yaw,
                                                       noise, drop)
         valid = reason == int(Reason.DETECTED)
@@ -185,6 +217,11 @@ class PerceptionModel:
             stamp=float(t), los=np.where(valid, m_los, np.nan),
             los_rate=np.where(valid, m_rate, np.nan), loom=np.where(valid, m_loom, np.nan),
             reason=reason)
+        return self._release(t, frame, reason)
+
+    def _release(self, t: float, frame: Measurement, reason: np.ndarray) -> list[Measurement]:
+        """Queue ``frame`` in the delay line; return what is released at ``t`` [s]."""
+        cfg = self.config
         self._queue.append(frame)
         self.last_reason = reason
         released = []

@@ -39,7 +39,9 @@ import math
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped
+from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import TimeReference
 from std_msgs.msg import Float64, Header
 
@@ -53,6 +55,7 @@ from ..core.perception import PerceptionConfig, PerceptionModel, Reason
 from .avoidance_diagnostics import hardware_id, status
 from .common import (TRACKER_TYPES, ThrottledCounter, declare_table, latched_qos, reliable_qos,
                      run_node, sensor_qos, to_stamp, tracker_from_msg)
+from .wire import odometry_fields, tracker_from_fields
 
 __all__ = ['PerceptionEmulator', 'main']
 
@@ -86,10 +89,17 @@ class PerceptionEmulator(Node):
         self._rejected_reported = 0
 
         qos = sensor_qos() if qos_name == 'sensor_data' else reliable_qos(100)
+        # lockstep: Odometry taken as bytes and read by nodes/wire.py (the sim's hot path)
+        raw = {which: lockstep and kind == 'odometry' for which, kind in (
+            ('robot', self._robot_type), ('obstacle', self._obstacle_type))}
         self.create_subscription(TRACKER_TYPES[self._robot_type], 'robot/pose',
-                                 lambda m: self._on_pose('robot', m), qos)
+                                 (lambda d: self._on_pose_bytes('robot', d)) if raw['robot']
+                                 else lambda m: self._on_pose('robot', m), qos,
+                                 raw=raw['robot'])
         self.create_subscription(TRACKER_TYPES[self._obstacle_type], 'obstacle/pose',
-                                 lambda m: self._on_pose('obstacle', m), qos)
+                                 (lambda d: self._on_pose_bytes('obstacle', d))
+                                 if raw['obstacle'] else lambda m: self._on_pose('obstacle', m),
+                                 qos, raw=raw['obstacle'])
         out = latched_qos(100) if lockstep else reliable_qos(100)
         self._pub = self.create_publisher(Vector3Stamped, 'perception', out)
         self._value_topics = p['value_topics']
@@ -119,18 +129,42 @@ class PerceptionEmulator(Node):
         elif result is not None:
             self._frame(*result)
 
-    def _check_frames(self, which: str, msg, frame_id: str) -> None:
-        """Warn (once per frame) about a robot frame name, and (throttled) about tilt."""
+    def _on_pose_bytes(self, which: str, data: bytes) -> None:
+        """:meth:`_on_pose` of a serialised Odometry (lockstep), read by :mod:`.wire`."""
+        fields = odometry_fields(data)
+        if fields is None:  # not the layout wire.py reads: the ordinary conversion
+            return self._on_pose(which, deserialize_message(data, Odometry))
+        try:
+            tracked = tracker_from_fields(fields)
+        except LoomAvoidError as exc:
+            self._rejects.reject(f'{which}_invalid', str(exc))
+            return
+        self._events[which].add(self._now())
+        self._check_frames(which, None, tracked.frame_id, fields.pose[3:])
+        result = self._pairer.add(which, tracked)
+        if isinstance(result, Rejection):
+            self._rejects.reject(result.reason, result.detail)
+        elif result is not None:
+            self._frame(*result)
+
+    def _check_frames(self, which: str, msg, frame_id: str,
+                      quaternion: tuple[float, ...] | None = None) -> None:
+        """Warn (once per frame) about a robot frame name, and (throttled) about tilt.
+
+        ``quaternion`` (x, y, z, w): the pose's orientation, when ``msg`` is None.
+        """
         if frame_id not in self._frames_seen:
             self._frames_seen.add(frame_id)
             warning = reserved_frame_warning(frame_id, self._los_frame)
             if warning is not None:
                 self._frame_warnings.append(warning)
                 self.get_logger().warn(warning)
-        pose = msg.pose.pose if hasattr(msg.pose, 'pose') else msg.pose  # *WithCovariance
-        q = pose.orientation
+        if quaternion is None:
+            pose = msg.pose.pose if hasattr(msg.pose, 'pose') else msg.pose  # *WithCovariance
+            q = pose.orientation
+            quaternion = (q.x, q.y, q.z, q.w)
         try:
-            warning = tilt_warning((q.x, q.y, q.z, q.w), self._tilt_limit)
+            warning = tilt_warning(tuple(quaternion), self._tilt_limit)
         except LoomAvoidError:
             return  # a zero quaternion was already rejected by tracker_from_msg
         if warning is not None:

@@ -19,7 +19,9 @@ for use_sim_time nodes. If the machine cannot keep up, the steps run late: the s
 
 Publications (all stamped t_n):
     /clock (rosgraph_msgs/Clock)
-    robot/pose, obstacle/pose: tracker-like streams (``tracker_type``), world frame.
+    robot/pose, obstacle/pose: tracker-like streams (``tracker_type``), world frame; in
+        lockstep, Odometry is published as its serialised bytes (:mod:`.wire`: the same
+        messages on the wire, without building rclpy message objects).
     odom (nav_msgs/Odometry): the robot's own odometry (world frame, child base_link).
     ground_truth/range (sensor_msgs/Range): true range [m]; ground_truth/collision
         (std_msgs/Bool, latched): range <= r, in lockstep only at step 0 and when it changes.
@@ -62,6 +64,7 @@ from .common import (TRACKER_TYPES, check_stop, describe, latched_qos, make_exec
                      reliable_qos, require_choice, run_node, sensor_qos, to_nanoseconds,
                      to_stamp)
 from .sim_view import CMD_TYPES, CommandInput, ViewState, path_message, path_points, view_markers
+from .wire import odometry_bytes
 
 __all__ = ['SimNode', 'main', 'MODES']
 
@@ -203,13 +206,21 @@ class SimNode(Node):
         pose.orientation.z, pose.orientation.w = qz, qw
         return msg
 
+    def _tracker_bytes(self, stamp, frame: str, x: float, y: float, yaw: float, speed: float,
+                       turn_rate: float) -> bytes:
+        """:meth:`_tracker_msg` of an Odometry, serialised (:mod:`.wire`; lockstep)."""
+        return odometry_bytes(to_nanoseconds(stamp), self._world, frame, x, y,
+                              quaternion_from_yaw(yaw), speed, turn_rate)
+
     def _publish_state(self, stamp, robot, obstacle, rho: float) -> None:
         self._pub_clock.publish(Clock(clock=stamp))
-        self._pub_obstacle.publish(self._tracker_msg(
+        # lockstep: the Odometry streams as bytes (the same messages, a fraction of the cost)
+        make = (self._tracker_bytes if self.mode == 'lockstep' and self._tracker == 'odometry'
+                else self._tracker_msg)
+        self._pub_obstacle.publish(make(
             stamp, 'obstacle', obstacle.x, obstacle.y, obstacle.heading, obstacle.speed,
             obstacle.turn_rate))
-        tracker = self._tracker_msg(stamp, 'base_link', robot.x, robot.y, robot.yaw, robot.v,
-                                    robot.w)
+        tracker = make(stamp, 'base_link', robot.x, robot.y, robot.yaw, robot.v, robot.w)
         self._pub_robot.publish(tracker)
         # the robot's own odometry is the same Odometry an odometry-type tracker gives
         self._pub_odom.publish(tracker if self._tracker == 'odometry' else self._tracker_msg(
@@ -283,6 +294,8 @@ class SimNode(Node):
             truth = los_geometry(robot.position_xy(), robot.velocity_xy(),
                                  obstacle.position_xy(), obstacle.velocity_xy())
             self._publish_state(stamp, robot, obstacle, truth.rho)
+            # the obstacle's next state needs no command: computed while the nodes work
+            next_obstacle = sc.obstacle.step(obstacle, t_ns * 1e-9, dt, robot.position_xy())
             deadline = time.monotonic() + (self._deadline if n else self._startup_timeout)
             while t_ns not in self._commands:
                 remaining = deadline - time.monotonic()
@@ -301,7 +314,6 @@ class SimNode(Node):
                          obstacle.speed))
             if self._marker_rate > 0:
                 self._publish_view(n, stamp, robot, obstacle, truth.rho)
-            next_obstacle = sc.obstacle.step(obstacle, t_ns * 1e-9, dt, robot.position_xy())
             robot = robot_step(robot, command[0], command[1], dt, sc.limits)
             obstacle = next_obstacle
         wall = time.perf_counter() - wall_start

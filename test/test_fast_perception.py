@@ -1,0 +1,76 @@
+"""The camera model's scalar frame equals its array path bit for bit (one robot, one obstacle)."""
+
+import math
+import struct
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import numpy as np
+
+from loom_avoid_ros.core.fast_perception import scalar_frame
+from loom_avoid_ros.core.perception import PerceptionConfig, PerceptionModel
+
+
+def bits(x):
+    """The float's bytes: equal bits, so -0.0 != 0.0."""
+    return struct.pack('<d', float(x))
+
+
+CONFIGS = [
+    PerceptionConfig(),
+    PerceptionConfig(los_noise_std=0.01, los_rate_noise_std=0.005, loom_noise_std=0.02),
+    PerceptionConfig(dropout=0.3, max_range=4.0, fov=math.radians(90.0), camera_yaw=0.3),
+    PerceptionConfig(delay=0.04, los_noise_std=0.5, fov=math.radians(10.0)),
+    PerceptionConfig(los_noise_std=1e300, loom_noise_std=1e300),  # noise that overflows
+]
+
+coord = st.one_of(st.floats(-20.0, 20.0), st.sampled_from([0.0, -0.0, 1e-160, 1e-300, 1e200]))
+speed = st.one_of(st.floats(-3.0, 3.0), st.sampled_from([0.0, -0.0, math.nan, math.inf]))
+yaw = st.one_of(st.floats(-10.0, 10.0), st.sampled_from([math.pi, -math.pi, 0.0, -0.0]))
+frame = st.tuples(coord, coord, speed, speed, yaw, coord, coord, speed, speed)
+
+
+def _same(a, b):
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        assert x.stamp == y.stamp
+        assert int(x.reason) == int(y.reason)
+        assert np.asarray(x.reason).dtype == np.asarray(y.reason).dtype == np.int8
+        for name in ('los', 'los_rate', 'loom'):
+            u, v = getattr(x, name), getattr(y, name)
+            assert np.ndim(u) == np.ndim(v) == 0, name
+            if not (math.isnan(u) and math.isnan(v)):
+                assert bits(u) == bits(v), (name, float(u), float(v))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(frame, min_size=1, max_size=6), st.sampled_from(range(len(CONFIGS))),
+       st.integers(0, 2**31))
+def test_scalar_frames_equal_the_array_path(frames, which, seed):
+    """observe() (scalar path where it applies) == the array path, frame by frame."""
+    fast = PerceptionModel(CONFIGS[which], seed=seed)
+    slow = PerceptionModel(CONFIGS[which], seed=seed)
+    for k, (rx, ry, rvx, rvy, ryaw, ox, oy, ovx, ovy) in enumerate(frames):
+        t = 0.02 * k
+        args = ((rx, ry), (rvx, rvy), ryaw, (ox, oy), (ovx, ovy))
+        with np.errstate(all='ignore'):
+            expected = slow._observe_arrays(t, *args)
+        with np.errstate(all='ignore'):
+            got = fast.observe(t, *args)
+        _same(got, expected)
+        assert int(fast.last_reason) == int(slow.last_reason)
+        assert fast.pending == slow.pending
+
+
+def test_scalar_frame_used_on_ordinary_frames_and_not_on_degenerate_ones():
+    """The fast path really runs on a normal frame; coincident or non-finite ones fall back."""
+    cfg = PerceptionConfig()
+    args = ((0.0, 0.0), (0.4, 0.0), 0.0, (3.0, 0.5), (-0.6, 0.0))
+    out = scalar_frame(cfg, *args, (0.0, 0.0, 0.0), 0.5)
+    assert out is not None and out[0] == 0
+    assert scalar_frame(cfg, (1.0, 1.0), (0.0, 0.0), 0.0, (1.0, 1.0), (0.0, 0.0),
+                        (0.0, 0.0, 0.0), 0.5) is None
+    assert scalar_frame(cfg, (0.0, math.nan), (0.0, 0.0), 0.0, (1.0, 1.0), (0.0, 0.0),
+                        (0.0, 0.0, 0.0), 0.5) is None
+    assert scalar_frame(cfg, np.zeros((3, 2)), (0.0, 0.0), 0.0, (1.0, 1.0), (0.0, 0.0),
+                        (0.0, 0.0, 0.0), 0.5) is None
