@@ -74,3 +74,19 @@ def test_scalar_frame_used_on_ordinary_frames_and_not_on_degenerate_ones():
                         (0.0, 0.0, 0.0), 0.5) is None
     assert scalar_frame(cfg, np.zeros((3, 2)), (0.0, 0.0), 0.0, (1.0, 1.0), (0.0, 0.0),
                         (0.0, 0.0, 0.0), 0.5) is None
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.one_of(st.floats(-3.0, 3.0), st.sampled_from([0.0, -0.0, 1e-300])),
+                min_size=1, max_size=6),
+       st.lists(st.floats(-3.0, 3.0), min_size=1, max_size=6),
+       st.one_of(st.floats(-5.0, 40.0), st.sampled_from([0.0, -0.0, 12.0, 1e-320])))
+def test_polynomial_target_on_floats_equals_the_array_path(cx, cy, t):
+    """PolynomialTrajectory.position(float) (scalar Horner) == its 0-d array path, bit for bit."""
+    from loom_avoid_ros.core.tracking import PolynomialTrajectory
+
+    trajectory = PolynomialTrajectory(tuple(cx), tuple(cy), 12.0)
+    got = trajectory.position(float(t))
+    expected = trajectory.position(np.asarray(t))
+    assert got.shape == expected.shape == (2,) and got.dtype == expected.dtype
+    assert [bits(v) for v in got] == [bits(v) for v in expected]

@@ -79,7 +79,8 @@ def decode_columns(msgtype: str, datas: Sequence[bytes]
         fields = _LAYOUTS.get(msgtype)
         if fields is None:
             return None
-        return _stamped(msgtype, fields, datas)
+        uniform = _stamped_uniform(msgtype, fields, datas)
+        return uniform if uniform is not None else _stamped(msgtype, fields, datas)
     except (struct.error, UnicodeDecodeError, IndexError):
         return None
 
@@ -128,6 +129,60 @@ def _stamped(msgtype: str, fields: tuple[str, ...], datas: Sequence[bytes]
     if twist is not None:
         out['child_frame_id'] = children
         out['vx_body'], out['vy_body'] = twist[:, 0].copy(), twist[:, 1].copy()
+    return out
+
+
+def _stamped_uniform(msgtype: str, fields: tuple[str, ...], datas: Sequence[bytes]
+                     ) -> dict[str, np.ndarray | list[str]] | None:
+    """:func:`_stamped` in one pass of numpy, for messages of one layout; None otherwise.
+
+    A loop's stream has one frame_id (and child frame) and so one length: then every field sits
+    at the same offset in every message, and a structured dtype reads the columns from the
+    joined bytes -- the same bytes, so the same float64 values. Messages that differ in length
+    or in their strings return None (the per-message decoder handles them).
+    """
+    n = len(datas)
+    if n == 0 or len(set(map(len, datas))) != 1:
+        return None
+    first = datas[0]
+    size = len(first)
+    (length,) = _U32.unpack_from(first, 12)
+    end = 16 + length
+    if length == 0 or end > size or first[end - 1] != 0:
+        raise IndexError('bad frame_id')
+    frame = first[16:end - 1].decode('utf-8')
+    odometry = msgtype == 'nav_msgs/msg/Odometry'
+    child = ''
+    offset = end
+    if odometry:
+        child, offset = _string(first, offset)
+    offset = _align(offset, 8)
+    extra = 38 if odometry else 0  # Odometry: the pose covariance, then twist linear x, y
+    if offset + 8 * (len(fields) + extra) > size:
+        return None
+    joined = b''.join(datas)
+    rows = np.frombuffer(joined, dtype=np.uint8).reshape(n, size)
+    if not (rows[:, 12:offset] == rows[0, 12:offset]).all():
+        return None  # the strings differ somewhere
+    names = ['sec', 'nsec', *fields]
+    formats = ['<i4', '<u4', *(['<f8'] * len(fields))]
+    offsets = [4, 8, *(offset + 8 * k for k in range(len(fields)))]
+    if odometry:
+        twist = offset + 8 * (len(fields) + 36)
+        names += ['vx_body', 'vy_body']
+        formats += ['<f8', '<f8']
+        offsets += [twist, twist + 8]
+    record = np.frombuffer(joined, dtype=np.dtype(
+        {'names': names, 'formats': formats, 'offsets': offsets, 'itemsize': size}))
+    out: dict[str, np.ndarray | list[str]] = {
+        't_ns': record['sec'].astype(np.int64) * 1_000_000_000 + record['nsec'].astype(np.int64),
+        'frame_id': [frame] * n}
+    for name in fields:
+        out[name] = record[name].astype(float)
+    if odometry:
+        out['child_frame_id'] = [child] * n
+        out['vx_body'] = record['vx_body'].astype(float)
+        out['vy_body'] = record['vy_body'].astype(float)
     return out
 
 

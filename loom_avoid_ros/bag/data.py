@@ -58,6 +58,7 @@ POSE_TYPES = ('nav_msgs/msg/Odometry', 'geometry_msgs/msg/PoseStamped',
               'geometry_msgs/msg/PoseWithCovarianceStamped')
 """Tracker message types the perception emulator accepts."""
 
+_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)  # libyaml: the same data, faster
 _ODOMETRY_KEYS = {'accel_time_constant', 'accel_min_dt'}
 _BATCHED = {'u_ca', 'u_tr', 'engaged', 'target'}  # also in avoidance/debug (DEBUG_FIELDS)
 # the emulator's parameters that shape what the re-run perceives (its table's camera part and
@@ -543,7 +544,7 @@ def run_parameters(bag: Bag | None, params_file: str | Path | None = None,
     name = ''
     if scenario_text:
         try:
-            parsed = yaml.safe_load(scenario_text)
+            parsed = yaml.load(scenario_text, Loader=_LOADER)  # noqa: S506 - a safe loader
             name = str(parsed.get('name', '')) if isinstance(parsed, Mapping) else ''
         except yaml.YAMLError:
             name = ''

@@ -202,30 +202,36 @@ def evaluate_run(run: RunData, params: RunParameters) -> Evaluation:
     t_steps = np.zeros(n)
     next_odom = 0
     next_frame = 0
+    # the columns as lists once: the loop below runs per step on Python numbers
+    step_list, odom_list, frame_list = step_ns.tolist(), odom_ns.tolist(), frame_ns.tolist()
+    samples = [OdometrySample(*row) for row in zip(odom_t.tolist(), odom_x.tolist(),
+                                                  odom_y.tolist(), odom_yaw.tolist(),
+                                                  odom_v.tolist())]
+    step_t = (None if params.lockstep else seconds(step_ns).tolist())
+    rows: list[tuple[int, float, float, float, float, float, float, bool, int]] = []
     for i in range(n):
-        ns = int(step_ns[i])
-        while next_odom < odom_ns.size and odom_ns[next_odom] <= ns:
-            k = next_odom
-            session.add_odometry(OdometrySample(float(odom_t[k]), float(odom_x[k]),
-                                                float(odom_y[k]), float(odom_yaw[k]),
-                                                float(odom_v[k])))
+        ns = step_list[i]
+        while next_odom < len(odom_list) and odom_list[next_odom] <= ns:
+            session.add_odometry(samples[next_odom])
             next_odom += 1
         pending = None
-        while next_frame < frame_ns.size and frame_ns[next_frame] <= ns:
+        while next_frame < len(frame_list) and frame_list[next_frame] <= ns:
             if frame_meas[next_frame] is not None:
                 pending = frame_meas[next_frame]
             next_frame += 1
-        j = next_odom - 1
-        now = float(odom_t[j]) if params.lockstep else float(seconds(np.array([ns]))[0])
+        now = samples[next_odom - 1].stamp if step_t is None else step_t[i]
         t_steps[i] = now
         cmd = session.step(now, pending)
         if cmd.target is None:
             continue  # the node's "no mission trajectory": zero command, Mode.WAITING
-        out['v'][i], out['omega'][i] = cmd.v, cmd.omega
-        out['u_ca'][i], out['u_tr'][i] = cmd.u_ca, cmd.u_tr
-        out['target_x'][i], out['target_y'][i] = cmd.target
-        engaged[i] = cmd.engaged
-        mode[i] = int(cmd.mode)
+        rows.append((i, cmd.v, cmd.omega, cmd.u_ca, cmd.u_tr, *cmd.target, cmd.engaged,
+                     int(cmd.mode)))
+    if rows:
+        at = np.array([r[0] for r in rows], dtype=np.intp)
+        for k, name in enumerate(names, start=1):
+            out[name][at] = [r[k] for r in rows]
+        engaged[at] = [r[7] for r in rows]
+        mode[at] = [r[8] for r in rows]
     rho, rho_dot, rx, ry = _truth(robot, obstacle, step_ns)
     error = (np.hypot(out['target_x'] - rx, out['target_y'] - ry) if params.trajectory
              is not None else np.zeros(n))

@@ -22,6 +22,9 @@ every message before the damage.
 from __future__ import annotations
 
 import bisect
+import copy
+import functools
+import operator
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -103,9 +106,11 @@ class Bag:
         topics: dict[str, dict[str, Any]] = {}
         per_topic: dict[str, tuple[list[int], list[bytes]]] = {}
         publish: dict[str, list[int]] = {}
-        order_topic: list[str] = []
-        order_time: list[int] = []
-        order_index: list[int] = []
+        names: list[str] = []  # topic of each code
+        codes: list[np.ndarray] = []  # per scan: topic code of each message (-1: skipped)
+        indexes: list[np.ndarray] = []  # per scan: its index in the topic's lists
+        log_times: list[np.ndarray] = []
+        backwards = 0
         for scan in scans:
             for topic, schema_id, encoding, meta in scan.channels.values():
                 name, schema_encoding, text = scan.schemas.get(schema_id, ('', '', ''))
@@ -116,25 +121,23 @@ class Bag:
                     schemas.append((name, schema_encoding, text))
                     per_topic[topic] = ([], [])
                     publish[topic] = []
-            for (channel, log_time, data), sent in zip(scan.messages, scan.publish):
-                info = scan.channels.get(channel)
-                if info is None:
-                    continue  # a message before its channel: damaged, and counted below
-                times, datas = per_topic[info[0]]
-                publish[info[0]].append(sent)
-                order_topic.append(info[0])
-                order_time.append(log_time)
-                order_index.append(len(times))
-                times.append(log_time)
-                datas.append(data)
+                    names.append(topic)
+            code, index, t = _split_by_topic(scan, names, per_topic, publish)
+            backwards += int(np.count_nonzero(np.diff(t) < 0))
+            codes.append(code)
+            indexes.append(index)
+            log_times.append(t)
         self._raw = per_topic
         self._publish = publish
-        self.storage_metadata = _storage_metadata(scans)
-        self.backwards = sum(int(np.count_nonzero(np.diff(np.asarray(
-            [t for _, t, _ in scan.messages], dtype=np.int64)) < 0)) for scan in scans)
-        order = np.argsort(np.asarray(order_time, dtype=np.int64), kind='stable')
-        self._order = [(order_topic[i], order_index[i]) for i in order]
-        times_all = np.asarray(order_time, dtype=np.int64)
+        self._storage_texts = _storage_texts(scans)  # parsed when first asked for
+        self._storage: list[dict[str, Any] | None] = []
+        self.backwards = backwards
+        code_all = np.concatenate(codes) if codes else np.zeros(0, dtype=np.int64)
+        keep = code_all >= 0  # a message before its channel: damaged, and counted below
+        times_all = (np.concatenate(log_times) if log_times else np.zeros(0, np.int64))[keep]
+        self._order_parts = (names, code_all[keep], (
+            np.concatenate(indexes) if indexes else np.zeros(0, np.int64))[keep], times_all)
+        self._order_list: list[tuple[str, int]] | None = None
         self.start_ns = int(times_all.min()) if times_all.size else 0
         self.end_ns = int(times_all.max()) if times_all.size else 0
         self.message_count = int(times_all.size)
@@ -150,6 +153,23 @@ class Bag:
         self._undecodable: dict[str, str] = {}
         self._decoded: dict[str, list[Any]] = {}
         self._columns: dict[str, Any] = {}
+
+    @property
+    def storage_metadata(self) -> dict[str, Any] | None:
+        """The last readable ``rosbag2`` MCAP metadata record's bag information, or None."""
+        if not self._storage:
+            self._storage.append(_parse_storage(self._storage_texts))
+        return self._storage[0]
+
+    @property
+    def _order(self) -> list[tuple[str, int]]:
+        """(topic, index) of every message in log-time order (file order among equal times)."""
+        if self._order_list is None:
+            names, code, index, times = self._order_parts
+            order = np.argsort(times, kind='stable')
+            self._order_list = [(names[c], i) for c, i in zip(code[order].tolist(),
+                                                               index[order].tolist())]
+        return self._order_list
 
     # topics ---------------------------------------------------------------------------------
 
@@ -287,9 +307,51 @@ class Bag:
         return '\n'.join(lines)
 
 
+def _split_by_topic(scan: Scan, names: list[str],
+                    per_topic: dict[str, tuple[list[int], list[bytes]]],
+                    publish: dict[str, list[int]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Append a scan's messages to their topics' lists, in file order, without a loop over them.
+
+    Returns:
+        Per message of the scan, in file order: the topic's code (its index in ``names``; -1
+        for a message whose channel the scan does not have), its index in that topic's lists,
+        and its log time [ns] (int64).
+    """
+    n = len(scan.messages)
+    if n == 0:
+        return (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64),
+                np.zeros(0, dtype=np.int64))
+    channel_ids, times, datas = zip(*scan.messages)
+    channels = np.fromiter(channel_ids, dtype=np.int64, count=n)
+    t = np.fromiter(times, dtype=np.int64, count=n)
+    code = np.full(n, -1, dtype=np.int64)
+    for channel in np.unique(channels).tolist():
+        info = scan.channels.get(channel)
+        if info is not None:
+            code[channels == channel] = names.index(info[0])
+    index = np.zeros(n, dtype=np.int64)
+    sent = scan.publish
+    for c in np.unique(code[code >= 0]).tolist():
+        rows = np.flatnonzero(code == c)
+        topic_times, topic_datas = per_topic[names[c]]
+        index[rows] = len(topic_times) + np.arange(rows.size)
+        picked = rows.tolist()
+        take = operator.itemgetter(*picked) if len(picked) > 1 else (
+            lambda seq, i=picked[0]: (seq[i],))
+        topic_times.extend(take(times))
+        topic_datas.extend(take(datas))
+        publish[names[c]].extend(take(sent))
+    return code, index, t
+
+
 def _parse_qos(text: str) -> list[Mapping[str, Any]]:
     if not text:
         return []
+    return copy.deepcopy(_parse_qos_text(text))  # a bag's topics share a few QoS texts
+
+
+@functools.lru_cache(maxsize=64)
+def _parse_qos_text(text: str) -> list[Mapping[str, Any]]:
     try:
         data = yaml.load(text, Loader=_LOADER)  # noqa: S506 - a safe loader
     except yaml.YAMLError:
@@ -329,13 +391,22 @@ def _custom_data(metadata: Mapping[str, Any] | None, scans: list[Scan]) -> dict[
 
 def _storage_metadata(scans: list[Scan]) -> dict[str, Any] | None:
     """The last readable ``rosbag2`` record's bag information (what ``ros2 bag reindex`` uses)."""
+    return _parse_storage(_storage_texts(scans))
+
+
+def _storage_texts(scans: list[Scan]) -> list[str]:
+    """The serialised bag information of each ``rosbag2`` record, in file order."""
     from .record import ROSBAG2_RECORD
 
+    texts = [scan.metadata.get(ROSBAG2_RECORD, {}).get('serialized_metadata')
+             for scan in scans]
+    return [text for text in texts if text]
+
+
+def _parse_storage(texts: list[str]) -> dict[str, Any] | None:
+    """:func:`_storage_metadata` of the texts :func:`_storage_texts` found."""
     found = None
-    for scan in scans:
-        text = scan.metadata.get(ROSBAG2_RECORD, {}).get('serialized_metadata')
-        if not text:
-            continue
+    for text in texts:
         try:
             data = yaml.load(text, Loader=_LOADER)  # noqa: S506 - a safe loader
         except yaml.YAMLError:

@@ -40,6 +40,7 @@ class Scan:
 _RECORD = struct.Struct('<BQ')       # opcode, record length
 _MESSAGE = struct.Struct('<HIQQ')    # channel id, sequence, log time, publish time
 _MESSAGE_OPCODE = 0x05
+_RECORD_MESSAGE = struct.Struct('<BQHIQQ')  # a message record's opcode, length and header
 
 
 def _take_chunk(chunk: Any, scan: Scan, take: Any) -> None:
@@ -61,20 +62,29 @@ def _take_chunk(chunk: Any, scan: Scan, take: Any) -> None:
     publish: list[int] = []
     others: list[Any] = []
     offset, end = 0, len(data)
-    unpack_record, unpack_message = _RECORD.unpack_from, _MESSAGE.unpack_from
+    unpack_record, unpack_message = _RECORD.unpack_from, _RECORD_MESSAGE.unpack_from
+    add_message, add_publish = messages.append, publish.append
     while offset < end:
+        if data[offset] == _MESSAGE_OPCODE and offset + 31 <= end:
+            # a message record's opcode, length and header in one unpack
+            _, length, channel, _, log_time, publish_time = unpack_message(data, offset)
+            body = offset + 9
+            offset = body + length
+            if offset > end:
+                raise ValueError(f'chunk record of {length} bytes runs past the chunk')
+            if length < 22:
+                raise ValueError(f'message record of {length} bytes')
+            add_message((channel, log_time, data[body + 22:offset]))
+            add_publish(publish_time)
+            continue
         opcode, length = unpack_record(data, offset)
         body = offset + 9
         offset = body + length
         if offset > end:
             raise ValueError(f'chunk record of {length} bytes runs past the chunk')
         if opcode == _MESSAGE_OPCODE:
-            if length < 22:
-                raise ValueError(f'message record of {length} bytes')
-            channel, _, log_time, publish_time = unpack_message(data, body)
-            messages.append((channel, log_time, data[body + 22:offset]))
-            publish.append(publish_time)
-        elif opcode in (0x03, 0x04):  # schema, channel
+            raise ValueError(f'message record of {length} bytes')  # shorter than its header
+        if opcode in (0x03, 0x04):  # schema, channel
             reader = ReadDataStream(BytesIO(data[body:offset]))
             others.append((Schema if opcode == 0x03 else Channel).read(reader))
     for record in others:  # a chunk lists a channel before its messages

@@ -16,6 +16,8 @@ from .tracking import TrackingGains
 
 __all__ = ['share_dir', 'read_parameters', 'split_parameters', 'load_law']
 
+_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)  # libyaml: the same data, ~10x faster
+
 _PACKAGE = 'loom_avoid_ros'
 
 
@@ -56,7 +58,7 @@ def read_parameters(path: str | Path, node: str = 'avoidance') -> dict[str, Any]
     """
     path = Path(path)
     try:
-        data = yaml.safe_load(path.read_text(encoding='utf-8'))
+        data = yaml.load(path.read_text(encoding='utf-8'), Loader=_LOADER)  # noqa: S506
     except OSError as exc:
         raise ParameterError('', f'{path}: cannot read: {exc.strerror or exc}') from None
     except yaml.YAMLError as exc:

@@ -68,12 +68,33 @@ class PolynomialTrajectory:
             raise ParameterError('t_end', f'must be a positive time, got {self.t_end!r}')
 
     def position(self, t: ArrayLike) -> np.ndarray:
+        if isinstance(t, float) and math.isfinite(t):  # one step of a node: floats, same bits
+            return _polynomial_point(self, t)
         tau = clip(np.asarray(t, dtype=float), 0.0, self.t_end)
         poly = np.polynomial.polynomial.polyval
         return np.stack([poly(tau, self.cx), poly(tau, self.cy)], axis=-1)
 
     def polyline(self, samples: int = 200) -> np.ndarray:
         return self.position(np.linspace(0.0, self.t_end, samples))
+
+
+def _polynomial_point(trajectory: PolynomialTrajectory, t: float) -> np.ndarray:
+    """:meth:`PolynomialTrajectory.position` at one finite time [s], on floats.
+
+    The same operations as the array path: the clip to [0, t_end] as ``np.maximum`` and
+    ``np.minimum`` do it for a finite t (the second argument on a tie, so the sign of a zero is
+    numpy's), and numpy's ``polyval`` Horner scheme on float coefficients
+    (``c0 = c[-1] + x * 0``, then ``c0 = c[-i] + c0 * x``), so the point has the same bits.
+    """
+    tau = t if t > 0.0 else 0.0
+    tau = tau if tau < trajectory.t_end else trajectory.t_end
+    out = []
+    for c in (trajectory.cx, trajectory.cy):
+        c0 = c[-1] + tau * 0
+        for i in range(2, len(c) + 1):
+            c0 = c[-i] + c0 * tau
+        out.append(c0)
+    return np.array(out)
 
 
 @dataclass(frozen=True)
