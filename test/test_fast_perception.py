@@ -90,3 +90,23 @@ def test_polynomial_target_on_floats_equals_the_array_path(cx, cy, t):
     expected = trajectory.position(np.asarray(t))
     assert got.shape == expected.shape == (2,) and got.dtype == expected.dtype
     assert [bits(v) for v in got] == [bits(v) for v in expected]
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.tuples(*[st.one_of(st.floats(-2.0, 2.0), st.sampled_from([0.0, -0.0, 1.0, -1.0]))
+                   for _ in range(4)]))
+def test_yaw_from_quaternion_equals_wrap_angle_of_atan2(q):
+    """yaw_from_quaternion's float wrap == wrap_angle on the same atan2, bit for bit."""
+    from loom_avoid_ros.core.angles import wrap_angle, yaw_from_quaternion
+    from loom_avoid_ros.core.errors import LoomAvoidError
+
+    x, y, z, w = q
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    try:
+        got = yaw_from_quaternion(x, y, z, w)
+    except LoomAvoidError:
+        assert norm < 1e-9
+        return
+    x, y, z, w = (v / norm for v in q)
+    expected = float(wrap_angle(math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))))
+    assert bits(got) == bits(expected)

@@ -54,7 +54,13 @@ def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
     if norm < 1e-9:
         raise LoomAvoidError('quaternion has zero norm')
     x, y, z, w = (v / norm for v in values)
-    return float(wrap_angle(math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))))
+    return _wrap_float(math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+
+
+def _wrap_float(a: float) -> float:
+    """:func:`wrap_angle` of one finite float: the same operations, without 0-d arrays."""
+    wrapped = a - _TWO_PI * float(np.rint(a * (1.0 / _TWO_PI)))
+    return wrapped + _TWO_PI if wrapped <= -math.pi else wrapped
 
 
 def quaternion_from_yaw(yaw: float) -> tuple[float, float, float, float]:

@@ -18,7 +18,8 @@ for use_sim_time nodes. If the machine cannot keep up, the steps run late: the s
 ``max_lag`` is dropped (the schedule restarts from now, counted in ``schedule_resets``).
 
 Publications (all stamped t_n):
-    /clock (rosgraph_msgs/Clock)
+    /clock (rosgraph_msgs/Clock); in lockstep published after the three pose streams (the
+        nodes work on stamps there, and the step need not wait on their clock callbacks).
     robot/pose, obstacle/pose: tracker-like streams (``tracker_type``), world frame; in
         lockstep, Odometry is published as its serialised bytes (:mod:`.wire`: the same
         messages on the wire, without building rclpy message objects).
@@ -213,7 +214,9 @@ class SimNode(Node):
                               quaternion_from_yaw(yaw), speed, turn_rate)
 
     def _publish_state(self, stamp, robot, obstacle, rho: float) -> None:
-        self._pub_clock.publish(Clock(clock=stamp))
+        lockstep = self.mode == 'lockstep'
+        if not lockstep:
+            self._pub_clock.publish(Clock(clock=stamp))
         # lockstep: the Odometry streams as bytes (the same messages, a fraction of the cost)
         make = (self._tracker_bytes if self.mode == 'lockstep' and self._tracker == 'odometry'
                 else self._tracker_msg)
@@ -225,6 +228,8 @@ class SimNode(Node):
         # the robot's own odometry is the same Odometry an odometry-type tracker gives
         self._pub_odom.publish(tracker if self._tracker == 'odometry' else self._tracker_msg(
             stamp, 'base_link', robot.x, robot.y, robot.yaw, robot.v, robot.w, 'odometry'))
+        if lockstep:  # after the poses: the nodes' step does not wait on their clock callbacks
+            self._pub_clock.publish(Clock(clock=stamp))
         rng = Range()
         rng.header.stamp = stamp
         rng.header.frame_id = 'base_link'
