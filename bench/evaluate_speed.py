@@ -1,6 +1,6 @@
 """How fast ``evaluate`` re-runs a bag, against the targets of 200x (goal 1000x) real time.
 
-Usage: .venv/bin/python bench/evaluate_speed.py [--bag BAG] [--repeat 3]
+Usage: .venv/bin/python bench/evaluate_speed.py [--bag BAG] [--repeat 3] [--rt]
 
 Without ``--bag`` it first records a 30 s bag of the ROS loop (paper Scenario 1, 30 s long;
 about 20 s of wall time, needs DDS: set ROS_DOMAIN_ID). Then it times, in this process, what
@@ -14,8 +14,12 @@ import argparse
 import os
 from pathlib import Path
 import random
+import sys
 import tempfile
 import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from quiet import add_rt_argument, apply_rt  # noqa: E402
 
 
 def record_30s_bag(folder: Path) -> Path:
@@ -60,7 +64,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--bag', type=Path, help='bag to evaluate (default: record a 30 s one)')
     parser.add_argument('--repeat', type=int, default=3)
+    add_rt_argument(parser)
     args = parser.parse_args()
+    print(apply_rt(args.rt))
     with tempfile.TemporaryDirectory() as tmp:
         bag = args.bag or record_30s_bag(Path(tmp))
         runs = [once(bag) for _ in range(max(args.repeat, 1))]

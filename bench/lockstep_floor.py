@@ -1,7 +1,7 @@
 """The DDS floor of a lockstep loop: three bare rclpy hops per step, as sim -> perception ->
 avoidance -> sim, with nothing computed.
 
-Usage: .venv/bin/python bench/lockstep_floor.py [single_threaded|events] [--steps N]
+Usage: .venv/bin/python bench/lockstep_floor.py [single_threaded|events] [--steps N] [--rt]
 
 A driver publishes one std_msgs/Header, two relay processes forward it, and the driver waits
 for it to come back before the next step (the lockstep rule). The printed real-time factor at
@@ -20,6 +20,9 @@ from rclpy.node import Node
 from std_msgs.msg import Header
 
 from loom_avoid_ros.nodes.common import latched_qos
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from quiet import add_rt_argument, apply_rt  # noqa: E402
 
 
 def make_executor(node, kind):
@@ -83,7 +86,10 @@ def main():
                     choices=('single_threaded', 'events'))
     ap.add_argument('--steps', type=int, default=1500)
     ap.add_argument('--role', choices=('first', 'second'), help=argparse.SUPPRESS)
+    add_rt_argument(ap)
     args = ap.parse_args()
+    if not args.role:
+        print(apply_rt(args.rt))
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 101)))
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     rclpy.init()

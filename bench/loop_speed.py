@@ -1,7 +1,7 @@
 """Speed of the ROS loop: lockstep real-time factor, and pose-in to cmd_vel-out latency.
 
 Usage: .venv/bin/python bench/loop_speed.py [--rtf-only | --latency-only] [--duration S]
-       [--executor single_threaded|events|both]
+       [--executor single_threaded|events|both] [--rounds N] [--rt]
 
 1. Real-time factor of the lockstep loop (sim + perception_emulator + avoidance processes) on
    a 30 s version of the paper's Scenario 1 at 50 Hz (target >= 20x), with each executor;
@@ -9,7 +9,12 @@ Usage: .venv/bin/python bench/loop_speed.py [--rtf-only | --latency-only] [--dur
 2. Added latency from tracker pose in to cmd_vel out with 200 Hz input: this process publishes
    robot/obstacle tracker Odometry and the robot odometry (one stamp per instant) and times the
    command carrying that stamp; side by side, the same hops through two bare rclpy relays (the
-   DDS floor). Median and p99 of each, and the difference.
+   DDS floor), in ``--rounds`` alternating blocks of 2000 instants each (so both see the same
+   drifts of the machine's load). Median and p99 of each with 95 % bootstrap intervals (a p99
+   is resolved when its interval is narrow against the difference), and the difference.
+
+``--rt`` runs everything at real-time priority (bench/quiet.py): an idle machine's figures on a
+shared one. Without it the figures are the shared machine's.
 """
 
 import argparse
@@ -29,6 +34,8 @@ from loom_avoid_ros.demo import run_loop
 from loom_avoid_ros.launcher import ProcessGroup, node_parameters, write_params_file
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+from quiet import add_rt_argument, apply_rt  # noqa: E402
 
 
 def real_time_factor(duration, work, executor):
@@ -66,7 +73,46 @@ def messages_per_step(work, duration=5.0):
         print(f'  {name:28s} {n / steps:5.2f} per step')
 
 
-def latency(work, rate=200.0, seconds=10.0):
+def latency(work, rate=200.0, seconds=10.0, rounds=3):
+    """p50 and p99 of both pipelines, in ``rounds`` alternating blocks of ``seconds`` each."""
+    scenario = load_scenario(builtin_scenarios()['paper_scenario_1'])
+    params = node_parameters(scenario, builtin_scenarios()['paper_scenario_1'])
+    # wall-clock stamps, no /clock: the nodes' lockstep logic works on stamps
+    for name in ('perception_emulator', 'avoidance'):
+        params[name]['use_sim_time'] = False
+    params['avoidance']['control_rate'] = rate
+    params_file = write_params_file(work / 'latency.yaml', params)
+    labels = ('relays (DDS floor)', 'perception_emulator + avoidance')
+    results = {label: [] for label in labels}
+    for k in range(rounds):
+        # alternate which goes first, so slow drifts of the machine's load hit both alike
+        for label in (labels if k % 2 == 0 else labels[::-1]):
+            lat, sent = _latency_block(label, work, params_file, rate, seconds)
+            results[label].append(lat)
+            print(f'  round {k + 1} {label:34s} n={lat.size:5d}/{sent}  p50 '
+                  f'{np.median(lat):6.3f} ms  p99 {np.percentile(lat, 99):7.3f} ms')
+    rng = np.random.default_rng(0)
+
+    def ci(values, q):
+        """A 95 % bootstrap interval of the q-th percentile [ms]."""
+        draws = [np.percentile(rng.choice(values, values.size), q) for _ in range(400)]
+        return np.percentile(draws, 2.5), np.percentile(draws, 97.5)
+
+    pooled = {label: np.concatenate(results[label]) for label in labels}
+    for label in labels:
+        lat = pooled[label]
+        lo50, hi50 = ci(lat, 50)
+        lo99, hi99 = ci(lat, 99)
+        print(f'{label:34s} n={lat.size:6d}  p50 {np.median(lat):6.3f} ms [{lo50:.3f}, '
+              f'{hi50:.3f}]  p99 {np.percentile(lat, 99):7.3f} ms [{lo99:.3f}, {hi99:.3f}] '
+              '(95 % bootstrap)')
+    a, b = (pooled[label] for label in labels)
+    print(f'{"added by the nodes":34s}          p50 {np.median(b) - np.median(a):+6.3f} ms  '
+          f'p99 {np.percentile(b, 99) - np.percentile(a, 99):+7.3f} ms')
+
+
+def _latency_block(label, work, params_file, rate, seconds):
+    """Latencies [ms] of one block of one pipeline, and how many instants were sent."""
     import rclpy
     from geometry_msgs.msg import TwistStamped
     from rclpy.node import Node
@@ -75,71 +121,56 @@ def latency(work, rate=200.0, seconds=10.0):
     sys.path.insert(0, str(HERE.parent / 'test'))
     from rosutil import odometry
 
-    scenario = load_scenario(builtin_scenarios()['paper_scenario_1'])
-    params = node_parameters(scenario, builtin_scenarios()['paper_scenario_1'])
-    # wall-clock stamps, no /clock: the nodes' lockstep logic works on stamps
-    for name in ('perception_emulator', 'avoidance'):
-        params[name]['use_sim_time'] = False
-    params['avoidance']['control_rate'] = rate
-    params_file = write_params_file(work / 'latency.yaml', params)
-    results = {}
-    for label in ('relays (DDS floor)', 'perception_emulator + avoidance'):
-        rclpy.init()
-        node = Node('latency_driver')
-        qos = latched_qos(100)
-        pubs = {t: node.create_publisher(type(odometry(0, 0, 0, 0)), t, qos)
-                for t in ('robot/pose', 'obstacle/pose', 'odom')}
-        sent, got = {}, {}
+    rclpy.init()
+    node = Node('latency_driver')
+    qos = latched_qos(100)
+    pubs = {t: node.create_publisher(type(odometry(0, 0, 0, 0)), t, qos)
+            for t in ('robot/pose', 'obstacle/pose', 'odom')}
+    sent, got = {}, {}
 
-        def on_cmd(msg, got=got):
-            got[(msg.header.stamp.sec, msg.header.stamp.nanosec)] = time.perf_counter()
+    def on_cmd(msg, got=got):
+        got[(msg.header.stamp.sec, msg.header.stamp.nanosec)] = time.perf_counter()
 
-        node.create_subscription(TwistStamped, 'cmd_vel', on_cmd, qos)
-        with ProcessGroup() as group:
-            if label.startswith('relays'):
-                for role in ('first', 'second'):
-                    group.nodes[role] = _script(HERE / 'relay_node.py', [role],
-                                                work / f'relay_{role}.log')
-            else:
-                args = ['--ros-args', '--params-file', str(params_file)]
-                group.start('emulator', 'perception_emulator', args, work / 'emu.log')
-                group.start('avoidance', 'avoidance', args, work / 'avoid.log')
-            deadline = time.monotonic() + 30
-            needed = [pubs['robot/pose'], pubs['odom']]
-            while not (all(p.get_subscription_count() for p in needed)
-                       and node.count_publishers('cmd_vel')):
-                if time.monotonic() > deadline:
-                    raise RuntimeError('nodes did not come up')
-                rclpy.spin_once(node, timeout_sec=0.05)
-            period, start = 1.0 / rate, time.perf_counter()
-            t0 = time.time()
-            for k in range(int(rate * seconds)):
-                # sleep in the executor until this instant is due (no busy wait: the nodes
-                # under test share the two cores with this driver)
-                while (wait := start + k * period - time.perf_counter()) > 0:
-                    rclpy.spin_once(node, timeout_sec=wait)
-                stamp_s = t0 + k * period
-                st = to_stamp(stamp_s)
-                key = (st.sec, st.nanosec)
-                x = 0.4 * k * period
-                robot = odometry(stamp_s, x - 3.0, -0.8, 0.0, 0.4)
-                obstacle = odometry(stamp_s, 2.0, -0.7, 3.14159, 0.6)
-                sent[key] = time.perf_counter()
-                pubs['obstacle/pose'].publish(obstacle)
-                pubs['odom'].publish(robot)
-                pubs['robot/pose'].publish(robot)
-            end = time.monotonic() + 2.0
-            while len(got) < len(sent) and time.monotonic() < end:
-                rclpy.spin_once(node, timeout_sec=0.01)
-        node.destroy_node()
-        rclpy.try_shutdown()
-        lat = np.array([got[k] - sent[k] for k in sent if k in got]) * 1e3
-        results[label] = lat
-        print(f'{label:34s} n={len(lat):5d}/{len(sent)}  p50 {np.median(lat):6.3f} ms  '
-              f'p99 {np.percentile(lat, 99):6.3f} ms')
-    a, b = (results[k] for k in results)
-    print(f'{"added by the nodes":34s}          p50 {np.median(b) - np.median(a):+6.3f} ms  '
-          f'p99 {np.percentile(b, 99) - np.percentile(a, 99):+6.3f} ms')
+    node.create_subscription(TwistStamped, 'cmd_vel', on_cmd, qos)
+    with ProcessGroup() as group:
+        if label.startswith('relays'):
+            for role in ('first', 'second'):
+                group.nodes[role] = _script(HERE / 'relay_node.py', [role],
+                                            work / f'relay_{role}.log')
+        else:
+            args = ['--ros-args', '--params-file', str(params_file)]
+            group.start('emulator', 'perception_emulator', args, work / 'emu.log')
+            group.start('avoidance', 'avoidance', args, work / 'avoid.log')
+        deadline = time.monotonic() + 30
+        needed = [pubs['robot/pose'], pubs['odom']]
+        while not (all(p.get_subscription_count() for p in needed)
+                   and node.count_publishers('cmd_vel')):
+            if time.monotonic() > deadline:
+                raise RuntimeError('nodes did not come up')
+            rclpy.spin_once(node, timeout_sec=0.05)
+        period, start = 1.0 / rate, time.perf_counter()
+        t0 = time.time()
+        for k in range(int(rate * seconds)):
+            # sleep in the executor until this instant is due (no busy wait: the nodes
+            # under test share the two cores with this driver)
+            while (wait := start + k * period - time.perf_counter()) > 0:
+                rclpy.spin_once(node, timeout_sec=wait)
+            stamp_s = t0 + k * period
+            st = to_stamp(stamp_s)
+            key = (st.sec, st.nanosec)
+            x = 0.4 * k * period
+            robot = odometry(stamp_s, x - 3.0, -0.8, 0.0, 0.4)
+            obstacle = odometry(stamp_s, 2.0, -0.7, 3.14159, 0.6)
+            sent[key] = time.perf_counter()
+            pubs['obstacle/pose'].publish(obstacle)
+            pubs['odom'].publish(robot)
+            pubs['robot/pose'].publish(robot)
+        end = time.monotonic() + 2.0
+        while len(got) < len(sent) and time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.01)
+    node.destroy_node()
+    rclpy.try_shutdown()
+    return np.array([got[k] - sent[k] for k in sent if k in got]) * 1e3, len(sent)
 
 
 class _Script:
@@ -175,7 +206,11 @@ def main():
     ap.add_argument('--duration', type=float, default=30.0)
     ap.add_argument('--executor', choices=('single_threaded', 'events', 'both'),
                     default='both')
+    ap.add_argument('--rounds', type=int, default=3,
+                    help='latency: alternating blocks of each pipeline (10 s at 200 Hz each)')
+    add_rt_argument(ap)
     args = ap.parse_args()
+    print(apply_rt(args.rt))
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 101)))
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     with tempfile.TemporaryDirectory() as tmp:
@@ -187,7 +222,7 @@ def main():
                 real_time_factor(args.duration, work, executor)
             messages_per_step(work)
         if not args.rtf_only:
-            latency(work)
+            latency(work, rounds=max(args.rounds, 1))
 
 
 if __name__ == '__main__':

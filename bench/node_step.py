@@ -1,6 +1,6 @@
 """The avoidance node's own compute per control step at 50 Hz, in one process, no DDS hop.
 
-Usage: .venv/bin/python bench/node_step.py [--scenario NAME] [--repeat 3]
+Usage: .venv/bin/python bench/node_step.py [--scenario NAME] [--repeat 3] [--rt]
 
 The node is built as on a robot (timer-driven, ``lockstep: false``, wall clock) with the
 scenario's parameters. The pure-core simulation of the scenario gives, per step, the robot's
@@ -20,9 +20,13 @@ import argparse
 import os
 import random
 import statistics
+import sys
 import time
 
 import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from quiet import add_rt_argument, apply_rt  # noqa: E402
 
 
 def _overrides(scenario, scenario_file):
@@ -125,7 +129,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--scenario', default='paper_scenario_1')
     parser.add_argument('--repeat', type=int, default=3)
+    add_rt_argument(parser)
     args = parser.parse_args()
+    print(apply_rt(args.rt))
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(1, 101)))
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     import rclpy

@@ -70,7 +70,7 @@ from .avoidance_diagnostics import diagnostics, hardware_id, markers, state_text
 from .avoidance_outputs import CommandOutputs
 from .common import (ThrottledCounter, declare_table, latched_qos, reliable_qos, run_node,
                      sensor_qos, to_nanoseconds, to_seconds, tracker_from_msg)
-from .wire import odometry_fields, tracker_from_fields
+from .wire import odometry_fields, read_message, tracker_from_fields
 
 __all__ = ['AvoidanceNode', 'main', 'LAW_PARAMETERS']
 
@@ -118,7 +118,8 @@ class AvoidanceNode(Node):
 
         qos_in = (latched_qos(100) if lock else reliable_qos(100)
                   if p['input_qos'] == 'reliable' else sensor_qos())
-        self.create_subscription(Vector3Stamped, 'perception', self._on_perception, qos_in)
+        self.create_subscription(Vector3Stamped, 'perception', (lambda d: self._on_perception(
+            read_message(d, Vector3Stamped))) if lock else self._on_perception, qos_in, raw=lock)
         # lockstep: the sim's Odometry taken as bytes, read by nodes/wire.py (its hot path)
         self.create_subscription(Odometry, 'odom', self._on_odom_bytes if lock else
                                  self._on_odom, qos_in, raw=lock)
@@ -126,7 +127,8 @@ class AvoidanceNode(Node):
         self.estop_subscription = self.create_subscription(Bool, 'estop', self._on_estop,
                                                            sensor_qos(10))
         if lock:
-            self.create_subscription(TimeReference, 'perception/frame', self._on_frame, qos_in)
+            self.create_subscription(TimeReference, 'perception/frame', lambda d: self._on_frame(
+                read_message(d, TimeReference)), qos_in, raw=True)
         if isinstance(session.mission, PathMission):  # the mission arrives on a topic
             # volatile: matches latched and volatile (e.g. Nav2 /plan) publishers alike
             self.create_subscription(Path, 'mission/path', self._on_path, reliable_qos(1))

@@ -24,6 +24,7 @@ from std_msgs.msg import (Bool, Float64, Float64MultiArray, MultiArrayDimension,
 from ..core.node_params import DEBUG_FIELDS
 from ..core.session import Command, Hold
 from .common import latched_qos, to_stamp
+from .wire import float64_multiarray_bytes, twist_stamped_bytes
 
 __all__ = ['IDLE_HOLDS', 'CommandOutputs']
 
@@ -80,9 +81,10 @@ class CommandOutputs:
             self._publish_cmd(now, cmd)
         if self._batched:
             tx, ty = cmd.target if cmd.target is not None else (math.nan, math.nan)
-            self._debug.publish(Float64MultiArray(
-                layout=self._layout,
-                data=[cmd.u_ca, cmd.u_tr, 1.0 if cmd.engaged else 0.0, tx, ty]))
+            values = (cmd.u_ca, cmd.u_tr, 1.0 if cmd.engaged else 0.0, tx, ty)
+            self._debug.publish(float64_multiarray_bytes(self._layout.dim[0].label, values)
+                                if self._always else  # lockstep: as bytes (nodes/wire.py)
+                                Float64MultiArray(layout=self._layout, data=list(values)))
         else:
             self._uca.publish(Float64(data=cmd.u_ca))
             self._utr.publish(Float64(data=cmd.u_tr))
@@ -100,6 +102,11 @@ class CommandOutputs:
         self._target.publish(point)
 
     def _publish_cmd(self, now: float, cmd: Command) -> None:
+        if self._stamped and self._always:  # lockstep: the same message as bytes (wire.py)
+            self.cmd.publish(twist_stamped_bytes(round(now * 1e9), self._frame, cmd.v,
+                                                 cmd.omega))
+            self.sent += 1
+            return
         if self._stamped:
             msg = TwistStamped()
             msg.header.stamp = to_stamp(now)

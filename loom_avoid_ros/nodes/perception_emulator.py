@@ -55,7 +55,8 @@ from ..core.perception import PerceptionConfig, PerceptionModel, Reason
 from .avoidance_diagnostics import hardware_id, status
 from .common import (TRACKER_TYPES, ThrottledCounter, declare_table, latched_qos, reliable_qos,
                      run_node, sensor_qos, to_stamp, tracker_from_msg)
-from .wire import odometry_fields, tracker_from_fields
+from .wire import (odometry_fields, time_reference_bytes, tracker_from_fields,
+                   vector3_stamped_bytes)
 
 __all__ = ['PerceptionEmulator', 'main']
 
@@ -72,6 +73,7 @@ class PerceptionEmulator(Node):
         tau = p['velocity_time_constant']
         self._los_frame, self._body_frame = p['los_frame'], p['body_frame_id']
         lockstep, seed = p['lockstep'], p['seed']
+        self._lockstep = lockstep
         camera = {name: p[name] for name in CAMERA_PARAMETERS}
         camera['max_range'] = max_range_from_parameter(camera['max_range'])
         self._model = PerceptionModel(PerceptionConfig(**camera), seed=seed)
@@ -188,11 +190,15 @@ class PerceptionEmulator(Node):
             if self._los_frame == 'body':
                 los = float(wrap_angle(los - robot.yaw))
                 frame_id = self._body_frame
-            msg = Vector3Stamped()
-            msg.header.stamp = to_stamp(m.stamp)
-            msg.header.frame_id = frame_id
-            msg.vector.x, msg.vector.y, msg.vector.z = los, float(m.los_rate), float(m.loom)
-            self._pub.publish(msg)
+            if self._lockstep:  # the same message as bytes (nodes/wire.py): cheaper
+                self._pub.publish(vector3_stamped_bytes(round(m.stamp * 1e9), frame_id, los,
+                                                        float(m.los_rate), float(m.loom)))
+            else:
+                msg = Vector3Stamped()
+                msg.header.stamp = to_stamp(m.stamp)
+                msg.header.frame_id = frame_id
+                msg.vector.x, msg.vector.y, msg.vector.z = los, float(m.los_rate), float(m.loom)
+                self._pub.publish(msg)
             if self._value_topics:
                 self._pub_los.publish(Float64(data=los))
                 self._pub_rate.publish(Float64(data=float(m.los_rate)))
@@ -207,6 +213,11 @@ class PerceptionEmulator(Node):
             self._rejects.reject('invalid_geometry', 'robot and obstacle at the same point '
                                                      'or non-finite geometry')
         self.outcomes[outcome] = self.outcomes.get(outcome, 0) + 1
+        if self._lockstep:  # as bytes (nodes/wire.py); sec = -1: nothing released
+            ref = divmod(round(newest * 1e9), 1_000_000_000) if newest is not None else (-1, 0)
+            self._pub_frame.publish(time_reference_bytes(round(robot.stamp * 1e9),
+                                                         robot.frame_id, *ref, outcome))
+            return
         frame = TimeReference()
         frame.header.stamp = to_stamp(robot.stamp)
         frame.header.frame_id = robot.frame_id

@@ -20,6 +20,7 @@ for use_sim_time nodes. If the machine cannot keep up, the steps run late: the s
 Publications (all stamped t_n):
     /clock (rosgraph_msgs/Clock); in lockstep published after the three pose streams (the
         nodes work on stamps there, and the step need not wait on their clock callbacks).
+        Lockstep publishes the poses first, then /clock, ground truth and camera images.
     robot/pose, obstacle/pose: tracker-like streams (``tracker_type``), world frame; in
         lockstep, Odometry is published as its serialised bytes (:mod:`.wire`: the same
         messages on the wire, without building rclpy message objects).
@@ -65,7 +66,7 @@ from .common import (TRACKER_TYPES, check_stop, describe, latched_qos, make_exec
                      reliable_qos, require_choice, run_node, sensor_qos, to_nanoseconds,
                      to_stamp)
 from .sim_view import CMD_TYPES, CommandInput, ViewState, path_message, path_points, view_markers
-from .wire import odometry_bytes
+from .wire import odometry_bytes, read_message
 
 __all__ = ['SimNode', 'main', 'MODES']
 
@@ -155,7 +156,8 @@ class SimNode(Node):
                                          lambda: self._t, sensor_qos(10))
                             for topic in (teleop, 'cmd_vel') if topic]
         else:
-            self.create_subscription(TwistStamped, 'cmd_vel', self._on_cmd, qos)
+            self.create_subscription(TwistStamped, 'cmd_vel', lambda d: self._on_cmd(
+                read_message(d, TwistStamped)), qos, raw=True)  # read by nodes/wire.py
         # the avoidance node's outputs are latched only in lockstep
         debug_qos = reliable_qos(100) if realtime else qos
         for topic, msg_type in (('u_ca', Float64), ('u_tr', Float64), ('engaged', Bool)):
@@ -163,7 +165,9 @@ class SimNode(Node):
                                      lambda m, k=topic: self._debug[k].append(float(m.data)),
                                      debug_qos)
         # or the three in one message per step (the avoidance node's debug_topics: batched)
-        self.create_subscription(Float64MultiArray, 'avoidance/debug', self._on_debug, debug_qos)
+        self.create_subscription(Float64MultiArray, 'avoidance/debug', self._on_debug if realtime
+                                 else lambda d: self._on_debug(read_message(
+                                     d, Float64MultiArray)), debug_qos, raw=not realtime)
         self.missed_deadlines = 0
         self.exit_status = 0
 
@@ -214,12 +218,14 @@ class SimNode(Node):
                               quaternion_from_yaw(yaw), speed, turn_rate)
 
     def _publish_state(self, stamp, robot, obstacle, rho: float) -> None:
-        lockstep = self.mode == 'lockstep'
-        if not lockstep:
-            self._pub_clock.publish(Clock(clock=stamp))
-        # lockstep: the Odometry streams as bytes (the same messages, a fraction of the cost)
-        make = (self._tracker_bytes if self.mode == 'lockstep' and self._tracker == 'odometry'
-                else self._tracker_msg)
+        self._pub_clock.publish(Clock(clock=stamp))
+        self._publish_poses(stamp, robot, obstacle, self._tracker_msg)
+        self._publish_truth(stamp, rho)
+        if self._camera is not None:
+            self._camera.publish(stamp, robot, obstacle)
+
+    def _publish_poses(self, stamp, robot, obstacle, make) -> None:
+        """obstacle/pose, robot/pose and odom; ``make`` builds a tracker message (or bytes)."""
         self._pub_obstacle.publish(make(
             stamp, 'obstacle', obstacle.x, obstacle.y, obstacle.heading, obstacle.speed,
             obstacle.turn_rate))
@@ -228,8 +234,9 @@ class SimNode(Node):
         # the robot's own odometry is the same Odometry an odometry-type tracker gives
         self._pub_odom.publish(tracker if self._tracker == 'odometry' else self._tracker_msg(
             stamp, 'base_link', robot.x, robot.y, robot.yaw, robot.v, robot.w, 'odometry'))
-        if lockstep:  # after the poses: the nodes' step does not wait on their clock callbacks
-            self._pub_clock.publish(Clock(clock=stamp))
+
+    def _publish_truth(self, stamp, rho: float) -> None:
+        """ground_truth/range, and ground_truth/collision (in lockstep: when it changes)."""
         rng = Range()
         rng.header.stamp = stamp
         rng.header.frame_id = 'base_link'
@@ -243,8 +250,23 @@ class SimNode(Node):
         if self.mode == 'realtime' or collided is not self._collided:
             self._collided = collided
             self._pub_collision.publish(Bool(data=collided))
+
+    def _publish_lockstep(self, stamp, robot, obstacle) -> Any:
+        """A lockstep state: what the nodes wait for first, then the rest; returns the truth.
+
+        The Odometry streams go out as bytes (:mod:`.wire`: the same messages, a fraction of
+        the cost); the ground truth is computed after them, and /clock follows them too (the
+        nodes work on stamps in lockstep: the step need not wait on their clock callbacks).
+        """
+        make = self._tracker_bytes if self._tracker == 'odometry' else self._tracker_msg
+        self._publish_poses(stamp, robot, obstacle, make)
+        truth = los_geometry(robot.position_xy(), robot.velocity_xy(),
+                             obstacle.position_xy(), obstacle.velocity_xy())
+        self._pub_clock.publish(Clock(clock=stamp))
+        self._publish_truth(stamp, truth.rho)
         if self._camera is not None:
             self._camera.publish(stamp, robot, obstacle)
+        return truth
 
     # the loop ----------------------------------------------------------------------------
 
@@ -296,9 +318,7 @@ class SimNode(Node):
         for n in range(sc.steps):
             t_ns = n * dt_ns
             stamp = to_stamp(t_ns * 1e-9)
-            truth = los_geometry(robot.position_xy(), robot.velocity_xy(),
-                                 obstacle.position_xy(), obstacle.velocity_xy())
-            self._publish_state(stamp, robot, obstacle, truth.rho)
+            truth = self._publish_lockstep(stamp, robot, obstacle)
             # the obstacle's next state needs no command: computed while the nodes work
             next_obstacle = sc.obstacle.step(obstacle, t_ns * 1e-9, dt, robot.position_xy())
             deadline = time.monotonic() + (self._deadline if n else self._startup_timeout)
