@@ -110,3 +110,57 @@ def test_yaw_from_quaternion_equals_wrap_angle_of_atan2(q):
     x, y, z, w = (v / norm for v in q)
     expected = float(wrap_angle(math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))))
     assert bits(got) == bits(expected)
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.lists(st.tuples(st.one_of(st.floats(-3.0, 3.0), st.sampled_from([0.0, -0.0, 2.0])),
+                          st.one_of(st.floats(-6.0, 6.0), st.sampled_from([0.0, -0.0, 4.0,
+                                                                           1e-12]))),
+                min_size=1, max_size=8),
+       st.tuples(st.floats(-5.0, 5.0), st.floats(-5.0, 5.0), st.floats(-4.0, 4.0),
+                 st.floats(-2.0, 2.0), st.floats(-4.0, 4.0)))
+def test_scalar_robot_step_equals_the_array_path(commands, start):
+    """core/fast_unicycle.scalar_robot_step == unicycle.robot_step, bit for bit, step by step."""
+    from loom_avoid_ros.core.fast_unicycle import scalar_robot_step
+    from loom_avoid_ros.core.unicycle import JACKAL_LIMITS, UnicycleState, robot_step
+
+    limits = JACKAL_LIMITS
+    assert limits.legacy
+    fast = slow = UnicycleState(*start)
+    for v_cmd, w_cmd in commands:
+        slow = robot_step(slow, v_cmd, w_cmd, 0.02, limits)
+        fast = scalar_robot_step(fast, v_cmd, w_cmd, 0.02, limits)
+        assert fast is not None
+        for name in ('x', 'y', 'yaw', 'v', 'w'):
+            assert bits(getattr(fast, name)) == bits(getattr(slow, name)), name
+
+
+def test_scalar_robot_step_leaves_other_limiters_and_bad_input_to_the_array_path():
+    from loom_avoid_ros.core.fast_unicycle import scalar_robot_step
+    from loom_avoid_ros.core.unicycle import (JACKAL_J100_COUPLED_LIMITS, JACKAL_LIMITS,
+                                              UnicycleState)
+
+    state = UnicycleState(0.0, 0.0, 0.0, 0.5, 0.0)
+    assert scalar_robot_step(state, 1.0, 0.2, 0.02, JACKAL_J100_COUPLED_LIMITS) is None
+    assert scalar_robot_step(state, math.nan, 0.2, 0.02, JACKAL_LIMITS) is None
+    assert scalar_robot_step(state, 1.0, 0.2, 0.0, JACKAL_LIMITS) is None
+    assert scalar_robot_step(UnicycleState(np.zeros(3), 0.0, 0.0), 1.0, 0.2, 0.02,
+                             JACKAL_LIMITS) is None
+
+
+@settings(max_examples=300, deadline=None)
+@given(frame)
+def test_scalar_range_equals_los_geometry(f):
+    """fast_perception.scalar_range == los_geometry's rho and rho_dot, bit for bit."""
+    from loom_avoid_ros.core.fast_perception import scalar_range
+    from loom_avoid_ros.core.geometry import los_geometry
+
+    rx, ry, rvx, rvy, _, ox, oy, ovx, ovy = f
+    out = scalar_range((rx, ry), (rvx, rvy), (ox, oy), (ovx, ovy))
+    with np.errstate(all='ignore'):
+        geo = los_geometry((rx, ry), (rvx, rvy), (ox, oy), (ovx, ovy))
+    if out is None:
+        assert not all(math.isfinite(v) for v in (rx, ry, rvx, rvy, ox, oy, ovx, ovy)) or not (
+            0.0 < geo.rho < math.inf)
+        return
+    assert (bits(out[0]), bits(out[1])) == (bits(geo.rho), bits(geo.rho_dot))

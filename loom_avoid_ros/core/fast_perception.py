@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ['scalar_frame']
+__all__ = ['scalar_frame', 'scalar_range']
 
 _TWO_PI = 2.0 * math.pi
 _INV_TWO_PI = 1.0 / _TWO_PI
@@ -106,3 +106,22 @@ def scalar_frame(cfg: Any, robot_xy: Any, robot_vxy: Any, robot_yaw: Any, obstac
     if reason == _DETECTED and not (_isfinite(m_rate) and _isfinite(m_loom)):
         reason = _INVALID_INPUT
     return reason, m_los, m_rate, m_loom
+
+
+def scalar_range(robot_xy: Any, robot_vxy: Any, obstacle_xy: Any, obstacle_vxy: Any
+                 ) -> tuple[float, float] | None:
+    """(rho [m], rho_dot [m/s]) of :func:`~.geometry.los_geometry` for one pair, on floats.
+
+    None unless every input is finite and the range positive (then use ``los_geometry``).
+    """
+    parts = [_pair(v) for v in (robot_xy, robot_vxy, obstacle_xy, obstacle_vxy)]
+    if any(p is None for p in parts):
+        return None
+    (rx, ry), (rvx, rvy), (ox, oy), (ovx, ovy) = parts  # type: ignore[misc]
+    if not all(_isfinite(v) for v in (rx, ry, rvx, rvy, ox, oy, ovx, ovy)):
+        return None
+    dx, dy = ox - rx, oy - ry
+    rho = float(_hypot(dx, dy))
+    if not (rho > 0.0 and _isfinite(rho)):
+        return None
+    return rho, (dx * (ovx - rvx) + dy * (ovy - rvy)) / rho

@@ -141,7 +141,7 @@ class PerceptionEmulator(Node):
         except LoomAvoidError as exc:
             self._rejects.reject(f'{which}_invalid', str(exc))
             return
-        self._events[which].add(self._now())
+        self._events[which].add(tracked.stamp)  # lockstep: time is the stamps (no clock read)
         self._check_frames(which, None, tracked.frame_id, fields.pose[3:])
         result = self._pairer.add(which, tracked)
         if isinstance(result, Rejection):
@@ -204,7 +204,7 @@ class PerceptionEmulator(Node):
                 self._pub_rate.publish(Float64(data=float(m.los_rate)))
                 self._pub_loom.publish(Float64(data=float(m.loom)))
             self.published += 1
-            self._events['perception'].add(self._now())
+            self._events['perception'].add(m.stamp if self._lockstep else self._now())
             newest = m.stamp
         this = Reason(int(self._model.last_reason))
         delayed = this is Reason.DETECTED and self._model.config.delay > 0.0

@@ -45,7 +45,7 @@ import json
 import math
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry, Path as PathMsg
@@ -58,6 +58,8 @@ from std_msgs.msg import Bool, Float64, Float64MultiArray
 from visualization_msgs.msg import MarkerArray
 
 from ..core.angles import quaternion_from_yaw
+from ..core.fast_perception import scalar_range
+from ..core.fast_unicycle import scalar_robot_step
 from ..core.geometry import los_geometry
 from ..core.metrics import json_safe, saturated_commands, summarize, theorem_assumptions
 from ..core.scenario import load_scenario, resolve_scenario
@@ -260,8 +262,7 @@ class SimNode(Node):
         """
         make = self._tracker_bytes if self._tracker == 'odometry' else self._tracker_msg
         self._publish_poses(stamp, robot, obstacle, make)
-        truth = los_geometry(robot.position_xy(), robot.velocity_xy(),
-                             obstacle.position_xy(), obstacle.velocity_xy())
+        truth = _range_truth(robot, obstacle)
         self._pub_clock.publish(Clock(clock=stamp))
         self._publish_truth(stamp, truth.rho)
         if self._camera is not None:
@@ -339,7 +340,9 @@ class SimNode(Node):
                          obstacle.speed))
             if self._marker_rate > 0:
                 self._publish_view(n, stamp, robot, obstacle, truth.rho)
-            robot = robot_step(robot, command[0], command[1], dt, sc.limits)
+            # on floats where it can (core/fast_unicycle.py: the same bits), else on arrays
+            robot = (scalar_robot_step(robot, command[0], command[1], dt, sc.limits)
+                     or robot_step(robot, command[0], command[1], dt, sc.limits))
             obstacle = next_obstacle
         wall = time.perf_counter() - wall_start
         # the debug topics of the last steps may still be in flight
@@ -508,6 +511,33 @@ class SimNode(Node):
             np.savez(self._trace_path, **cols, **{f'debug_{k}': v for k, v in debug.items()})
         if self.missed_deadlines:
             self.exit_status = 3
+
+
+class _Truth(NamedTuple):
+    """True range [m] and range rate [m/s] of one step."""
+
+    rho: float
+    rho_dot: float
+
+
+def _range_truth(robot: Any, obstacle: Any) -> Any:
+    """The true range and range rate (``rho``, ``rho_dot``).
+
+    On floats where it can (:func:`.scalar_range`: the same bits), else :func:`.los_geometry`.
+    """
+    try:
+        v, yaw, s, h = (float(a) for a in (robot.v, robot.yaw, obstacle.speed, obstacle.heading))
+    except (TypeError, ValueError):
+        v = None
+    if v is not None:
+        cos, sin = np.cos, np.sin  # velocity_xy's own ufuncs, on floats
+        out = scalar_range((robot.x, robot.y), (v * float(cos(yaw)), v * float(sin(yaw))),
+                           (obstacle.x, obstacle.y),
+                           (s * float(cos(h)), s * float(sin(h))))
+        if out is not None:
+            return _Truth(*out)
+    return los_geometry(robot.position_xy(), robot.velocity_xy(), obstacle.position_xy(),
+                        obstacle.velocity_xy())
 
 
 def main(args=None) -> int:
