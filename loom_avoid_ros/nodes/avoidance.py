@@ -51,7 +51,6 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import TimeReference
 from std_msgs.msg import Bool, Header
 from std_srvs.srv import SetBool
@@ -67,10 +66,11 @@ from ..core.pairing import Rejection
 from ..core.perception import Measurement
 from ..core.session import WAITING, Command, ControlLoop, OdometrySample, PathMission
 from .avoidance_diagnostics import diagnostics, hardware_id, markers, state_text
+from .avoidance_lockstep import odometry_bytes_callback
 from .avoidance_outputs import CommandOutputs
 from .common import (ThrottledCounter, declare_table, latched_qos, reliable_qos, run_node,
                      sensor_qos, to_nanoseconds, to_seconds, tracker_from_msg)
-from .wire import odometry_fields, read_message, tracker_from_fields
+from .wire import read_message
 
 __all__ = ['AvoidanceNode', 'main', 'LAW_PARAMETERS']
 
@@ -121,7 +121,7 @@ class AvoidanceNode(Node):
         self.create_subscription(Vector3Stamped, 'perception', (lambda d: self._on_perception(
             read_message(d, Vector3Stamped))) if lock else self._on_perception, qos_in, raw=lock)
         # lockstep: the sim's Odometry taken as bytes, read by nodes/wire.py (its hot path)
-        self.create_subscription(Odometry, 'odom', self._on_odom_bytes if lock else
+        self.create_subscription(Odometry, 'odom', odometry_bytes_callback(self) if lock else
                                  self._on_odom, qos_in, raw=lock)
         # best effort matches Clearpath's best-effort platform/emergency_stop and reliable ones
         self.estop_subscription = self.create_subscription(Bool, 'estop', self._on_estop,
@@ -207,24 +207,6 @@ class AvoidanceNode(Node):
         if self._lockstep:
             self._lock.add_odometry(to_nanoseconds(msg.header.stamp), sample, accel)
             self._run_lockstep()
-
-    def _on_odom_bytes(self, data: bytes) -> None:
-        """:meth:`_on_odom` of a serialised Odometry (lockstep), read by :mod:`.wire`."""
-        f = odometry_fields(data)
-        if f is None:  # not the layout wire.py reads: the ordinary conversion
-            return self._on_odom(deserialize_message(data, Odometry))
-        self.received['odom'] += 1
-        try:
-            pose = tracker_from_fields(f)
-        except LoomAvoidError as exc:
-            return self._rejects.reject('odometry_invalid', str(exc))
-        sample = OdometrySample(pose.stamp, pose.x, pose.y, pose.yaw, pose.speed)
-        rejection = self.session.check_odometry(sample, self._check_clock())
-        if rejection is not None:
-            return self._reject(rejection)
-        accel = self.session.add_odometry(sample, (f.frame_id, f.child_frame_id))
-        self._lock.add_odometry(f.stamp_ns, sample, accel)
-        self._run_lockstep()
 
     def _on_perception(self, msg: Vector3Stamped) -> None:
         self.received['perception'] += 1
