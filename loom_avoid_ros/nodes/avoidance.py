@@ -70,9 +70,11 @@ from ..core.session import WAITING, Command, ControlLoop, OdometrySample, PathMi
 from .avoidance_diagnostics import diagnostics, hardware_id, markers, state_text
 from .avoidance_inputs import (after_set_parameters, on_arm, on_enable, on_estop,
                                on_multi_perception, on_path, on_set_parameters, resolve_all)
+from .avoidance_lockstep import odometry_bytes_callback
 from .avoidance_outputs import CommandOutputs
 from .common import (ThrottledCounter, declare_table, latched_qos, reliable_qos, run_node,
                      sensor_qos, to_nanoseconds, to_seconds, tracker_from_msg)
+from .wire import read_message
 
 __all__ = ['AvoidanceNode', 'main', 'LAW_PARAMETERS']
 
@@ -125,13 +127,18 @@ class AvoidanceNode(Node):
             self.create_subscription(JointState, MULTI_PERCEPTION_TOPIC,
                                      lambda m: on_multi_perception(self, m), qos_in)
         else:
-            self.create_subscription(Vector3Stamped, 'perception', self._on_perception, qos_in)
-        self.create_subscription(Odometry, 'odom', self._on_odom, qos_in)
+            self.create_subscription(Vector3Stamped, 'perception', (lambda d: self._on_perception(
+                read_message(d, Vector3Stamped))) if lock else self._on_perception, qos_in,
+                raw=lock)
+        # lockstep: the sim's Odometry taken as bytes, read by nodes/wire.py (its hot path)
+        self.create_subscription(Odometry, 'odom', odometry_bytes_callback(self) if lock else
+                                 self._on_odom, qos_in, raw=lock)
         # best effort matches Clearpath's best-effort platform/emergency_stop and reliable ones
         self.estop_subscription = self.create_subscription(
             Bool, 'estop', lambda m: on_estop(self, m), sensor_qos(10))
         if lock:
-            self.create_subscription(TimeReference, 'perception/frame', self._on_frame, qos_in)
+            self.create_subscription(TimeReference, 'perception/frame', lambda d: self._on_frame(
+                read_message(d, TimeReference)), qos_in, raw=True)
         if isinstance(session.mission, PathMission):  # the mission arrives on a topic
             # volatile: matches latched and volatile (e.g. Nav2 /plan) publishers alike
             self.create_subscription(Path, 'mission/path', lambda m: on_path(self, m),

@@ -45,7 +45,9 @@ import math
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped
+from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import TimeReference
 from std_msgs.msg import Float64, Header
 
@@ -60,6 +62,8 @@ from ..core.perception import PerceptionConfig, PerceptionModel, Reason
 from .avoidance_diagnostics import hardware_id, status
 from .common import (TRACKER_TYPES, ThrottledCounter, declare_table, latched_qos, reliable_qos,
                      run_node, sensor_qos, to_stamp, tracker_from_msg)
+from .wire import (odometry_fields, time_reference_bytes, tracker_from_fields,
+                   vector3_stamped_bytes)
 
 __all__ = ['PerceptionEmulator', 'main']
 
@@ -76,6 +80,7 @@ class PerceptionEmulator(Node):
         tau = p['velocity_time_constant']
         self._los_frame, self._body_frame = p['los_frame'], p['body_frame_id']
         lockstep, seed = p['lockstep'], p['seed']
+        self._lockstep = lockstep
         camera = {name: p[name] for name in CAMERA_PARAMETERS}
         camera['max_range'] = max_range_from_parameter(camera['max_range'])
         self._model = PerceptionModel(PerceptionConfig(**camera), seed=seed)
@@ -106,10 +111,17 @@ class PerceptionEmulator(Node):
                                         TRACKER_TYPES[self._obstacle_type], qos, out,
                                         self._model.config, seed, tau)
         else:
+            # lockstep: Odometry taken as bytes and read by nodes/wire.py (the sim's hot path)
+            raw = {which: lockstep and kind == 'odometry' for which, kind in (
+                ('robot', self._robot_type), ('obstacle', self._obstacle_type))}
             self.create_subscription(TRACKER_TYPES[self._robot_type], 'robot/pose',
-                                     lambda m: self._on_pose('robot', m), qos)
+                                     (lambda d: self._on_pose_bytes('robot', d)) if raw['robot']
+                                     else lambda m: self._on_pose('robot', m), qos,
+                                     raw=raw['robot'])
             self.create_subscription(TRACKER_TYPES[self._obstacle_type], trackers[0][1],
-                                     lambda m: self._on_pose('obstacle', m), qos)
+                                     (lambda d: self._on_pose_bytes('obstacle', d))
+                                     if raw['obstacle'] else lambda m: self._on_pose('obstacle', m),
+                                     qos, raw=raw['obstacle'])
             self._pub = self.create_publisher(Vector3Stamped, 'perception', out)
         self._value_topics = p['value_topics']
         if self._value_topics:
@@ -138,18 +150,42 @@ class PerceptionEmulator(Node):
         elif result is not None:
             self._frame(*result)
 
-    def _check_frames(self, which: str, msg, frame_id: str) -> None:
-        """Warn (once per frame) about a robot frame name, and (throttled) about tilt."""
+    def _on_pose_bytes(self, which: str, data: bytes) -> None:
+        """:meth:`_on_pose` of a serialised Odometry (lockstep), read by :mod:`.wire`."""
+        fields = odometry_fields(data)
+        if fields is None:  # not the layout wire.py reads: the ordinary conversion
+            return self._on_pose(which, deserialize_message(data, Odometry))
+        try:
+            tracked = tracker_from_fields(fields)
+        except LoomAvoidError as exc:
+            self._rejects.reject(f'{which}_invalid', str(exc))
+            return
+        self._events[which].add(tracked.stamp)  # lockstep: time is the stamps (no clock read)
+        self._check_frames(which, None, tracked.frame_id, fields.pose[3:])
+        result = self._pairer.add(which, tracked)
+        if isinstance(result, Rejection):
+            self._rejects.reject(result.reason, result.detail)
+        elif result is not None:
+            self._frame(*result)
+
+    def _check_frames(self, which: str, msg, frame_id: str,
+                      quaternion: tuple[float, ...] | None = None) -> None:
+        """Warn (once per frame) about a robot frame name, and (throttled) about tilt.
+
+        ``quaternion`` (x, y, z, w): the pose's orientation, when ``msg`` is None.
+        """
         if frame_id not in self._frames_seen:
             self._frames_seen.add(frame_id)
             warning = reserved_frame_warning(frame_id, self._los_frame)
             if warning is not None:
                 self._frame_warnings.append(warning)
                 self.get_logger().warn(warning)
-        pose = msg.pose.pose if hasattr(msg.pose, 'pose') else msg.pose  # *WithCovariance
-        q = pose.orientation
+        if quaternion is None:
+            pose = msg.pose.pose if hasattr(msg.pose, 'pose') else msg.pose  # *WithCovariance
+            q = pose.orientation
+            quaternion = (q.x, q.y, q.z, q.w)
         try:
-            warning = tilt_warning((q.x, q.y, q.z, q.w), self._tilt_limit)
+            warning = tilt_warning(tuple(quaternion), self._tilt_limit)
         except LoomAvoidError:
             return  # a zero quaternion was already rejected by tracker_from_msg
         if warning is not None:
@@ -173,17 +209,21 @@ class PerceptionEmulator(Node):
             if self._los_frame == 'body':
                 los = float(wrap_angle(los - robot.yaw))
                 frame_id = self._body_frame
-            msg = Vector3Stamped()
-            msg.header.stamp = to_stamp(m.stamp)
-            msg.header.frame_id = frame_id
-            msg.vector.x, msg.vector.y, msg.vector.z = los, float(m.los_rate), float(m.loom)
-            self._pub.publish(msg)
+            if self._lockstep:  # the same message as bytes (nodes/wire.py): cheaper
+                self._pub.publish(vector3_stamped_bytes(round(m.stamp * 1e9), frame_id, los,
+                                                        float(m.los_rate), float(m.loom)))
+            else:
+                msg = Vector3Stamped()
+                msg.header.stamp = to_stamp(m.stamp)
+                msg.header.frame_id = frame_id
+                msg.vector.x, msg.vector.y, msg.vector.z = los, float(m.los_rate), float(m.loom)
+                self._pub.publish(msg)
             if self._value_topics:
                 self._pub_los.publish(Float64(data=los))
                 self._pub_rate.publish(Float64(data=float(m.los_rate)))
                 self._pub_loom.publish(Float64(data=float(m.loom)))
             self.published += 1
-            self._events['perception'].add(self._now())
+            self._events['perception'].add(m.stamp if self._lockstep else self._now())
             newest = m.stamp
         this = Reason(int(self._model.last_reason))
         delayed = this is Reason.DETECTED and self._model.config.delay > 0.0
@@ -192,6 +232,11 @@ class PerceptionEmulator(Node):
             self._rejects.reject('invalid_geometry', 'robot and obstacle at the same point '
                                                      'or non-finite geometry')
         self.outcomes[outcome] = self.outcomes.get(outcome, 0) + 1
+        if self._lockstep:  # as bytes (nodes/wire.py); sec = -1: nothing released
+            ref = divmod(round(newest * 1e9), 1_000_000_000) if newest is not None else (-1, 0)
+            self._pub_frame.publish(time_reference_bytes(round(robot.stamp * 1e9),
+                                                         robot.frame_id, *ref, outcome))
+            return
         frame = TimeReference()
         frame.header.stamp = to_stamp(robot.stamp)
         frame.header.frame_id = robot.frame_id

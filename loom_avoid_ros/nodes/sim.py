@@ -18,8 +18,12 @@ for use_sim_time nodes. If the machine cannot keep up, the steps run late: the s
 ``max_lag`` is dropped (the schedule restarts from now, counted in ``schedule_resets``).
 
 Publications (all stamped t_n):
-    /clock (rosgraph_msgs/Clock)
-    robot/pose, obstacle/pose: tracker-like streams (``tracker_type``), world frame.
+    /clock (rosgraph_msgs/Clock); in lockstep published after the three pose streams (the
+        nodes work on stamps there, and the step need not wait on their clock callbacks).
+        Lockstep publishes the poses first, then /clock, ground truth and camera images.
+    robot/pose, obstacle/pose: tracker-like streams (``tracker_type``), world frame; in
+        lockstep, Odometry is published as its serialised bytes (:mod:`.wire`: the same
+        messages on the wire, without building rclpy message objects).
     odom (nav_msgs/Odometry): the robot's own odometry (world frame, child base_link).
     ground_truth/range (sensor_msgs/Range): true range [m]; ground_truth/collision
         (std_msgs/Bool, latched): range <= r, in lockstep only at step 0 and when it changes.
@@ -45,7 +49,7 @@ import json
 import math
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry, Path as PathMsg
@@ -58,6 +62,8 @@ from std_msgs.msg import Bool, Float64, Float64MultiArray
 from visualization_msgs.msg import MarkerArray
 
 from ..core.angles import quaternion_from_yaw
+from ..core.fast_perception import scalar_range
+from ..core.fast_unicycle import scalar_robot_step
 from ..core.geometry import los_geometry
 from ..core.metrics import json_safe, saturated_commands, summarize, theorem_assumptions
 from ..core.scenario import load_scenario, resolve_scenario
@@ -66,6 +72,7 @@ from .common import (TRACKER_TYPES, check_stop, describe, latched_qos, make_exec
                      reliable_qos, require_choice, run_node, sensor_qos, to_nanoseconds,
                      to_stamp)
 from .sim_view import CMD_TYPES, CommandInput, ViewState, path_message, path_points, view_markers
+from .wire import odometry_bytes, read_message
 
 __all__ = ['SimNode', 'main', 'MODES']
 
@@ -161,7 +168,8 @@ class SimNode(Node):
                                          lambda: self._t, sensor_qos(10))
                             for topic in (teleop, 'cmd_vel') if topic]
         else:
-            self.create_subscription(TwistStamped, 'cmd_vel', self._on_cmd, qos)
+            self.create_subscription(TwistStamped, 'cmd_vel', lambda d: self._on_cmd(
+                read_message(d, TwistStamped)), qos, raw=True)  # read by nodes/wire.py
         # the avoidance node's outputs are latched only in lockstep
         debug_qos = reliable_qos(100) if realtime else qos
         for topic, msg_type in (('u_ca', Float64), ('u_tr', Float64), ('engaged', Bool)):
@@ -169,7 +177,9 @@ class SimNode(Node):
                                      lambda m, k=topic: self._debug[k].append(float(m.data)),
                                      debug_qos)
         # or the three in one message per step (the avoidance node's debug_topics: batched)
-        self.create_subscription(Float64MultiArray, 'avoidance/debug', self._on_debug, debug_qos)
+        self.create_subscription(Float64MultiArray, 'avoidance/debug', self._on_debug if realtime
+                                 else lambda d: self._on_debug(read_message(
+                                     d, Float64MultiArray)), debug_qos, raw=not realtime)
         self.missed_deadlines = 0
         self.exit_status = 0
 
@@ -213,17 +223,32 @@ class SimNode(Node):
         pose.orientation.z, pose.orientation.w = qz, qw
         return msg
 
+    def _tracker_bytes(self, stamp, frame: str, x: float, y: float, yaw: float, speed: float,
+                       turn_rate: float) -> bytes:
+        """:meth:`_tracker_msg` of an Odometry, serialised (:mod:`.wire`; lockstep)."""
+        return odometry_bytes(to_nanoseconds(stamp), self._world, frame, x, y,
+                              quaternion_from_yaw(yaw), speed, turn_rate)
+
     def _publish_state(self, stamp, robot, obstacle, rho: float) -> None:
         self._pub_clock.publish(Clock(clock=stamp))
-        self._pub_obstacle.publish(self._tracker_msg(
+        self._publish_poses(stamp, robot, obstacle, self._tracker_msg)
+        self._publish_truth(stamp, rho)
+        if self._camera is not None:
+            self._camera.publish(stamp, robot, obstacle)
+
+    def _publish_poses(self, stamp, robot, obstacle, make) -> None:
+        """obstacle/pose, robot/pose and odom; ``make`` builds a tracker message (or bytes)."""
+        self._pub_obstacle.publish(make(
             stamp, 'obstacle', obstacle.x, obstacle.y, obstacle.heading, obstacle.speed,
             obstacle.turn_rate))
-        tracker = self._tracker_msg(stamp, 'base_link', robot.x, robot.y, robot.yaw, robot.v,
-                                    robot.w)
+        tracker = make(stamp, 'base_link', robot.x, robot.y, robot.yaw, robot.v, robot.w)
         self._pub_robot.publish(tracker)
         # the robot's own odometry is the same Odometry an odometry-type tracker gives
         self._pub_odom.publish(tracker if self._tracker == 'odometry' else self._tracker_msg(
             stamp, 'base_link', robot.x, robot.y, robot.yaw, robot.v, robot.w, 'odometry'))
+
+    def _publish_truth(self, stamp, rho: float) -> None:
+        """ground_truth/range, and ground_truth/collision (in lockstep: when it changes)."""
         rng = Range()
         rng.header.stamp = stamp
         rng.header.frame_id = 'base_link'
@@ -237,8 +262,22 @@ class SimNode(Node):
         if self.mode == 'realtime' or collided is not self._collided:
             self._collided = collided
             self._pub_collision.publish(Bool(data=collided))
+
+    def _publish_lockstep(self, stamp, robot, obstacle) -> Any:
+        """A lockstep state: what the nodes wait for first, then the rest; returns the truth.
+
+        The Odometry streams go out as bytes (:mod:`.wire`: the same messages, a fraction of
+        the cost); the ground truth is computed after them, and /clock follows them too (the
+        nodes work on stamps in lockstep: the step need not wait on their clock callbacks).
+        """
+        make = self._tracker_bytes if self._tracker == 'odometry' else self._tracker_msg
+        self._publish_poses(stamp, robot, obstacle, make)
+        truth = _range_truth(robot, obstacle)
+        self._pub_clock.publish(Clock(clock=stamp))
+        self._publish_truth(stamp, truth.rho)
         if self._camera is not None:
             self._camera.publish(stamp, robot, obstacle)
+        return truth
 
     # the loop ----------------------------------------------------------------------------
 
@@ -298,9 +337,9 @@ class SimNode(Node):
         for n in range(sc.steps):
             t_ns = n * dt_ns
             stamp = to_stamp(t_ns * 1e-9)
-            truth = los_geometry(robot.position_xy(), robot.velocity_xy(),
-                                 obstacle.position_xy(), obstacle.velocity_xy())
-            self._publish_state(stamp, robot, obstacle, truth.rho)
+            truth = self._publish_lockstep(stamp, robot, obstacle)
+            # the obstacle's next state needs no command: computed while the nodes work
+            next_obstacle = sc.obstacle.step(obstacle, t_ns * 1e-9, dt, robot.position_xy())
             deadline = time.monotonic() + (self._deadline if n else self._startup_timeout)
             while t_ns not in self._commands:
                 remaining = deadline - time.monotonic()
@@ -319,8 +358,9 @@ class SimNode(Node):
                          obstacle.speed))
             if self._marker_rate > 0:
                 self._publish_view(n, stamp, robot, obstacle, truth.rho)
-            next_obstacle = sc.obstacle.step(obstacle, t_ns * 1e-9, dt, robot.position_xy())
-            robot = robot_step(robot, command[0], command[1], dt, sc.limits)
+            # on floats where it can (core/fast_unicycle.py: the same bits), else on arrays
+            robot = (scalar_robot_step(robot, command[0], command[1], dt, sc.limits)
+                     or robot_step(robot, command[0], command[1], dt, sc.limits))
             obstacle = next_obstacle
         wall = time.perf_counter() - wall_start
         # the debug topics of the last steps may still be in flight
@@ -491,6 +531,33 @@ class SimNode(Node):
             np.savez(self._trace_path, **cols, **{f'debug_{k}': v for k, v in debug.items()})
         if self.missed_deadlines:
             self.exit_status = 3
+
+
+class _Truth(NamedTuple):
+    """True range [m] and range rate [m/s] of one step."""
+
+    rho: float
+    rho_dot: float
+
+
+def _range_truth(robot: Any, obstacle: Any) -> Any:
+    """The true range and range rate (``rho``, ``rho_dot``).
+
+    On floats where it can (:func:`.scalar_range`: the same bits), else :func:`.los_geometry`.
+    """
+    try:
+        v, yaw, s, h = (float(a) for a in (robot.v, robot.yaw, obstacle.speed, obstacle.heading))
+    except (TypeError, ValueError):
+        v = None
+    if v is not None:
+        cos, sin = np.cos, np.sin  # velocity_xy's own ufuncs, on floats
+        out = scalar_range((robot.x, robot.y), (v * float(cos(yaw)), v * float(sin(yaw))),
+                           (obstacle.x, obstacle.y),
+                           (s * float(cos(h)), s * float(sin(h))))
+        if out is not None:
+            return _Truth(*out)
+    return los_geometry(robot.position_xy(), robot.velocity_xy(), obstacle.position_xy(),
+                        obstacle.velocity_xy())
 
 
 def main(args=None) -> int:
