@@ -120,7 +120,8 @@ class PerceptionEmulator(Node):
                                      raw=raw['robot'])
             self.create_subscription(TRACKER_TYPES[self._obstacle_type], trackers[0][1],
                                      (lambda d: self._on_pose_bytes('obstacle', d))
-                                     if raw['obstacle'] else lambda m: self._on_pose('obstacle', m),
+                                     if raw['obstacle']
+                                     else lambda m: self._on_pose('obstacle', m),
                                      qos, raw=raw['obstacle'])
             self._pub = self.create_publisher(Vector3Stamped, 'perception', out)
         self._value_topics = p['value_topics']
