@@ -25,8 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
-from loom_avoid_ros.campaign import (NOISY_CAMERA, CampaignSettings, encounter_mapping_for,
-                                     encounter_seed, load_law_parts)
+from loom_avoid_ros.campaign import NOISY_CAMERA
+from loom_avoid_ros.campaign.sampling import encounter_mapping_for, encounter_seed
+from loom_avoid_ros.campaign.settings import CampaignSettings, load_law_parts
 from loom_avoid_ros.core.batch import BatchSpec, run_spec
 from loom_avoid_ros.core.controller import PRESETS, ControllerConfig
 from loom_avoid_ros.core.encounters import encounter_mapping
@@ -93,7 +94,7 @@ def reference_entered(family: str, n: int, seed: int, spec: BatchSpec) -> np.nda
     path = CACHE / f'ref_{family}_{seed}_{n}.pkl'
     if path.exists():
         return pickle.loads(path.read_bytes())
-    out = run_reference(spec).summary['entered_anti_target'].astype(bool)
+    out = run_reference(spec).summary.entered_anti_target.astype(bool)
     path.write_bytes(pickle.dumps(out))
     return out
 
@@ -147,19 +148,19 @@ def main() -> None:
                                       build_spec(family, args.n, args.seed, 'ideal')))
         res = {}
         for name, cfg in configs.items():
-            res[name], _ = run_spec(spec, avoidance=name != 'none', controller=cfg)
-        safe = ~res['none']['entered_anti_target'] if 'none' in res else np.ones(args.n, bool)
+            res[name] = run_spec(spec, avoidance=name != 'none', controller=cfg)
+        safe = ~res['none'].entered_anti_target if 'none' in res else np.ones(args.n, bool)
         for name, r in res.items():
-            t = r['entered_anti_target'].astype(bool)
-            dev = r['max_tracking_error']
+            t = r.entered_anti_target.astype(bool)
+            dev = r.max_tracking_error
             harm = np.mean(t[safe]) if safe.any() else math.nan
             ra = np.mean(t[~ref])
             pooled.setdefault(name, []).append((t, safe, ref, dev))
             print(f'{family:11s} {name:11s} {np.mean(t):8.2%} {harm:7.2%} {ra:9.2%} '
                   f'{np.mean(ref):6.2%} {np.median(dev):7.2f} '
                   f'{np.median(dev[safe]) if safe.any() else math.nan:8.2f} '
-                  f'{np.mean(r["engagements"][safe] > 0) if safe.any() else math.nan:8.2%} '
-                  f'{np.percentile(r["rho_min"], 5):6.2f}')
+                  f'{np.mean(r.engagements[safe] > 0) if safe.any() else math.nan:8.2%} '
+                  f'{np.percentile(r.rho_min, 5):6.2f}')
         print(f'   ({time.perf_counter() - start:.0f} s)', flush=True)
     for name, rows in pooled.items():
         t = np.concatenate([x[0] for x in rows])
