@@ -37,7 +37,10 @@ CONFIGS = [PRESETS['threat'], PRESETS['hysteresis'], PRESETS['paper'],
                                      speed_policy='adaptive', side_flip_rate=math.inf),
            PRESETS['hysteresis'].replace(engagement='approaching', side_fade=0.0),
            PRESETS['paper'].replace(engagement='conflict', side_rule='escape'),
-           PRESETS['threat'].replace(escape_cone=0.4, release_hold=0.3)]
+           PRESETS['threat'].replace(escape_cone=0.4, release_hold=0.3),
+           PRESETS['threat'].replace(rear_angle=0.6),
+           PRESETS['threat'].replace(rear_angle=0.0, escape_cone=0.3),
+           PRESETS['threat'].replace(rear_angle=1.5, escape_angle=0.3)]
 
 
 @st.composite
@@ -135,10 +138,13 @@ def test_simulate_is_bit_identical_on_both_paths(monkeypatch, name, preset):
     assert fast['engaged'].any()  # the comparison covers avoidance
 
 
-def test_the_escape_cone_branch_is_the_same_on_both_paths():
-    # headings swept through the cone short of the escape heading (lambda + pi/2 + 0.3): there
-    # the robot keeps tracking (u_ca = 0); both paths must agree on every heading
-    config = PRESETS['threat'].replace(escape_cone=0.4)
+@pytest.mark.parametrize('changes', [dict(escape_cone=0.4), dict(rear_angle=0.6),
+                                     dict(escape_cone=0.4, rear_angle=0.9)])
+def test_the_escape_bands_are_the_same_on_both_paths(changes):
+    # headings swept through the cone short of the escape heading (lambda + pi/2 + 0.3) and the
+    # rear band beyond it: there the robot keeps tracking (u_ca = 0); both paths must agree on
+    # every heading
+    config = PRESETS['threat'].replace(**changes)
     inside = 0
     for heading in np.linspace(-math.pi, math.pi, 181):
         state = ScalarState(True, 1.0, math.inf, True, 0.0, -0.5, 0.0, 0.0, -0.5, 0.0, math.inf)
@@ -151,4 +157,4 @@ def test_the_escape_cone_branch_is_the_same_on_both_paths():
         for name in ('v', 'omega', 'u_ca', 'u_tr'):
             assert bits(getattr(out, name)) == bits(getattr(ref, name)), (name, heading)
         inside += bool(out.engaged) and out.u_ca == 0.0
-    assert inside > 5, 'the sweep reaches the cone'
+    assert inside > 5, 'the sweep reaches the band'

@@ -246,3 +246,34 @@ def test_escape_cone_keeps_tracking_inside_the_band_and_turns_outside():
     _, full = step(CFG.replace(turn_rate_limit=100.0), state, los=0.0, heading=-(edge - 0.2),
                    los_rate=0.0, u_tr=0.3)
     assert float(full.omega) == pytest.approx(CFG.escape_gain * -0.2)
+
+
+def test_rear_angle_leaves_an_obstacle_behind_off_its_course_without_turning_back():
+    # obstacle behind-left (LOS 0.3 rad short of straight back), escape side +1 (the robot's
+    # heading is clockwise of the LOS: pass behind means to the right)
+    los = math.pi - 0.3
+    cfg = CFG.replace(rear_angle=0.6, turn_rate_limit=100.0)
+    state, _ = step(cfg, los=los, heading=0.0, los_rate=0.0)
+    assert bool(state.engaged) and float(state.side) == 1.0
+    top = math.pi - 0.6                       # heading off the LOS accepted at most
+    # heading nearly straight away (0.44 rad short of pi off the LOS): turned to the rear edge
+    _, away = step(cfg, state, los=los, heading=-0.4, los_rate=0.0, u_tr=0.3)
+    assert float(away.omega) == pytest.approx(cfg.escape_gain * (los + top - 2 * math.pi + 0.4))
+    assert float(away.omega) < 0.0            # to the right, off the obstacle's course
+    # between the escape heading and the rear edge: the mission's command, untouched
+    _, inside = step(cfg, state, los=los, heading=-1.2, los_rate=0.0, u_tr=0.3)
+    assert float(inside.omega) == 0.3 and float(inside.u_ca) == 0.0
+    # without rear_angle the same heading is turned back to the escape heading
+    plain = cfg.replace(rear_angle=0.0)
+    _, back = step(plain, state, los=los, heading=-1.2, los_rate=0.0, u_tr=0.3)
+    hi = math.pi / 2 + cfg.escape_angle
+    assert float(back.omega) == pytest.approx(cfg.escape_gain * (los + hi - 2 * math.pi + 1.2))
+    # an obstacle ahead is unaffected: short of the escape heading it turns to it
+    _, ahead = step(cfg, state, los=0.0, heading=-0.2, los_rate=0.0)
+    assert float(ahead.omega) == pytest.approx(cfg.escape_gain * (hi + 0.2))
+
+
+def test_rear_angle_is_validated():
+    for bad in (-0.1, 2.0, math.nan, True):
+        with pytest.raises(ParameterError):
+            CFG.replace(rear_angle=bad)

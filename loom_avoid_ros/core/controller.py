@@ -128,6 +128,10 @@ class ControllerConfig:
             always turns to the escape heading.
         engage_hold: Threat: the engage condition must hold this long before avoidance is
             engaged [s] (noise dips of the miss time); 0: at once.
+        rear_angle: Escape: an obstacle behind (the robot heading further from the LOS than
+            the escape heading) is left at this angle off straight away [rad], and headings
+            between the escape heading and that one keep tracking the mission; 0: the robot
+            turns back to the escape heading (an overtaker then pushes it sideways).
     """
 
     engagement: Engagement = Engagement.THREAT
@@ -151,6 +155,7 @@ class ControllerConfig:
     threat_filter: float = 0.0
     engage_hold: float = 0.0
     escape_cone: float = 0.0
+    rear_angle: float = 0.0
 
     def __post_init__(self) -> None:
         try:
@@ -184,7 +189,7 @@ class ControllerConfig:
         object.__setattr__(self, 'release_margin', float(margin))
         for name, high in (('side_angle', 1.0), ('escape_angle', math.pi / 2),
                            ('threat_filter', 10.0), ('engage_hold', 10.0),
-                           ('escape_cone', math.pi)):
+                           ('escape_cone', math.pi), ('rear_angle', math.pi / 2)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
                     0.0 <= value <= high):
@@ -475,12 +480,16 @@ def controller_step(config: ControllerConfig, params: AvoidanceParams, state: Co
         # the tracking command, so u_tr + u_ca is the turn toward it.
         # With escape_cone > 0 any heading up to escape_cone short of it (toward the LOS
         # normal) is accepted, and inside that band the robot keeps tracking its mission.
+        # With rear_angle > 0 headings from the escape heading up to rear_angle short of
+        # straight away are accepted too (an obstacle behind: keep moving on, off its course).
         hi = 0.5 * np.pi + config.escape_angle
+        top = max(hi, np.pi - config.rear_angle) if config.rear_angle > 0.0 else hi
         a = side * rel                                    # heading off the LOS, escape side
-        target = clip(a, hi - config.escape_cone, hi)
+        target = clip(a, hi - config.escape_cone, top)
         turn = config.escape_gain * np.asarray(wrap_angle(los + side * target - heading),
                                                dtype=float)
-        inside = (a >= hi - config.escape_cone) & (a <= hi) & (config.escape_cone > 0.0)
+        band = (config.escape_cone > 0.0) | (config.rear_angle > 0.0)
+        inside = (a >= hi - config.escape_cone) & (a <= top) & band
         u_ca = np.where(engaged, np.where(inside, 0.0, turn - u_tr), 0.0)
     else:
         magnitude = _magnitude(params, rel, loom, los_rate, inputs.speed, inputs.accel)

@@ -314,9 +314,11 @@ def _step(config: ControllerConfig, params: AvoidanceParams, s: ScalarState,
     elif escape:
         # controller_step's escape steering, escape_cone included
         hi = 0.5 * _PI + config.escape_angle
+        top = max(hi, np.pi - config.rear_angle) if config.rear_angle > 0.0 else hi
         a = side * rel
-        inside = config.escape_cone > 0.0 and hi - config.escape_cone <= a <= hi
-        target = _clip(a, hi - config.escape_cone, hi)
+        band = config.escape_cone > 0.0 or config.rear_angle > 0.0
+        inside = band and hi - config.escape_cone <= a <= top
+        target = _clip(a, hi - config.escape_cone, top)
         u_ca = 0.0 if inside else config.escape_gain * _wrap(los + side * target - heading) - u_tr
     else:
         magnitude = _magnitude(params, rel, loom, los_rate, speed,

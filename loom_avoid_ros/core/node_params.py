@@ -111,6 +111,8 @@ def _law() -> tuple[ParamSpec, ...]:
                         10.0),
         'escape_cone': ('escape: band short of the escape heading that keeps tracking [rad]',
                         0.0, math.pi),
+        'rear_angle': ('escape: an obstacle behind is left at this angle off straight away '
+                       '[rad]', 0.0, math.pi / 2),
     }
     out += [ParamSpec(name, float(getattr(c, name)), text, low, high, False)
             for name, (text, low, high) in threat.items()]
