@@ -38,7 +38,8 @@ CONFIGS = [PRESETS['threat'], PRESETS['hysteresis'], PRESETS['paper'],
            PRESETS['hysteresis'].replace(engagement='approaching', side_fade=0.0),
            PRESETS['paper'].replace(engagement='conflict', side_rule='escape'),
            PRESETS['threat'].replace(escape_cone=0.4, release_hold=0.3),
-           PRESETS['threat'].replace(rear_angle=0.6),
+           PRESETS['threat'].replace(rear_angle=0.6, speed_policy='widen'),
+           PRESETS['hysteresis'].replace(speed_policy='widen'),
            PRESETS['threat'].replace(rear_angle=0.0, escape_cone=0.3),
            PRESETS['threat'].replace(rear_angle=1.5, escape_angle=0.3)]
 

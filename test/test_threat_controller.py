@@ -182,6 +182,25 @@ def test_speed_policies_while_engaged():
     assert float(away.v) == pytest.approx(min(P.v_r_max, 0.4 + P.a_r_max * 0.02))
 
 
+@pytest.mark.parametrize('los_rate, heading, slower', [
+    (0.0, 0.2, True),     # constant bearing, moving across to the left: pass behind (right)
+    (0.0, -0.2, True),    # the mirror image
+    (0.5, -0.3, False),   # LOS turns left, side -1 (right), moving right: widen, faster
+    (0.5, 0.3, True),     # the same side, still moving left: slower
+    (-0.5, 0.3, False),   # mirror: side +1, moving left
+    (-0.5, -0.3, True),   # mirror: side +1, moving right
+])
+def test_the_widen_speed_policy_slows_while_moving_to_the_non_escape_side(los_rate, heading,
+                                                                        slower):
+    widen = CFG.replace(speed_policy='widen')
+    state, out = step(widen, v_prev=0.4, heading=heading, los_rate=los_rate)
+    assert bool(out.engaged)
+    side = float(state.side)
+    assert (side * math.sin(heading) < 0.0) == slower
+    expected = 0.4 - P.a_r_max * 0.02 if slower else min(P.v_r_max, 0.4 + P.a_r_max * 0.02)
+    assert float(out.v) == pytest.approx(expected)
+
+
 def test_threat_filter_smooths_after_the_first_measurement():
     cfg = CFG.replace(threat_filter=0.5)
     state, _ = step(cfg, t=0.0, stamp=0.0, loom=-0.3, los_rate=0.1)

@@ -60,6 +60,7 @@ class SpeedPolicy(str, enum.Enum):
     TRACKING = 'tracking'  # the tracking law's V_r (the paper)
     MAX = 'max'            # V_r,max: flee at full speed
     ADAPTIVE = 'adaptive'  # V_r,min while heading toward the obstacle's side, else V_r,max
+    WIDEN = 'widen'        # escape: V_r,min while moving across the LOS to the other side
 
 
 class Mode(enum.IntEnum):
@@ -503,9 +504,15 @@ def controller_step(config: ControllerConfig, params: AvoidanceParams, state: Co
         # MAX: flee at V_r,max; ADAPTIVE: V_r,min while the robot heads toward the obstacle's
         # side of the LOS normal (let it pass, turn tight), V_r,max otherwise. Either is
         # reached within the acceleration bound the theorem assumes.
+        # WIDEN: the robot's velocity across the LOS, V sin(psi - lambda), moves lambda_dot by
+        # -V sin(psi - lambda) / rho: faster widens the miss toward the escape side while it
+        # moves to that side, slower while it still moves to the other (the turn through the
+        # LOS to pass behind a crossing obstacle: let it pass ahead).
         goal = params.v_r_max
         if config.speed_policy is SpeedPolicy.ADAPTIVE:
             goal = np.where(np.cos(rel) > 0.0, params.v_r_min, params.v_r_max)
+        elif config.speed_policy is SpeedPolicy.WIDEN:
+            goal = np.where(side * np.sin(rel) < 0.0, params.v_r_min, params.v_r_max)
         v_prev = np.asarray(inputs.v_prev, dtype=float)
         step = params.a_r_max * inputs.dt
         v_flee = clip(v_prev + clip(goal - v_prev, -step, step),

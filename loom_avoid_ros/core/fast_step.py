@@ -42,7 +42,8 @@ _HALF_PI = np.pi / 2
 _KNOWN = ({Engagement.ALWAYS, Engagement.APPROACHING, Engagement.CONFLICT,
            Engagement.HYSTERESIS, Engagement.THREAT},
           {SideRule.RAW, SideRule.HOLD, SideRule.ESCAPE},
-          {SpeedPolicy.TRACKING, SpeedPolicy.MAX, SpeedPolicy.ADAPTIVE})
+          {SpeedPolicy.TRACKING, SpeedPolicy.MAX, SpeedPolicy.ADAPTIVE,
+           SpeedPolicy.WIDEN})
 
 
 @dataclass(frozen=True)
@@ -333,6 +334,8 @@ def _step(config: ControllerConfig, params: AvoidanceParams, s: ScalarState,
         goal = params.v_r_max
         if config.speed_policy is SpeedPolicy.ADAPTIVE:
             goal = params.v_r_min if math.cos(rel) > 0.0 else params.v_r_max
+        elif config.speed_policy is SpeedPolicy.WIDEN:
+            goal = params.v_r_min if side * math.sin(rel) < 0.0 else params.v_r_max
         v_prev = float(inputs.v_prev)  # type: ignore[arg-type]
         step = params.a_r_max * inputs.dt
         v = _clip(v_prev + _clip(goal - v_prev, -step, step), params.v_r_min, params.v_r_max)

@@ -85,7 +85,7 @@ def _law() -> tuple[ParamSpec, ...]:
         ParamSpec('side_fade', c.side_fade, 'hold: band below |psi - lambda| = pi where '
                   'alpha_0 fades to 0 [rad]', 0.0, math.pi / 2, False),
         ParamSpec('speed_policy', c.speed_policy.value, 'speed while engaged: tracking (paper) '
-                  '| max (V_r,max) | adaptive', read_only=False),
+                  '| max (V_r,max) | adaptive | widen', read_only=False),
         ParamSpec('turn_rate_limit', c.turn_rate_limit, '|u| saturation, the robot turn-rate '
                   'limit [rad/s]', 1e-3, 100.0, False),
         ParamSpec('perception_timeout', c.perception_timeout, 'engaged and no perception this '
