@@ -21,7 +21,8 @@ def run(name, **kw):
 
 
 @pytest.mark.parametrize('name', ['harm_crossing_sideswipe', 'harm_crossing_slow',
-                                  'harm_zigzag_late_turn', 'harm_zigzag_close_start'])
+                                  'harm_zigzag_late_turn', 'harm_zigzag_close_start',
+                                  'harm_rear_spiral', 'harm_overtaking_rear'])
 def test_without_avoidance_the_harm_encounters_stay_out_of_t(name):
     summary = run(name, avoidance=False).summary
     assert not summary['entered_anti_target'], summary
@@ -52,6 +53,17 @@ def test_slow_crossing_hysteresis_enters_t_and_the_threat_controller_does_not():
     assert run('harm_crossing_slow', controller=HYSTERESIS).summary['entered_anti_target']
     summary = run('harm_crossing_slow').summary
     assert not summary['entered_anti_target'] and summary['rho_min'] > 1.0
+
+
+@pytest.mark.parametrize('name', ['harm_rear_spiral', 'harm_overtaking_rear'])
+def test_an_obstacle_from_behind_is_left_off_its_course(name):
+    # Turned back to the escape heading (rear_angle 0, the threat controller before) the robot
+    # moved sideways in front of an obstacle coming up from behind and entered T; the default
+    # keeps moving on, off the obstacle's course, and stays out.
+    old = run(name, controller=ControllerConfig().replace(rear_angle=0.0)).summary
+    assert old['entered_anti_target'] and old['rho_min'] < 0.45
+    summary = run(name).summary
+    assert not summary['entered_anti_target'] and summary['rho_min'] > 0.6, summary
 
 
 ZIGZAG_HARM = [('harm_zigzag_late_turn', 0.475), ('harm_zigzag_close_start', 0.440)]
