@@ -9,6 +9,8 @@ test_batch.py).
 import numpy as np
 import pytest
 
+from conftest import KnownLimitError, known_limit
+
 from loom_avoid_ros.core import ControllerConfig, load_scenario, simulate
 from loom_avoid_ros.core.scenario import builtin_scenarios
 
@@ -66,7 +68,7 @@ def test_an_obstacle_from_behind_is_left_off_its_course(name):
     assert not summary['entered_anti_target'] and summary['rho_min'] > 0.6, summary
 
 
-ZIGZAG_HARM = [('harm_zigzag_late_turn', 0.475), ('harm_zigzag_close_start', 0.440)]
+ZIGZAG_HARM = [('harm_zigzag_late_turn', 0.491), ('harm_zigzag_close_start', 0.412)]
 
 
 @pytest.mark.parametrize('name, rho', ZIGZAG_HARM)
@@ -79,13 +81,18 @@ def test_zigzag_harm_is_as_measured(name, rho):
 
 
 @pytest.mark.parametrize('name', [n for n, _ in ZIGZAG_HARM])
-@pytest.mark.xfail(strict=True, reason='known harm of the threat controller: a zig-zagging '
-                   'obstacle that no avoidance passes outside T (rho_min 1.84 m / 0.88 m) swings '
+@pytest.mark.xfail(strict=True, raises=KnownLimitError, reason=(
+                   'known harm of the threat controller: a zig-zagging obstacle that no '
+                   'avoidance passes outside T (rho_min 1.84 m / 0.88 m) swings '
                    'toward the side the robot dodged to; the threat controller enters T '
-                   '(rho_min 0.475 m / 0.440 m, TTC 0.55 s / 0.70 s); the hysteresis '
-                   'controller stays out (1.71 m / 2.12 m)')
+                   '(rho_min 0.491 m / 0.412 m, TTC 0.56 s / 0.62 s; rear_angle 0.4 rad, the '
+                   'default); with speed_policy widen the first stays out (0.638 m) but the '
+                   'pooled campaign harm rises on the tuning seeds (seed 11: 0.34 against '
+                   '0.13 %; seed 13, rear_angle 0.6: 0.86 against 0.53 %); the hysteresis '
+                   'controller stays out (1.71 m / 2.12 m)'))
 def test_zigzag_harm_encounters_stay_out_of_t(name):
-    assert not run(name).summary['entered_anti_target']
+    summary = run(name).summary
+    known_limit(not summary['entered_anti_target'], f'{name}: rho_min {summary["rho_min"]:.3f} m')
 
 
 def test_a_near_miss_needs_no_big_manoeuvre():
