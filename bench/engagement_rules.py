@@ -45,6 +45,10 @@ RULES = {
                                       speed_policy='max', engage_hold=0.3),
     'threat, adaptive speed': dict(engagement='threat', side_rule='escape',
                                    speed_policy='adaptive'),
+    'threat, widen speed': dict(engagement='threat', side_rule='escape',
+                                speed_policy='widen'),
+    'threat, rear_angle 0 (before)': dict(engagement='threat', side_rule='escape',
+                                          speed_policy='max', rear_angle=0.0),
     'threat, law u_ca (side hold)': dict(engagement='threat', side_rule='hold',
                                          speed_policy='max'),
 }
