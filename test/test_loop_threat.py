@@ -13,7 +13,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 
 @pytest.mark.parametrize('name', ['harm_crossing_sideswipe', 'near_miss_crossing',
-                                  'parked_exactly_on_path', 'harm_rear_spiral'])
+                                  'parked_exactly_on_path', 'harm_overtaking_rear'])
 def test_threat_controller_loop_matches_the_pure_core(name, tmp_path):
     summary, trace, core = loop_and_core(name, tmp_path)
     assert core.scenario.controller.engagement.value == 'threat'
