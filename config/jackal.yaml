@@ -119,7 +119,7 @@
     threat_filter: 0.0              # [s]
     engage_hold: 0.0                # [s]
     escape_cone: 0.0                # [rad]
-    rear_angle: 0.4                 # [rad] obstacle behind: left this far off straight away
+    rear_angle: 0.0                 # [rad] obstacle behind: left this far off straight away
     perception_timeout: 0.3         # [s] engaged and no perception -> stop
     odometry_timeout: 0.3           # [s] platform/odom/filtered is 50 Hz
     accel_time_constant: 0.1        # [s] low-pass of d(speed)/dt from wheel odometry (noisy)

@@ -2,7 +2,7 @@
 
 Scenario 1 and 2 run with the default (threat) controller in test_loop.py; here one crossing
 (the side-swipe regression), one near miss and the exact tie psi = lambda (parked on the path),
-where the side used to be decided by rounding, and an obstacle from behind (rear_angle).
+where the side used to be decided by rounding.
 """
 
 import pytest
@@ -13,7 +13,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 
 @pytest.mark.parametrize('name', ['harm_crossing_sideswipe', 'near_miss_crossing',
-                                  'parked_exactly_on_path', 'harm_overtaking_rear'])
+                                  'parked_exactly_on_path'])
 def test_threat_controller_loop_matches_the_pure_core(name, tmp_path):
     summary, trace, core = loop_and_core(name, tmp_path)
     assert core.scenario.controller.engagement.value == 'threat'

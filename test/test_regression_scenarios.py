@@ -57,18 +57,35 @@ def test_slow_crossing_hysteresis_enters_t_and_the_threat_controller_does_not():
     assert not summary['entered_anti_target'] and summary['rho_min'] > 1.0
 
 
-@pytest.mark.parametrize('name', ['harm_rear_spiral', 'harm_overtaking_rear'])
-def test_an_obstacle_from_behind_is_left_off_its_course(name):
-    # Turned back to the escape heading (rear_angle 0, the threat controller before) the robot
-    # moved sideways in front of an obstacle coming up from behind and entered T; the default
-    # keeps moving on, off the obstacle's course, and stays out.
-    old = run(name, controller=ControllerConfig().replace(rear_angle=0.0)).summary
-    assert old['entered_anti_target'] and old['rho_min'] < 0.45
-    summary = run(name).summary
+REAR = ControllerConfig().replace(rear_angle=0.4)
+REAR_HARM = [('harm_rear_spiral', 0.447), ('harm_overtaking_rear', 0.248)]
+
+
+@pytest.mark.parametrize('name, rho', REAR_HARM)
+def test_an_obstacle_from_behind_is_left_off_its_course_with_rear_angle(name, rho):
+    # Turned back to the escape heading (rear_angle 0, the default) the robot moves sideways in
+    # front of an obstacle coming up from behind and enters T (pinned); with rear_angle 0.4 rad
+    # it keeps moving on, off the obstacle's course, and stays out.
+    old = run(name).summary
+    assert old['entered_anti_target'] and old['rho_min'] == pytest.approx(rho, abs=0.005)
+    summary = run(name, controller=REAR).summary
     assert not summary['entered_anti_target'] and summary['rho_min'] > 0.6, summary
 
 
-ZIGZAG_HARM = [('harm_zigzag_late_turn', 0.491), ('harm_zigzag_close_start', 0.412)]
+@pytest.mark.parametrize('name', [n for n, _ in REAR_HARM])
+@pytest.mark.xfail(strict=True, raises=KnownLimitError, reason=(
+                   'known harm of the default threat controller: an obstacle from behind that no '
+                   'avoidance passes outside T (rho_min 0.83 m / 0.60 m); turned back to the '
+                   'escape heading the robot enters T (0.447 m / 0.248 m). rear_angle 0.4 rad '
+                   'fixes both and the ideal-camera campaign harm (seed 7: overtaking 0.21 -> 0 '
+                   '%), but through the noisy camera it makes overtaking harm 0 -> 4.0 % (seed '
+                   '11, n 300), so it is not the default'))
+def test_the_default_leaves_an_obstacle_from_behind_off_its_course(name):
+    summary = run(name).summary
+    known_limit(not summary['entered_anti_target'], f'{name}: rho_min {summary["rho_min"]:.3f} m')
+
+
+ZIGZAG_HARM = [('harm_zigzag_late_turn', 0.475), ('harm_zigzag_close_start', 0.440)]
 
 
 @pytest.mark.parametrize('name, rho', ZIGZAG_HARM)
@@ -85,8 +102,8 @@ def test_zigzag_harm_is_as_measured(name, rho):
                    'known harm of the threat controller: a zig-zagging obstacle that no '
                    'avoidance passes outside T (rho_min 1.84 m / 0.88 m) swings '
                    'toward the side the robot dodged to; the threat controller enters T '
-                   '(rho_min 0.491 m / 0.412 m, TTC 0.56 s / 0.62 s; rear_angle 0.4 rad, the '
-                   'default); with speed_policy widen the first stays out (0.638 m) but the '
+                   '(rho_min 0.475 m / 0.440 m, TTC 0.55 s / 0.70 s); with speed_policy widen '
+                   'and rear_angle 0.4 the first stays out (0.638 m) but the '
                    'pooled campaign harm rises on the tuning seeds (seed 11: 0.34 against '
                    '0.13 %; seed 13, rear_angle 0.6: 0.86 against 0.53 %); the hysteresis '
                    'controller stays out (1.71 m / 2.12 m)'))

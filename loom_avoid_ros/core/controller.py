@@ -156,7 +156,7 @@ class ControllerConfig:
     threat_filter: float = 0.0
     engage_hold: float = 0.0
     escape_cone: float = 0.0
-    rear_angle: float = 0.4
+    rear_angle: float = 0.0
 
     def __post_init__(self) -> None:
         try:
