@@ -182,6 +182,25 @@ def test_speed_policies_while_engaged():
     assert float(away.v) == pytest.approx(min(P.v_r_max, 0.4 + P.a_r_max * 0.02))
 
 
+@pytest.mark.parametrize('los_rate, heading, slower', [
+    (0.0, 0.2, True),     # constant bearing, moving across to the left: pass behind (right)
+    (0.0, -0.2, True),    # the mirror image
+    (0.5, -0.3, False),   # LOS turns left, side -1 (right), moving right: widen, faster
+    (0.5, 0.3, True),     # the same side, still moving left: slower
+    (-0.5, 0.3, False),   # mirror: side +1, moving left
+    (-0.5, -0.3, True),   # mirror: side +1, moving right
+])
+def test_the_widen_speed_policy_slows_while_moving_to_the_non_escape_side(los_rate, heading,
+                                                                        slower):
+    widen = CFG.replace(speed_policy='widen')
+    state, out = step(widen, v_prev=0.4, heading=heading, los_rate=los_rate)
+    assert bool(out.engaged)
+    side = float(state.side)
+    assert (side * math.sin(heading) < 0.0) == slower
+    expected = 0.4 - P.a_r_max * 0.02 if slower else min(P.v_r_max, 0.4 + P.a_r_max * 0.02)
+    assert float(out.v) == pytest.approx(expected)
+
+
 def test_threat_filter_smooths_after_the_first_measurement():
     cfg = CFG.replace(threat_filter=0.5)
     state, _ = step(cfg, t=0.0, stamp=0.0, loom=-0.3, los_rate=0.1)
@@ -246,3 +265,34 @@ def test_escape_cone_keeps_tracking_inside_the_band_and_turns_outside():
     _, full = step(CFG.replace(turn_rate_limit=100.0), state, los=0.0, heading=-(edge - 0.2),
                    los_rate=0.0, u_tr=0.3)
     assert float(full.omega) == pytest.approx(CFG.escape_gain * -0.2)
+
+
+def test_rear_angle_leaves_an_obstacle_behind_off_its_course_without_turning_back():
+    # obstacle behind-left (LOS 0.3 rad short of straight back), escape side +1 (the robot's
+    # heading is clockwise of the LOS: pass behind means to the right)
+    los = math.pi - 0.3
+    cfg = CFG.replace(rear_angle=0.6, turn_rate_limit=100.0)
+    state, _ = step(cfg, los=los, heading=0.0, los_rate=0.0)
+    assert bool(state.engaged) and float(state.side) == 1.0
+    top = math.pi - 0.6                       # heading off the LOS accepted at most
+    # heading nearly straight away (0.44 rad short of pi off the LOS): turned to the rear edge
+    _, away = step(cfg, state, los=los, heading=-0.4, los_rate=0.0, u_tr=0.3)
+    assert float(away.omega) == pytest.approx(cfg.escape_gain * (los + top - 2 * math.pi + 0.4))
+    assert float(away.omega) < 0.0            # to the right, off the obstacle's course
+    # between the escape heading and the rear edge: the mission's command, untouched
+    _, inside = step(cfg, state, los=los, heading=-1.2, los_rate=0.0, u_tr=0.3)
+    assert float(inside.omega) == 0.3 and float(inside.u_ca) == 0.0
+    # without rear_angle the same heading is turned back to the escape heading
+    plain = cfg.replace(rear_angle=0.0)
+    _, back = step(plain, state, los=los, heading=-1.2, los_rate=0.0, u_tr=0.3)
+    hi = math.pi / 2 + cfg.escape_angle
+    assert float(back.omega) == pytest.approx(cfg.escape_gain * (los + hi - 2 * math.pi + 1.2))
+    # an obstacle ahead is unaffected: short of the escape heading it turns to it
+    _, ahead = step(cfg, state, los=0.0, heading=-0.2, los_rate=0.0)
+    assert float(ahead.omega) == pytest.approx(cfg.escape_gain * (hi + 0.2))
+
+
+def test_rear_angle_is_validated():
+    for bad in (-0.1, 2.0, math.nan, True):
+        with pytest.raises(ParameterError):
+            CFG.replace(rear_angle=bad)

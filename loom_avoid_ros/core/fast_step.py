@@ -42,7 +42,8 @@ _HALF_PI = np.pi / 2
 _KNOWN = ({Engagement.ALWAYS, Engagement.APPROACHING, Engagement.CONFLICT,
            Engagement.HYSTERESIS, Engagement.THREAT},
           {SideRule.RAW, SideRule.HOLD, SideRule.ESCAPE},
-          {SpeedPolicy.TRACKING, SpeedPolicy.MAX, SpeedPolicy.ADAPTIVE})
+          {SpeedPolicy.TRACKING, SpeedPolicy.MAX, SpeedPolicy.ADAPTIVE,
+           SpeedPolicy.WIDEN})
 
 
 @dataclass(frozen=True)
@@ -314,9 +315,11 @@ def _step(config: ControllerConfig, params: AvoidanceParams, s: ScalarState,
     elif escape:
         # controller_step's escape steering, escape_cone included
         hi = 0.5 * _PI + config.escape_angle
+        top = max(hi, np.pi - config.rear_angle) if config.rear_angle > 0.0 else hi
         a = side * rel
-        inside = config.escape_cone > 0.0 and hi - config.escape_cone <= a <= hi
-        target = _clip(a, hi - config.escape_cone, hi)
+        band = config.escape_cone > 0.0 or config.rear_angle > 0.0
+        inside = band and hi - config.escape_cone <= a <= top
+        target = _clip(a, hi - config.escape_cone, top)
         u_ca = 0.0 if inside else config.escape_gain * _wrap(los + side * target - heading) - u_tr
     else:
         magnitude = _magnitude(params, rel, loom, los_rate, speed,
@@ -331,6 +334,8 @@ def _step(config: ControllerConfig, params: AvoidanceParams, s: ScalarState,
         goal = params.v_r_max
         if config.speed_policy is SpeedPolicy.ADAPTIVE:
             goal = params.v_r_min if math.cos(rel) > 0.0 else params.v_r_max
+        elif config.speed_policy is SpeedPolicy.WIDEN:
+            goal = params.v_r_min if side * math.sin(rel) < 0.0 else params.v_r_max
         v_prev = float(inputs.v_prev)  # type: ignore[arg-type]
         step = params.a_r_max * inputs.dt
         v = _clip(v_prev + _clip(goal - v_prev, -step, step), params.v_r_min, params.v_r_max)
