@@ -44,17 +44,28 @@ step. Both are kept for comparison (``bench/multi_obstacle_rules.py``).
 Measured
 --------
 ``bench/multi_obstacle_rules.py --n 150 --duration 16`` (random 2-4 obstacle encounters,
-ideal perception, the default ``threat`` controller under every rule; the README of
-``config/scenarios`` and the module ``bench/multi_obstacle_rules.py`` describe them). On the
-first 100 encounters (95 of which collide without avoidance): T entries hold 6, hold with
-the side always kept 9, greedy 6, loom 6, blend (every obstacle its own controller, the mean
-of the engaged turn rates) 14; switches of the obstacle acted on per encounter hold 6.2
-(3.1 while engaged), greedy 17.8 (10.8); u_ca sign flips per encounter hold 3.5, greedy 5.9,
-loom 3.9, blend 3.4. A 0.5 s dwell gave the same 6 T entries with 4.0 switches (1.4 engaged)
-and 2.9 flips. Rejected: the blend (more than twice the T entries), greedy (three times
-the switches, 1.7 times the flips, no fewer T entries), loom (no fewer T entries, more
-switches and flips than hold). Re-choosing the side on a switch when the new obstacle decides
-it is kept (9 -> 6 T entries).
+ideal perception, the default ``threat`` controller under every rule; 143 of the 150 collide
+without avoidance). T entries / switches of the obstacle acted on per encounter (while
+engaged) / u_ca sign flips per encounter:
+
+==========================  =========  ===============  =====
+rule                        T entries  switches (eng.)  flips
+==========================  =========  ===============  =====
+hold (default, dwell 0.2)   13         6.4 (3.1)        4.0
+hold, side always kept      16         6.4 (3.1)        3.7
+hold, dwell 0.5 s           13         3.9 (1.4)        3.0
+greedy                      12         17.5 (10.5)      6.4
+loom                        12         6.8 (4.0)        4.2
+blend                       27         -                3.6
+==========================  =========  ===============  =====
+
+(``blend``: every obstacle its own controller, the mean of the engaged ones' turn rates.)
+Leaving out the 27 encounters with an obstacle starting within 2 m (``--min-start-range 2``):
+hold 6, side kept 6, dwell 0.5 s 7, greedy 4, loom 6, blend 19 of 123. So the selection rules
+do not differ measurably in T entries (hold vs greedy: 7 encounters only hold enters, 6 only
+greedy); the blend is rejected (twice the T entries), greedy for its chatter (2.7 times the
+switches, 1.6 times the flips), loom for more switches and flips at no fewer T entries. A
+dwell of 0.5 s cuts switches and flips further at the same T entries in this sample.
 """
 
 from __future__ import annotations
