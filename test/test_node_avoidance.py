@@ -49,8 +49,10 @@ class Rig:
         self.state = Collector(self.test, String, 'avoidance/state', latched_qos())
         pubs = (self.clock, self.odom, self.perception, self.estop)
         if wait:
+            # ~/state too: a state test's 5 s wait must not be spent on discovery under load
             spin_until(self.executor, lambda: all(p.get_subscription_count() for p in pubs)
-                       and self.cmd.sub.get_publisher_count(), 10)
+                       and self.cmd.sub.get_publisher_count()
+                       and self.state.sub.get_publisher_count(), 10)
         self.t = 0.0
 
     def tick(self, *, odom=True, x=0.0, y=0.0, yaw=0.0, speed=0.3, perception=None,

@@ -98,7 +98,11 @@ def test_foreign_controller_in_realtime_collides_and_the_view_is_published(ros, 
     summary_path = tmp_path / 'summary.json'
     params = write_params_file(tmp_path / 'params.yaml', {'sim': {
         'scenario': str(path), 'mode': 'realtime', 'rate_factor': RATE_FACTOR,
-        'summary_path': str(summary_path), 'executor': 'single_threaded'}})
+        'summary_path': str(summary_path), 'executor': 'single_threaded',
+        # the controller publishes Twist: say so rather than take the type from the graph,
+        # which can still list a publisher of a process an earlier test ended (until its
+        # DDS lease expires)
+        'cmd_vel_type': 'twist'}})
 
     controller = PursuitController(context=context)
     probe = Node('view_probe', context=context)
