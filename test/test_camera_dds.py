@@ -58,3 +58,26 @@ def test_a_noisy_ring_from_the_camera_section_matches_the_core(tmp_path):
         scenario.robot_start.position_xy(), scenario.robot_start.yaw,
         scenario.obstacle_start.position_xy())
     np.testing.assert_array_equal(raw, first[1])
+    # evaluate re-runs the camera pipeline from those images: the recorded commands, exactly
+    from loom_avoid_ros.bag.camera_frames import _recorded, camera_frames
+    from loom_avoid_ros.bag.data import RunData, run_parameters
+    from loom_avoid_ros.bag.evaluate import evaluate_run
+    run = RunData(bag)
+    result = evaluate_run(run, run_parameters(bag))
+    assert result.perception == 'camera images'
+    gap = result.agreement
+    assert gap['compared_steps'] >= scenario.steps - 2 and gap['engaged_mismatches'] == 0
+    for key in ('omega', 'v', 'u_ca', 'u_tr'):
+        assert gap[key]['max'] <= 1e-12, (key, gap[key])
+    # and what it re-computes is what camera_perception published
+    rerun, recorded = camera_frames(run, True), _recorded(run)
+    common = np.intersect1d(rerun.t_ns, recorded.t_ns)
+    assert common.size >= scenario.steps - 2
+    a = {int(t): m for t, m in zip(rerun.t_ns, rerun.measurements)}
+    b = {int(t): m for t, m in zip(recorded.t_ns, recorded.measurements)}
+    assert sum(a[t] is not None for t in common.tolist()) > 100
+    for t in common.tolist():
+        assert (a[t] is None) == (b[t] is None)
+        if a[t] is not None:
+            assert (a[t].los, a[t].los_rate, a[t].loom) == pytest.approx(
+                (b[t].los, b[t].los_rate, b[t].loom), rel=0, abs=1e-12)

@@ -174,6 +174,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
     print(f'evaluate {bag.path}: {result.steps} steps, {result.duration:.2f} s{partial}')
     print(f'  parameters: {params.source}'
           + (f' (scenario {params.scenario})' if params.scenario else ''))
+    print(f'  perception re-run from: {result.perception}')
     columns = {'re-run': result.summary}
     if result.recorded_summary is not None:
         columns['recorded'] = result.recorded_summary
@@ -196,6 +197,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
                                      if result.recorded_summary is not None else None),
                 'agreement': result.agreement, 'rejected': result.rejected,
                 'frames': result.frames, 'measurements': result.measurements,
+                'perception': result.perception,
                 'timing': {'read_s': read_time, 'rerun_s': result.loop_time, 'total_s': total,
                            'real_time_factor': factor}}
         try:

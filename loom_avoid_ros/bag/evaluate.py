@@ -37,6 +37,7 @@ from ..core.geometry import los_geometry
 from ..core.metrics import SUMMARY_KEYS, saturated_commands, summarize
 from ..core.pairing import PosePairer, PoseSample, Rejection
 from ..core.session import AvoidanceSession, OdometrySample
+from .camera_frames import camera_frames
 from .data import PoseSeries, RunData, RunParameters, seconds
 from .perceive import perceive_frames
 
@@ -59,6 +60,9 @@ class Evaluation:
         frames: Perception frames processed; measurements: valid measurements released.
         rejected: Inputs the nodes would have rejected, by reason.
         loop_time: Wall time of the re-run [s].
+        perception: What was re-run: ``tracker poses`` (the emulator), ``camera images`` (the
+            camera pipeline, :mod:`.camera_frames`) or ``recorded perception`` (a camera bag
+            without images: the avoidance node only).
     """
 
     steps: int
@@ -71,6 +75,7 @@ class Evaluation:
     measurements: int = 0
     rejected: dict[str, int] = field(default_factory=dict)
     loop_time: float = 0.0
+    perception: str = 'tracker poses'
 
 
 def _frames(robot: PoseSeries, obstacle: PoseSeries, params: RunParameters,
@@ -157,13 +162,18 @@ def evaluate_run(run: RunData, params: RunParameters) -> Evaluation:
     has_cmd = run.has('cmd')
     start = time.perf_counter()
     rejected: dict[str, int] = {}
-    frames = _frames(robot, obstacle, params, rejected)
+    camera = camera_frames(run, params.lockstep)   # None: a tracker run
+    frames = _frames(robot, obstacle, params, rejected) if camera is None else camera.t_ns
 
     # perception: what each frame releases -----------------------------------------------------
     # (the camera model on every frame at once: bag.perceive, equal to PerceptionModel's
-    # frame-by-frame observe)
-    frame_ns = np.array([round(r.stamp * 1e9) for r, _ in frames], dtype=np.int64)
-    frame_meas, measurements = perceive_frames(params.camera, params.seed, frames)
+    # frame-by-frame observe; on a camera run, bag.camera_frames)
+    if camera is None:
+        frame_ns = np.array([round(r.stamp * 1e9) for r, _ in frames], dtype=np.int64)
+        frame_meas, measurements = perceive_frames(params.camera, params.seed, frames)
+    else:
+        frame_ns, frame_meas = camera.t_ns, camera.measurements
+        measurements = sum(m is not None for m in frame_meas)
 
     # when the node steps ---------------------------------------------------------------------
     odom_ok = odom.valid
@@ -179,7 +189,7 @@ def evaluate_run(run: RunData, params: RunParameters) -> Evaluation:
         step_ns = np.unique(odom_ns)
     if odom_ns.size:
         step_ns = step_ns[step_ns >= odom_ns[0]]
-    if not frames:
+    if not len(frames):
         why = ', '.join(f'{k} {v}' for k, v in sorted(rejected.items())) or 'none rejected'
         raise BagError(f'{run.bag.path}: no perception frame can be formed from '
                        f'{robot.topic} and {obstacle.topic} ({params.pairing} pairing; {why})')
@@ -239,7 +249,8 @@ def evaluate_run(run: RunData, params: RunParameters) -> Evaluation:
     if has_cmd:
         recorded, agreement = _against_recorded(run, params, columns)
     return Evaluation(n, summary['sim_duration'], summary, recorded, agreement, columns,
-                      len(frames), measurements, rejected, loop_time)
+                      len(frames), measurements, rejected, loop_time,
+                      'tracker poses' if camera is None else camera.source)
 
 
 def _against_recorded(run: RunData, params: RunParameters, columns: dict[str, np.ndarray]

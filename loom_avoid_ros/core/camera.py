@@ -26,7 +26,8 @@ from .angles import wrap_angle
 from .errors import ParameterError
 
 __all__ = ['COAST_MODES', 'CameraConfig', 'Intrinsics', 'Detection', 'CameraRig',
-           'PixelGeometry', 'detect', 'detection_from_box', 'camera_config_from_mapping']
+           'PixelGeometry', 'detect', 'detection_from_box', 'ideal_detection',
+           'camera_config_from_mapping']
 
 
 COAST_MODES = ('hold', 'predict')
@@ -457,3 +458,45 @@ def detection_from_box(box: tuple[float, float, float, float], intrinsics: Intri
     return Detection(camera, bearing, elevation, omega, 1.0,
                      int((u1 - u0) * (v1 - v0)), (int(u0), int(v0), int(u1), int(v1)),
                      truncated)
+
+
+def ideal_detection(config: CameraConfig, intrinsics: Intrinsics, yaw: float,
+                    body_xy: tuple[float, float], camera: int = 0) -> Detection | None:
+    """What an ideal box detector reports of the sphere at ``body_xy`` [m] (body frame).
+
+    The silhouette's horizontal tangents through the pinhole give the box edges exactly (no
+    rendering, no pixel quantisation), then :func:`detection_from_box` turns the box into a
+    detection, truncated when the silhouette crosses the image's left or right side. It is the
+    fast stand-in for rendering plus :func:`detect` in long campaigns
+    (``CameraPerception(..., ideal=True)``); on noise-free images the two agree to a fraction of
+    a pixel (``test_camera_ideal.py``).
+
+    Args:
+        config: Camera (its ``object_radius`` draws the sphere).
+        intrinsics: The camera's intrinsics.
+        yaw: The camera's mount yaw [rad].
+        body_xy: Obstacle centre in the body frame [m].
+        camera: Index of the camera in the ring.
+
+    Returns:
+        The detection, or None when no part of the sphere is in the image.
+    """
+    rng_m = math.hypot(*body_xy)
+    if not rng_m > config.object_radius:
+        return None
+    alpha = math.asin(config.object_radius / rng_m)
+    rel = float(wrap_angle(math.atan2(body_xy[1], body_xy[0]) - yaw))
+    k = intrinsics
+    edge = math.atan(k.cx / k.fx)   # angle of the image's left/right side
+    if rel - alpha >= edge or rel + alpha <= -edge or abs(rel) - alpha >= 0.5 * math.pi:
+        return None
+    limit = 0.5 * math.pi - 1e-3
+    u0 = k.cx - k.fx * math.tan(min(limit, rel + alpha))
+    u1 = k.cx - k.fx * math.tan(max(-limit, rel - alpha))
+    room = math.cos(rel) ** 2 - math.sin(alpha) ** 2
+    half = k.fy * math.sin(alpha) / math.sqrt(room) if room > 1e-6 else 0.5 * k.height
+    u0, u1 = max(0.0, u0), min(float(k.width), u1)
+    v0, v1 = max(0.0, k.cy - half), min(float(k.height), k.cy + half)
+    if not (u1 > u0 and v1 > v0):
+        return None
+    return detection_from_box((u0, v0, u1, v1), k, camera)

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from .angles import wrap_angle
-from .camera import CameraConfig, CameraRig, Detection, PixelGeometry, detect
+from .camera import CameraConfig, CameraRig, Detection, PixelGeometry, detect, ideal_detection
 from .errors import ParameterError
 from .out_of_view import predict_scale_free
 from .perception import Measurement, Reason
@@ -254,10 +254,14 @@ class CameraPerception:
     Args:
         config: Camera settings.
         seed: Seed of the image noise streams.
+        ideal: Skip the images: an ideal box detector (:func:`~.camera.ideal_detection`)
+            reports the silhouette exactly (fast; for long campaigns).
     """
 
-    def __init__(self, config: CameraConfig, seed: int | None = 0) -> None:
+    def __init__(self, config: CameraConfig, seed: int | None = 0, ideal: bool = False
+                 ) -> None:
         self.config = config
+        self.ideal = bool(ideal)
         self.rig = CameraRig(config, seed)
         self.estimator = CameraEstimator(config)
         self.last_reason = np.int8(int(Reason.INVALID_INPUT))
@@ -282,8 +286,19 @@ class CameraPerception:
 
         ``robot_vxy`` and ``obstacle_vxy`` are not used: a camera does not see velocities.
         """
-        images = self.rig.render_all(robot_xy, float(robot_yaw), obstacle_xy)
-        est = self.process(t, float(robot_yaw), images)
+        if self.ideal:
+            dx = float(obstacle_xy[0]) - float(robot_xy[0])
+            dy = float(obstacle_xy[1]) - float(robot_xy[1])
+            c, s = math.cos(float(robot_yaw)), math.sin(float(robot_yaw))
+            body = (c * dx + s * dy, -s * dx + c * dy)
+            intrinsics = self.rig.intrinsics
+            detections = [ideal_detection(self.config, intrinsics, float(yaw), body, k)
+                          for k, yaw in enumerate(self.config.yaws)]
+            est = self.estimator.update(t, float(robot_yaw), detections)
+            self.last_estimate = est
+        else:
+            images = self.rig.render_all(robot_xy, float(robot_yaw), obstacle_xy)
+            est = self.process(t, float(robot_yaw), images)
         ok = est is not None
         reason = np.int8(int(Reason.DETECTED) if ok else int(Reason.OUT_OF_FOV))
         self.last_reason = reason

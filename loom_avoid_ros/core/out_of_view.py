@@ -11,13 +11,61 @@ measured. Assuming a constant relative velocity, p(tau) = e + w tau gives every 
 scale-free quantity. The robot's own change of velocity cannot be added (it would need
 rho_0), so the prediction ignores the escape manoeuvre: it predicts the obstacle closer than
 it will be, which keeps the escape engaged -- the safe side.
+
+:func:`view_keeping` is the controller side of the policy: the escape controller turns to
+pi/2 + escape_angle off the LOS, which puts the obstacle behind any front camera. With an
+escape cone reaching down to the camera's half field of view minus a margin, the robot turns
+only as far as the view's edge and keeps the obstacle in sight; headings further away are still
+accepted, so the tracking command decides within the band.
 """
 
 from __future__ import annotations
 
 import math
 
-__all__ = ['predict_scale_free']
+from .camera import CameraConfig
+from .controller import ControllerConfig, SideRule
+
+__all__ = ['predict_scale_free', 'view_half_width', 'view_keeping']
+
+VIEW_MARGIN = math.radians(10.0)
+"""Default margin [rad] between the escape band's near edge and the edge of the view."""
+
+
+def view_half_width(camera: CameraConfig) -> float:
+    """Largest |bearing| [rad] up to which the rig sees without a gap, from straight ahead.
+
+    Only the cameras whose views chain from the front count; a ring that closes returns pi.
+    """
+    half = 0.5 * camera.hfov
+    views = sorted((float(y) + k - half, float(y) + k + half) for y in camera.yaws
+                   for k in (-2.0 * math.pi, 0.0, 2.0 * math.pi))
+    left, right = 0.0, 0.0
+    for _ in views:   # grow the covered interval around 0 until it stops growing
+        for lo, hi in views:
+            if lo <= left and hi > left:
+                left = hi
+            if hi >= right and lo < right:
+                right = lo
+    return min(math.pi, left, -right)
+
+
+def view_keeping(controller: ControllerConfig, camera: CameraConfig,
+                 margin: float = VIEW_MARGIN) -> ControllerConfig:
+    """The escape controller with its escape band reaching to the edge of the camera's view.
+
+    The escape heading is pi/2 + escape_angle off the LOS; the band (``escape_cone``) is widened
+    so that its near edge is ``view_half_width(camera) - margin`` off the LOS: the robot turns
+    away only that far, and the obstacle stays in the image. A rig that sees beyond the escape
+    heading, or a controller without the escape side rule, is returned unchanged.
+    """
+    if controller.side_rule is not SideRule.ESCAPE:
+        return controller
+    far = 0.5 * math.pi + controller.escape_angle
+    near = view_half_width(camera) - margin
+    if near >= far:
+        return controller
+    return controller.replace(escape_cone=max(controller.escape_cone, far - max(near, 0.0)))
 
 
 def predict_scale_free(los: float, los_rate: float, expansion: float,
