@@ -45,7 +45,9 @@ def main() -> None:
     columns = tuple(c.strip() for c in args.columns.split(','))
     start = time.perf_counter()
     records = run_campaign(args.families.split(','), args.n, args.seed, args.duration, columns,
-                           not args.rendered, args.jobs, print)
+                           not args.rendered, args.jobs, print,
+                           (lambda done: args.out.write_text(json.dumps(done))) if args.out
+                           else None)
     if args.out:
         args.out.write_text(json.dumps(records))
     print(f'seed {args.seed}, {len(records)} encounters, {args.duration:g} s each, '

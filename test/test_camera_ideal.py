@@ -73,3 +73,14 @@ def test_decode_png_reads_what_the_sim_writes():
     data = bytearray(encode_png(image))
     with pytest.raises(BagError):
         decode_png(bytes(data[:40]))
+
+
+def test_the_camera_campaign_runs_every_column_of_an_encounter():
+    from loom_avoid_ros.campaign.camera_section import camera_table, run_campaign
+    records = run_campaign(['head-on'], 1, 7, 12.0, ('tracker', '120'))
+    (r,) = records
+    assert r['family'] == 'head-on' and set(r) >= {'none', 'tracker', '120'}
+    assert set(r['120']) == {'collided', 'entered', 'rho_min', 'unseen'}
+    assert r['120']['rho_min'] > 0.0
+    text = camera_table(records, ('tracker', '120'))
+    assert '| head-on | 1 |' in text and '120: collided unseen [%]' in text

@@ -188,17 +188,32 @@ def test_counterexamples_replay_through_the_pure_core_sim_with_the_same_outcome(
         assert params['avoidance']['engagement'] == scenario.controller.engagement.value
 
 
-def test_report_renders_from_saved_results(small, tmp_path):
+def test_report_renders_from_saved_results(small, tmp_path, monkeypatch):
     doc, out = small
+    from loom_avoid_ros.campaign import camera_section
+
+    def one_per_family(families, n, seed, duration, columns, ideal, workers):
+        # the camera campaign's records, as run_campaign gives them (test_camera_ideal.py runs
+        # it); faked here so the report's test stays fast
+        cell = {'collided': False, 'entered': False, 'rho_min': 1.0, 'unseen': False}
+        assert n == 1 and ideal and seed == 1
+        return [{'family': f, 'index': 0, 'seed': 0, 'none': dict(cell),
+                 **{c: dict(cell) for c in columns}} for f in families]
+
+    monkeypatch.setattr(camera_section, 'run_campaign', one_per_family)
     args = parse(cli.configure_report, [
         '--from-json', str(out / 'c.json'), '--out', str(tmp_path / 'safety.md'),
         '--figures', str(tmp_path / 'figures'),
-        '--counterexamples', str(tmp_path / 'cx')])
+        '--counterexamples', str(tmp_path / 'cx'), '--camera-n', '1'])
     assert cli.run_report(args) == 0
     text = (tmp_path / 'safety.md').read_text()
     for heading in ('## In short', '## Results', '## Counterexamples',
-                    '## What this means when you choose gains for your robot'):
+                    '## What this means when you choose gains for your robot',
+                    '## Through a monocular camera: field of view'):
         assert heading in text
+    # the camera section: one row per family (n = 1) and every field of view
+    assert '| head-on | 1 |' in text and '| all but pursuit | 7 |' in text
+    assert '| 120 coll. / harm [%] |' in text and '| ring 360 coll. / harm [%] |' in text
     assert '(figures/headline.png)' in text
     written = sorted((tmp_path / 'cx').glob('cx_*.yaml'))
     assert 1 <= len(written) <= 8
@@ -300,10 +315,12 @@ def test_report_shows_harm_and_the_new_families(harmless, tmp_path):
     _, out = harmless
     args = parse(cli.configure_report, [
         '--from-json', str(out / 'c.json'), '--out', str(tmp_path / 'safety.md'),
-        '--figures', str(tmp_path / 'figures'), '--counterexamples', str(tmp_path / 'cx')])
+        '--figures', str(tmp_path / 'figures'), '--counterexamples', str(tmp_path / 'cx'),
+        '--camera-n', '0'])
     assert cli.run_report(args) == 0
     text = (tmp_path / 'safety.md').read_text()
     assert 'Avoidance can cause the conflict (harm)' in text
+    assert 'monocular camera' not in text
     assert '### Harm: what the avoidance itself causes' in text
     assert 'harm [95 % CI] (count)' in text
     assert '**Harmless families.**' in text and '*the hysteresis controller*' in text

@@ -31,7 +31,7 @@ from .sampling import build_spec, encounter_mapping_for, encounter_seed
 from .settings import CampaignSettings, load_law_parts
 
 __all__ = ['COLUMNS', 'REPORT_COLUMNS', 'run_batch_columns', 'run_encounter', 'run_campaign',
-           'camera_table', 'camera_markdown', 'configure_camera_section', 'camera_section']
+           'camera_table', 'camera_markdown', 'camera_section']
 
 _SMALL = {'width': 320, 'height': 240}
 _RIGS = {
@@ -110,8 +110,13 @@ def run_encounter(task: tuple[str, int, int, float, Sequence[str], bool]) -> dic
 
 def run_campaign(families: Sequence[str], n: int, seed: int, duration: float,
                  columns: Sequence[str], ideal: bool = True, workers: int = 1,
-                 log: Callable[[str], None] | None = None) -> list[dict[str, Any]]:
-    """Every column of the first ``n`` encounters of each family, one record per encounter."""
+                 log: Callable[[str], None] | None = None,
+                 progress: Callable[[list[dict[str, Any]]], None] | None = None
+                 ) -> list[dict[str, Any]]:
+    """Every column of the first ``n`` encounters of each family, one record per encounter.
+
+    ``progress`` is called with the finished records every 50 encounters.
+    """
     records: dict[tuple[str, int], dict[str, Any]] = {}
     for family in families:
         for r in run_batch_columns(family, seed, duration, n):
@@ -120,13 +125,21 @@ def run_campaign(families: Sequence[str], n: int, seed: int, duration: float,
     if log:
         log(f'camera campaign: {len(records)} encounters through {", ".join(cameras)}')
     tasks = [(f, i, seed, duration, tuple(cameras), ideal) for i in range(n) for f in families]
+    done: list[dict[str, Any]] = []
+
+    def add(r: dict[str, Any]) -> None:
+        records[(r['family'], r['index'])].update(r)
+        done.append(records[(r['family'], r['index'])])
+        if progress and len(done) % 50 == 0:
+            progress(done)
+
     if workers <= 1:
         for r in map(run_encounter, tasks):
-            records[(r['family'], r['index'])].update(r)
+            add(r)
     else:
         with multiprocessing.Pool(workers) as pool:
             for r in pool.imap_unordered(run_encounter, tasks, chunksize=2):
-                records[(r['family'], r['index'])].update(r)
+                add(r)
     return list(records.values())
 
 
@@ -191,13 +204,6 @@ def camera_markdown(records: Sequence[Mapping[str, Any]], columns: Sequence[str]
         'a measurement before contact (the obstacle came from outside the view; no '
         'out-of-view policy acts there). See [camera.md](camera.md#fov-campaign).\n',
         camera_table(records, columns), ''])
-
-
-def configure_camera_section(parser: argparse.ArgumentParser) -> None:
-    """The report's option for this section."""
-    parser.add_argument('--camera-n', type=int, default=12,
-                        help='encounters per family through the camera rigs (0: skip; '
-                             'default: %(default)s)')
 
 
 def camera_section(args: argparse.Namespace) -> str:

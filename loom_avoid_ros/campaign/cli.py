@@ -139,6 +139,9 @@ def configure_report(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--variants-n', type=int, default=400,
                         help='encounters per family for the gain / controller variants '
                              '(0: skip; default: %(default)s)')
+    parser.add_argument('--camera-n', type=int, default=12,
+                        help='encounters per family through camera rigs of 360/180/120/90 deg '
+                             '(campaign.camera_section; 0: skip; default: %(default)s)')
     _common_arguments(parser)
 
 
@@ -170,6 +173,7 @@ def run_report(args: argparse.Namespace) -> int:
     """Run ``report``: campaign over every family, figures, counterexamples, ``safety.md``."""
     from .export import export_counterexamples, representative, write_counterexample_csv
     from .figures import plot_campaign
+    from .camera_section import camera_section
     from .report import ReportPaths, headline_table, render_report
     from .results import CampaignResult
 
@@ -214,6 +218,7 @@ def run_report(args: argparse.Namespace) -> int:
     (args.figures / 'readme_table.md').write_text(headline_table(result), encoding='utf-8')
     paths = ReportPaths(args.out, args.figures, args.counterexamples)
     text = render_report(result, noisy, variants, figures, chosen, paths)
+    text += camera_section(args)   # '' with --camera-n 0
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(text, encoding='utf-8')
     print(f'wrote {args.out}, {len(figures)} figures in {args.figures}, '
