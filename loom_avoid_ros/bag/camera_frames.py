@@ -4,12 +4,13 @@ A camera run (``demo --perception camera``, or a robot running camera_perception
 perception_emulator: the tracker poses in its bag are ground truth only, and re-running the
 emulator on them (what ``evaluate`` does for a tracker run) computes different measurements
 from those the avoidance node received. Here the camera_perception node's own work is
-repeated instead: every recorded PNG image (``<camera>/image_raw/compressed``) is decoded,
-detected (:func:`~..core.camera.detect`) with the intrinsics of its ``<camera>/camera_info``,
-and fed with the robot's heading at its stamp (the recorded odometry) to the node's
-:class:`~..core.camera_estimation.CameraEstimator`, configured from the run's
-``camera_perception`` parameters. The images are bit-exact (PNG is lossless), so a lockstep
-run's commands come out as recorded.
+repeated instead: every recorded PNG image (``<camera>/image_raw/compressed``, as the sim
+writes it: 8-bit greyscale rows without a PNG filter) or raw mono8 image
+(``<camera>/image_raw``) is decoded, detected (:func:`~..core.camera.detect`) with the
+intrinsics of its ``<camera>/camera_info``, and fed with the robot's heading at its stamp (the
+recorded odometry) to the node's :class:`~..core.camera_estimation.CameraEstimator`,
+configured from the run's ``camera_perception`` parameters. The images are bit-exact (PNG is
+lossless), so a lockstep run's commands come out as recorded.
 
 A camera bag without images (a robot that recorded only ``perception``) is re-run from the
 recorded ``perception`` and ``perception/frame`` topics: the avoidance node's part only.
@@ -133,11 +134,27 @@ def camera_frames(run: RunData, lockstep: bool) -> CameraFrames | None:
     names = [n if n.startswith('/') else prefix + n for n in values.get('camera_names', [''])]
     if names == [prefix]:
         names = _names(prefix, count)
-    images = [f'{n}/image_raw/compressed' for n in names]
     infos = [f'{n}/camera_info' for n in names]
+    # per camera its PNG images (what the sim records) or, else, its raw mono8 images
+    images = [f'{n}/image_raw/compressed' if run.bag.has(f'{n}/image_raw/compressed')
+              else f'{n}/image_raw' for n in names]
     if all(run.bag.has(t) for t in images + infos):
         return _rerun(run, values, images, infos, lockstep)
     return _recorded(run)
+
+
+def _pixels(msg: Any) -> np.ndarray:
+    """The mono8 array of a recorded CompressedImage (PNG) or Image message.
+
+    Raises:
+        BagError: Not a mono8 image.
+    """
+    if hasattr(msg, 'format'):
+        return decode_png(bytes(msg.data))
+    if msg.encoding != 'mono8':
+        raise BagError(f'image encoding {msg.encoding!r}: camera_perception reads mono8')
+    h, w, step = int(msg.height), int(msg.width), int(msg.step)
+    return np.frombuffer(bytes(msg.data), np.uint8).reshape(h, step)[:, :w]
 
 
 def _rerun(run: RunData, values: Mapping[str, Any], images: list[str], infos: list[str],
@@ -152,8 +169,7 @@ def _rerun(run: RunData, values: Mapping[str, Any], images: list[str], infos: li
     config = CameraConfig(width=int(info.width), height=int(info.height), hfov=hfov, **fields)
     estimator = CameraEstimator(config)
     pixels = [PixelGeometry(k) for k in intrinsics]
-    per_camera = [{_ns(m.header.stamp): bytes(m.data) for m in run.bag.decode(t)}
-                  for t in images]
+    per_camera = [{_ns(m.header.stamp): m for m in run.bag.decode(t)} for t in images]
     stamps = sorted(set.intersection(*(set(d) for d in per_camera)))
     odom = run.poses('odom', 'the camera re-run (robot heading)')
     ok = odom.valid
@@ -163,7 +179,7 @@ def _rerun(run: RunData, values: Mapping[str, Any], images: list[str], infos: li
         j = int(np.searchsorted(odom_ns, ns, side='right')) - 1
         if j < 0 or (lockstep and odom_ns[j] != ns):
             continue   # the node waits for the heading at this stamp
-        detections = [detect(decode_png(d[ns]), pixels[k], config, k)
+        detections = [detect(_pixels(d[ns]), pixels[k], config, k)
                       for k, d in enumerate(per_camera)]
         t = ns * 1e-9
         est = estimator.update(t, float(odom_yaw[j]), detections)
