@@ -14,7 +14,8 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from . import CONTROLLER_TITLES, CONTROLLERS, FAMILIES, NOISY_CAMERA
+from . import ALL_FAMILIES as FAMILIES  # the single- and multi-obstacle families
+from . import CONTROLLER_TITLES, CONTROLLERS, NOISY_CAMERA
 
 if TYPE_CHECKING:
     from .results import CampaignResult
@@ -51,6 +52,10 @@ def _common_arguments(p: argparse.ArgumentParser) -> None:
                         'do not depend on it (default: %(default)s)')
     p.add_argument('--chunk', type=int, default=1000,
                    help='encounters of a family simulated together (default: %(default)s)')
+    p.add_argument('--scheduler', metavar='ADDRESS',
+                   help='run the chunks on a dask.distributed cluster, e.g. tcp://host:8786 '
+                        '(its workers need this package installed; --workers is ignored); '
+                        'the results do not depend on it')
 
 
 def configure_campaign(parser: argparse.ArgumentParser) -> None:
@@ -100,7 +105,7 @@ def run_campaign(args: argparse.Namespace) -> int:
 
     controllers = tuple(c.strip() for c in args.controllers.split(',') if c.strip())
     result = run(_settings(args, _families(args.family), args.n, controllers), log=_log,
-                 workers=args.workers, chunk=args.chunk)
+                 workers=args.workers, chunk=args.chunk, scheduler=args.scheduler)
     folder = args.counterexamples or args.json.parent / 'counterexamples'
     cxs = result.counterexamples
     if cxs:
@@ -152,26 +157,27 @@ def _simulate_report(args: argparse.Namespace
 
     settings = _settings(args, FAMILIES, args.n)
     _log(f'campaign: {len(FAMILIES)} families x {args.n} encounters, seed {args.seed}')
-    result = run_campaign(settings, _log, workers=args.workers, chunk=args.chunk)
+    where = dict(workers=args.workers, chunk=args.chunk, scheduler=args.scheduler)
+    result = run_campaign(settings, _log, **where)
     noisy = None
     if args.noisy_n > 0:
         noisy_settings = dataclasses.replace(
             settings, n=min(args.noisy_n, args.n), perception=dict(NOISY_CAMERA),
             controllers=('paper', 'node'), ideal_check=False)
         _log(f'noisy camera: {len(FAMILIES)} families x {noisy_settings.n} encounters')
-        noisy = run_campaign(noisy_settings, _log, workers=args.workers, chunk=args.chunk)
+        noisy = run_campaign(noisy_settings, _log, **where)
     variants = None
     if args.variants_n > 0:
         _log(f'variants: {len(VARIANTS)} x {len(FAMILIES)} families x '
              f'{min(args.variants_n, args.n)} encounters')
-        variants = run_variants(result, min(args.variants_n, args.n), _log,
-                                workers=args.workers, chunk=args.chunk)
+        variants = run_variants(result, min(args.variants_n, args.n), _log, **where)
     return result, noisy, variants
 
 
 def run_report(args: argparse.Namespace) -> int:
     """Run ``report``: campaign over every family, figures, counterexamples, ``safety.md``."""
-    from .export import export_counterexamples, representative, write_counterexample_csv
+    from .export import (export_counterexamples, representative, write_counterexample_csv,
+                         write_json)
     from .figures import plot_campaign
     from .camera_section import camera_section
     from .report import ReportPaths, headline_table, render_report
@@ -194,14 +200,12 @@ def run_report(args: argparse.Namespace) -> int:
     for cx, path in zip(chosen, files):
         cx['file'] = str(path)
     if args.json and not args.from_json:
-        saved = result.to_dict()
+        extra: dict[str, Any] = {}
         if noisy is not None:
-            saved['noisy_camera'] = noisy.to_dict()
+            extra['noisy_camera'] = noisy.to_dict()
         if variants is not None:
-            saved['variants'] = variants
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(saved, indent=1, allow_nan=False) + '\n',
-                             encoding='utf-8')
+            extra['variants'] = variants
+        write_json(result, args.json, extra)
     summary = result.to_dict(encounters=False)
     summary.pop('counterexamples')
     summary['counterexample_count'] = len(result.counterexamples)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import enum
 import math
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Protocol
 
 import numpy as np
@@ -19,10 +19,11 @@ from numpy.typing import ArrayLike
 
 from .angles import wrap_angle
 from .errors import ParameterError
+from .fast_perception import scalar_frame
 from .geometry import los_geometry
 
 __all__ = ['PerceptionConfig', 'Reason', 'Measurement', 'RandomStream', 'PerceptionModel',
-           'VelocityEstimator', 'frame_outcome']
+           'VelocityEstimator', 'frame_outcome', 'obstacle_streams', 'MultiPerception']
 
 
 class Reason(enum.IntEnum):
@@ -100,6 +101,9 @@ class Measurement:
         loom: Loom [1/s].
         reason: :class:`Reason` per element; only DETECTED elements are measurements.
         frame_id: Frame of ``los``; empty: the world frame of the poses.
+        obstacle_id: Which obstacle it measures (a scenario's obstacle name, a tracker's id);
+            empty: the single obstacle of a stream without ids. With several obstacles each
+            frame yields one measurement per obstacle (:class:`MultiPerception`).
     """
 
     stamp: float
@@ -108,18 +112,20 @@ class Measurement:
     loom: np.ndarray | float
     reason: np.ndarray | int = int(Reason.DETECTED)
     frame_id: str = ''
+    obstacle_id: str = ''
 
     @classmethod
     def detected(cls, stamp: float, los: float, los_rate: float, loom: float,
-                 frame_id: str = '') -> Measurement:
+                 frame_id: str = '', obstacle_id: str = '') -> Measurement:
         """One detected measurement of floats (LOS [rad], LOS rate [rad/s], loom [1/s])."""
         return cls(float(stamp), float(los), float(los_rate), float(loom),
-                   int(Reason.DETECTED), frame_id)
+                   int(Reason.DETECTED), frame_id, obstacle_id)
 
     def scalar(self) -> Measurement:
-        """This single-element measurement with float values (same stamp and frame)."""
+        """This single-element measurement with float values (same stamp, frame and id)."""
         return Measurement(float(self.stamp), float(self.los), float(self.los_rate),
-                           float(self.loom), int(np.asarray(self.reason)), self.frame_id)
+                           float(self.loom), int(np.asarray(self.reason)), self.frame_id,
+                           self.obstacle_id)
 
     @property
     def valid(self) -> np.ndarray:
@@ -169,6 +175,37 @@ class PerceptionModel:
         With no delay the list holds this frame only. Elements that are not DETECTED carry nan.
         :attr:`last_reason` holds this frame's outcome, released or not.
         """
+        if self.shape == ():
+            return self._observe_one(t, robot_xy, robot_vxy, robot_yaw, obstacle_xy,
+                                     obstacle_vxy)
+        return self._observe_arrays(t, robot_xy, robot_vxy, robot_yaw, obstacle_xy,
+                                    obstacle_vxy)
+
+    def _observe_one(self, t: float, robot_xy: ArrayLike, robot_vxy: ArrayLike,
+                     robot_yaw: ArrayLike, obstacle_xy: ArrayLike, obstacle_vxy: ArrayLike,
+                     ) -> list[Measurement]:
+        """:meth:`observe` of one frame on floats (:mod:`.fast_perception`), the same values."""
+        noise = self._noise.standard_normal((3,))
+        drop = self._drop.random(())
+        out = scalar_frame(self.config, robot_xy, robot_vxy, robot_yaw, obstacle_xy,
+                           obstacle_vxy, tuple(noise.tolist()), float(drop))
+        if out is None:  # not a finite single frame: the array path, on the same draws
+            return self._observe_arrays(t, robot_xy, robot_vxy, robot_yaw, obstacle_xy,
+                                        obstacle_vxy, (noise, drop))
+        reason, m_los, m_rate, m_loom = out
+        nan = math.nan
+        valid = reason == int(Reason.DETECTED)
+        code = np.array(reason, dtype=np.int8)
+        frame = Measurement(stamp=float(t), los=np.array(m_los if valid else nan),
+                            los_rate=np.array(m_rate if valid else nan),
+                            loom=np.array(m_loom if valid else nan), reason=code)
+        return self._release(t, frame, code)
+
+    def _observe_arrays(self, t: float, robot_xy: ArrayLike, robot_vxy: ArrayLike,
+                        robot_yaw: ArrayLike, obstacle_xy: ArrayLike, obstacle_vxy: ArrayLike,
+                        draws: tuple[np.ndarray, np.ndarray] | None = None
+                        ) -> list[Measurement]:
+        """:meth:`observe` on arrays (``draws``: this frame's noise and dropout, if drawn)."""
         cfg = self.config
         geo = los_geometry(robot_xy, robot_vxy, obstacle_xy, obstacle_vxy)
         rho, los, los_rate, rho_dot = (np.asarray(v, dtype=float) for v in
@@ -176,8 +213,8 @@ class PerceptionModel:
         yaw = np.asarray(robot_yaw, dtype=float)
         # Draws happen every frame, whatever the outcome, so the streams stay aligned between
         # runs that see the obstacle differently.
-        noise = self._noise.standard_normal((3,) + self.shape)
-        drop = self._drop.random(self.shape)
+        noise, drop = draws if draws is not None else (
+            self._noise.standard_normal((3,) + self.shape), self._drop.random(self.shape))
         reason, m_los, m_rate, m_loom = frame_outcome(cfg, rho, los, los_rate, rho_dot, yaw,
                                                       noise, drop)
         valid = reason == int(Reason.DETECTED)
@@ -185,6 +222,11 @@ class PerceptionModel:
             stamp=float(t), los=np.where(valid, m_los, np.nan),
             los_rate=np.where(valid, m_rate, np.nan), loom=np.where(valid, m_loom, np.nan),
             reason=reason)
+        return self._release(t, frame, reason)
+
+    def _release(self, t: float, frame: Measurement, reason: np.ndarray) -> list[Measurement]:
+        """Queue ``frame`` in the delay line; return what is released at ``t`` [s]."""
+        cfg = self.config
         self._queue.append(frame)
         self.last_reason = reason
         released = []
@@ -196,6 +238,65 @@ class PerceptionModel:
     def pending(self) -> int:
         """Frames waiting in the delay line."""
         return len(self._queue)
+
+
+def obstacle_streams(seed: int | None, index: int) -> tuple[RandomStream, RandomStream]:
+    """(noise, dropout) streams of the ``index``-th obstacle of a run seeded ``seed``.
+
+    Index 0 gets exactly the streams of ``PerceptionModel(config, seed)`` (a single-obstacle
+    run is unchanged); index k > 0 gets independent streams of its own.
+    """
+    if index == 0:
+        children = np.random.SeedSequence(seed).spawn(2)
+    else:
+        children = np.random.SeedSequence(seed, spawn_key=(1000 + index,)).spawn(2)
+    return np.random.default_rng(children[0]), np.random.default_rng(children[1])
+
+
+class MultiPerception:
+    """One camera model per obstacle: one measurement per obstacle per frame, with its id.
+
+    Each obstacle has its own noise and dropout streams (:func:`obstacle_streams`; the first
+    obstacle's are a single-obstacle run's) and its own delay line.
+
+    Args:
+        config: Camera realism (shared).
+        names: The obstacles' ids (``Measurement.obstacle_id``), in order.
+        seed: The run's seed.
+        shape: Shape of one frame (as :class:`PerceptionModel`).
+    """
+
+    def __init__(self, config: PerceptionConfig, names: tuple[str, ...] | list[str],
+                 seed: int | None = 0, shape: tuple[int, ...] = ()) -> None:
+        if not names or len(set(names)) != len(names):
+            raise ParameterError('names', f'expected unique obstacle ids, got {names!r}')
+        self.config = config
+        self.names = tuple(names)
+        self.models = [PerceptionModel(config, shape=shape, streams=obstacle_streams(seed, k))
+                       for k in range(len(self.names))]
+
+    def observe(self, t: float, robot_xy: ArrayLike, robot_vxy: ArrayLike,
+                robot_yaw: ArrayLike, obstacles: list[tuple[ArrayLike, ArrayLike]]
+                ) -> list[Measurement]:
+        """The frame at ``t`` [s] of every obstacle ((position, velocity) in ``names`` order).
+
+        Returns:
+            The measurements released now, with their ``obstacle_id``: obstacle by obstacle,
+            each obstacle's oldest first.
+        """
+        if len(obstacles) != len(self.models):
+            raise ParameterError('obstacles', f'expected {len(self.models)} obstacles, '
+                                              f'got {len(obstacles)}')
+        out: list[Measurement] = []
+        for name, model, (xy, vxy) in zip(self.names, self.models, obstacles):
+            for m in model.observe(t, robot_xy, robot_vxy, robot_yaw, xy, vxy):
+                out.append(replace(m, obstacle_id=name))
+        return out
+
+    @property
+    def last_reason(self) -> list[np.ndarray]:
+        """Each obstacle's outcome of the last frame."""
+        return [m.last_reason for m in self.models]
 
 
 class VelocityEstimator:
