@@ -17,6 +17,7 @@ setup(
         (f'share/{PACKAGE}/config', glob('config/*.json')),  # the Foxglove layout
         (f'share/{PACKAGE}/config/scenarios', glob('config/scenarios/*.yaml')),
         (f'share/{PACKAGE}/config/trackers', glob('config/trackers/*.yaml')),
+        (f'share/{PACKAGE}/config/cameras', glob('config/cameras/*.yaml')),
         (f'share/{PACKAGE}/config/counterexamples', glob('config/counterexamples/*.yaml')),
         (f'share/{PACKAGE}/config/known_limits', glob('config/known_limits/*.yaml')),
         (f'share/{PACKAGE}/launch', glob('launch/*.py')),

@@ -18,6 +18,7 @@ import inspect
 from pathlib import Path
 
 import pytest
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = 'loom_avoid_ros'
@@ -224,7 +225,8 @@ def _node_interface(ros, exe):
     """(node name, declared parameter names, relative topic names), instantiated in-process."""
     context, _ = ros
     classes = {'perception_emulator': ('perception_emulator', 'PerceptionEmulator'),
-               'avoidance': ('avoidance', 'AvoidanceNode'), 'sim': ('sim', 'SimNode')}
+               'avoidance': ('avoidance', 'AvoidanceNode'), 'sim': ('sim', 'SimNode'),
+               'camera_perception': ('camera_perception', 'CameraPerceptionNode')}
     if exe not in classes:
         pytest.skip(f'no in-process interface check for {exe}')
     module, class_name = classes[exe]
@@ -243,7 +245,7 @@ def _node_interface(ros, exe):
 # every launch file ---------------------------------------------------------------------------
 
 def test_the_launch_files_exist_and_are_installed():
-    assert {'robot.launch.py', 'sim.launch.py'} <= set(PARSED)
+    assert {'robot.launch.py', 'sim.launch.py', 'camera.launch.py'} <= set(PARSED)
     for name in PARSED:
         assert f'share/{PACKAGE}/launch/{name}' in INSTALLED, f'setup.py does not install {name}'
 
@@ -404,6 +406,51 @@ def _shutdown_targets(lf):
         assert lf.callee(register.args[0])[1] == 'OnProcessExit'
     assert len(lf.calls('RegisterEventHandler')) == len(lf.calls('OnProcessExit'))
     return targets
+
+
+def test_camera_launch_replaces_the_emulator_by_camera_perception():
+    lf = PARSED['camera.launch.py']
+    args = lf.arguments()
+
+    def default(arg):
+        value = lf.kwargs(args[arg])['default_value']
+        return lf.share_path(value) or lf.text(value)
+
+    assert default('params_file') == 'config/jackal.yaml'
+    assert default('camera_params') == 'config/cameras/front.yaml'
+    assert default('odom_topic') == 'platform/odom/filtered'
+    nodes = lf.nodes()
+    assert set(nodes) == {'camera_perception', 'avoidance'}
+    remaps = {exe: {src: lf.launch_configuration(dst) for src, dst in lf.remappings(call)}
+              for exe, call in nodes.items()}
+    assert remaps['camera_perception'] == {'camera/image_raw': 'image_topic',
+                                           'camera/camera_info': 'camera_info_topic',
+                                           'odom': 'odom_topic'}
+    # the avoidance node as in robot.launch.py: same params file, same remaps
+    assert remaps['avoidance'] == {'odom': 'odom_topic', 'estop': 'estop_topic',
+                                   'cmd_vel': 'cmd_vel_topic'}
+    files = [lf.launch_configuration(p)
+             for p in lf.resolve(lf.kwargs(nodes['camera_perception'])['parameters']).elts]
+    assert files == ['params_file', 'camera_params']
+    assert _shutdown_targets(lf) == {'camera_perception', 'avoidance'}
+
+
+@pytest.mark.ros
+def test_camera_params_file_is_accepted_by_camera_perception(ros):
+    from loom_avoid_ros.nodes.camera_perception import CameraPerceptionNode
+    path = ROOT / 'config' / 'cameras' / 'front.yaml'
+    values = yaml.safe_load(path.read_text())['/**/camera_perception']['ros__parameters']
+    context, _ = ros
+    node = CameraPerceptionNode(context=context, namespace='j100_0001',
+                                cli_args=['--ros-args', '--params-file', str(path)])
+    try:
+        for name, value in values.items():
+            assert node.get_parameter(name).value == value, name
+        topics = {e.topic_name for e in node.subscriptions}
+        assert {'/j100_0001/camera/image_raw', '/j100_0001/camera/camera_info',
+                '/j100_0001/odom'} <= topics, topics
+    finally:
+        node.destroy_node()
 
 
 # sim.launch.py -------------------------------------------------------------------------------
