@@ -69,6 +69,7 @@ controller:
   threat_filter: 0.0
   engage_hold: 0.0
   escape_cone: 0.0
+  rear_angle: 0.0
 tracking:
   k_heading: 3.0
   k_speed: 1.5

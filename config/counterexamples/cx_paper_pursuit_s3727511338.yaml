@@ -1,12 +1,12 @@
-name: cx_paper_pursuit_s312880956
-description: 'Counterexample (paper''s law as printed): pursuit obstacle at 0.28 m/s from -67 deg, aimed
-  -0.92 m off, conflict at 8.7 s. The theorem''s assumptions hold (starts outside A, obstacle within
+name: cx_paper_pursuit_s3727511338
+description: 'Counterexample (paper''s law as printed): pursuit obstacle at 0.35 m/s from -8 deg, aimed
+  +0.80 m off, conflict at 22.5 s. The theorem''s assumptions hold (starts outside A, obstacle within
   V_o,max / psi_dot_o,max / a_o,max, robot speed in [V_r,min, V_r,max]), yet the robot enters T at t
-  = 15.56 s (rho_min 0.000 m). Class: avoidable, and the law still enters T with ideal actuators (500
-  Hz, no limits). Found by campaign seed 1 (encounter seed 312880956).'
+  = 10.70 s (rho_min 0.000 m). Class: avoidable, and the law still enters T with ideal actuators (500
+  Hz, no limits). Found by campaign seed 1 (encounter seed 3727511338).'
 duration: 30.0
 control_rate: 50.0
-seed: 312880956
+seed: 3727511338
 robot:
   start:
     x: 0.0
@@ -24,13 +24,13 @@ trajectory:
   speed: 0.4
 obstacle:
   model: pursuit
-  speed: 0.27901388338864197
+  speed: 0.35457528429199336
   turn_rate: 0.5
   start:
-    x: 1.6704125177361526
-    y: -1.8600328009447495
-    heading: 1.1637439933377913
-    speed: 0.27901388338864197
+    x: 1.2145591135049267
+    y: -1.91526565954188
+    heading: 0.14176024835857265
+    speed: 0.35457528429199336
 params:
   r: 0.5
   tau_safe: 0.5
@@ -66,6 +66,7 @@ controller:
   threat_filter: 0.0
   engage_hold: 0.0
   escape_cone: 0.0
+  rear_angle: 0.0
 tracking:
   k_heading: 3.0
   k_speed: 1.5

@@ -1,12 +1,12 @@
-name: cx_node_overtaking_s4014256630
+name: cx_node_overtaking_s3537352098
 description: 'Counterexample (controller the nodes run): overtaking obstacle at 0.61 m/s from 0 deg,
-  aimed +0.31 m off, conflict at 12.0 s. The theorem''s assumptions hold (starts outside A, obstacle
+  aimed -0.31 m off, conflict at 12.0 s. The theorem''s assumptions hold (starts outside A, obstacle
   within V_o,max / psi_dot_o,max / a_o,max, robot speed in [V_r,min, V_r,max]), yet the robot enters
-  T at t = 8.82 s (rho_min 0.308 m). Class: avoidable, and the law still enters T with ideal actuators
-  (500 Hz, no limits). Found by campaign seed 1 (encounter seed 4014256630).'
+  T at t = 8.84 s (rho_min 0.311 m). Class: avoidable, and the law still enters T with ideal actuators
+  (500 Hz, no limits). Found by campaign seed 1 (encounter seed 3537352098).'
 duration: 30.0
 control_rate: 50.0
-seed: 4014256630
+seed: 3537352098
 robot:
   start:
     x: 0.0
@@ -24,12 +24,12 @@ trajectory:
   speed: 0.4
 obstacle:
   model: constant_velocity
-  speed: 0.6066496217521593
+  speed: 0.6061699520768566
   start:
-    x: -2.480920948878281
-    y: -0.30827138274074106
+    x: -2.480586650389304
+    y: 0.31094994759667327
     heading: -0.0
-    speed: 0.6066496217521593
+    speed: 0.6061699520768566
 params:
   r: 0.5
   tau_safe: 0.5
@@ -65,6 +65,7 @@ controller:
   threat_filter: 0.0
   engage_hold: 0.0
   escape_cone: 0.0
+  rear_angle: 0.0
 tracking:
   k_heading: 3.0
   k_speed: 1.5
