@@ -26,7 +26,8 @@ from .angles import wrap_angle
 from .errors import ParameterError
 
 __all__ = ['COAST_MODES', 'CameraConfig', 'Intrinsics', 'Detection', 'CameraRig',
-           'PixelGeometry', 'detect', 'detection_from_box', 'camera_config_from_mapping']
+           'PixelGeometry', 'detect', 'detection_from_box', 'camera_config_from_mapping',
+           'foreground', 'measure_blob']
 
 
 COAST_MODES = ('hold', 'predict')
@@ -268,19 +269,66 @@ class CameraRig:
         body = (c * dx + s * dy, -s * dx + c * dy)
         return [self.render(k, body) for k in range(self.config.count)]
 
+    def render_scene(self, robot_xy: Any, robot_yaw: float, obstacles_xy: Any
+                     ) -> list[np.ndarray]:
+        """Every camera's image of several spheres at ``obstacles_xy`` [m] (a list of (x, y)).
+
+        Nearer spheres hide farther ones (:meth:`render_many`). One obstacle gives exactly
+        :meth:`render_all`'s images (same noise streams, bit-identical).
+        """
+        c, s = math.cos(robot_yaw), math.sin(robot_yaw)
+        bodies = []
+        for xy in obstacles_xy:
+            dx = float(xy[0]) - float(robot_xy[0])
+            dy = float(xy[1]) - float(robot_xy[1])
+            bodies.append((c * dx + s * dy, -s * dx + c * dy))
+        return [self.render_many(k, bodies) for k in range(self.config.count)]
+
+    def render_many(self, index: int, bodies_xy: list[tuple[float, float]]) -> np.ndarray:
+        """Camera ``index``'s image of spheres centred at ``bodies_xy`` [m] (body frame).
+
+        Occlusion by the painter's rule on coverage: farthest first, each nearer sphere's
+        coverage c replaces that fraction of what is behind it (cover = c + (1 - c) cover).
+        Every sphere has the same intensity, so two overlapping spheres form one blob.
+        One sphere: :meth:`render`.
+        """
+        if len(bodies_xy) == 1:
+            return self.render(index, bodies_xy[0])
+        rois = [r for r in (self._roi(index, b) for b in
+                            sorted(bodies_xy, key=lambda b: -math.hypot(*b))) if r is not None]
+        return self._compose(index, rois)
+
     def render(self, index: int, body_xy: tuple[float, float]) -> np.ndarray:
         """Camera ``index``'s image of the sphere centred at ``body_xy`` [m] (body frame)."""
+        roi = self._roi(index, body_xy)
+        return self._compose(index, [] if roi is None else [roi])
+
+    def _cover(self, roi: Any) -> np.ndarray:
+        """Coverage in [0, 1] of each pixel of ``roi``'s box by its sphere's silhouette."""
+        v0, v1, u0, u1, centre, alpha = roi
+        rays = self.pixels.rays[v0:v1, u0:u1]
+        chord = np.linalg.norm(rays - centre, axis=-1)
+        gamma = 2.0 * np.arcsin(np.minimum(chord * 0.5, 1.0))
+        return np.clip(0.5 + (alpha - gamma) / self.pixels.pitch[v0:v1, u0:u1], 0.0, 1.0)
+
+    def _compose(self, index: int, rois: list[Any]) -> np.ndarray:
+        """The image of the spheres of ``rois`` (farthest first), noise and gain drawn."""
         cfg, k = self.config, self.intrinsics
         rng = self._rngs[index]
         gain = 1.0 + cfg.exposure_jitter * rng.standard_normal() if cfg.exposure_jitter else 1.0
-        roi = self._roi(index, body_xy)
         patch = None
-        if roi is not None:
-            v0, v1, u0, u1, centre, alpha = roi
-            rays = self.pixels.rays[v0:v1, u0:u1]
-            chord = np.linalg.norm(rays - centre, axis=-1)
-            gamma = 2.0 * np.arcsin(np.minimum(chord * 0.5, 1.0))
-            cover = np.clip(0.5 + (alpha - gamma) / self.pixels.pitch[v0:v1, u0:u1], 0.0, 1.0)
+        if len(rois) == 1:
+            v0, v1, u0, u1 = rois[0][:4]
+            cover = self._cover(rois[0])
+        elif rois:
+            v0, v1 = min(r[0] for r in rois), max(r[1] for r in rois)
+            u0, u1 = min(r[2] for r in rois), max(r[3] for r in rois)
+            cover = np.zeros((v1 - v0, u1 - u0))
+            for r in rois:
+                box = cover[r[0] - v0:r[1] - v0, r[2] - u0:r[3] - u0]
+                near = self._cover(r)
+                box[...] = near + (1.0 - near) * box
+        if rois:
             patch = cfg.background + (cfg.foreground - cfg.background) * cover
             if cfg.blur_sigma > 0.0:
                 patch = _blur(patch, cfg.blur_sigma)
@@ -371,6 +419,18 @@ def _best_run(counts: np.ndarray) -> tuple[int, int] | None:
     return int(starts[i]), int(ends[i]) - 1
 
 
+def foreground(img: np.ndarray, config: CameraConfig) -> tuple[float, np.ndarray]:
+    """Background level [DN] (median of a sparse grid) and the foreground mask of an image.
+
+    Foreground: above background + max(threshold_sigma x noise (the grid's MAD), min_contrast).
+    """
+    grid = img[3::8, 3::8].astype(float)
+    bg = float(np.median(grid))
+    sigma = 1.4826 * float(np.median(np.abs(grid - bg)))
+    threshold = bg + max(config.threshold_sigma * sigma, config.min_contrast)
+    return bg, img > threshold
+
+
 def detect(image: np.ndarray, pixels: PixelGeometry, config: CameraConfig,
            camera: int = 0) -> Detection | None:
     """Find the obstacle in a mono8 image; None if nothing stands out of the background.
@@ -386,11 +446,7 @@ def detect(image: np.ndarray, pixels: PixelGeometry, config: CameraConfig,
     if (h, w) != (pixels.intrinsics.height, pixels.intrinsics.width):
         raise ParameterError('image', f'{w}x{h} image for {pixels.intrinsics.width}x'
                                       f'{pixels.intrinsics.height} intrinsics')
-    grid = img[3::8, 3::8].astype(float)
-    bg = float(np.median(grid))
-    sigma = 1.4826 * float(np.median(np.abs(grid - bg)))
-    threshold = bg + max(config.threshold_sigma * sigma, config.min_contrast)
-    mask = img > threshold
+    bg, mask = foreground(img, config)
     cols = _best_run(np.count_nonzero(mask, axis=0))
     if cols is None:
         return None
@@ -400,6 +456,26 @@ def detect(image: np.ndarray, pixels: PixelGeometry, config: CameraConfig,
         return None
     v0, v1 = rows
     blob = mask[v0:v1 + 1, u0:u1 + 1]
+    return measure_blob(img, pixels, config, bg, blob, (u0, v0, u1, v1), camera)
+
+
+def measure_blob(img: np.ndarray, pixels: PixelGeometry, config: CameraConfig, bg: float,
+                 blob: np.ndarray, box: tuple[int, int, int, int], camera: int = 0,
+                 ignore: np.ndarray | None = None) -> Detection | None:
+    """The :class:`Detection` of one blob; None if too small or not brighter than ``bg``.
+
+    Args:
+        img: The mono8 image.
+        pixels: Its pixel geometry.
+        config: Detector settings (``min_pixels``).
+        bg: Background level [DN].
+        blob: Foreground mask of the blob inside ``box``.
+        box: (u0, v0, u1, v1) of the blob [px], inclusive.
+        camera: Camera index.
+        ignore: Full-image mask of pixels left out of the weighted sums (other blobs).
+    """
+    h, w = img.shape
+    u0, v0, u1, v1 = box
     count = int(np.count_nonzero(blob))
     if count < config.min_pixels or bg <= 0.0:
         return None
@@ -409,6 +485,8 @@ def detect(image: np.ndarray, pixels: PixelGeometry, config: CameraConfig,
     b0, b1 = max(0, v0 - margin), min(h, v1 + margin + 1)
     excess = (img[b0:b1, a0:a1].astype(float) - bg) / bg
     weight = excess * pixels.solid_angle[b0:b1, a0:a1]
+    if ignore is not None:
+        weight[ignore[b0:b1, a0:a1]] = 0.0
     total = float(weight.sum())
     if not total > 0.0:
         return None
