@@ -307,7 +307,8 @@ def perception_source(scenario: Any, kind: str | None = None) -> tuple[str, Any]
 
     Returns:
         ``('tracker', None)`` (simulate's default emulator) or ``('camera', a
-        CameraPerception)`` with the scenario's camera (default: one 120 deg camera) and seed.
+        CameraPerception)`` with the scenario's camera (default: one 120 deg camera) and seed;
+        with several obstacles a :class:`~.camera_tracks.MultiCameraPerception`.
 
     Raises:
         ParameterError: An unknown kind.
@@ -320,4 +321,7 @@ def perception_source(scenario: Any, kind: str | None = None) -> tuple[str, Any]
     if kind == 'tracker':
         return kind, None
     config = scenario.camera if scenario.camera is not None else CameraConfig()
+    if len(scenario.obstacles) > 1:
+        from .camera_tracks import MultiCameraPerception
+        return kind, MultiCameraPerception(config, seed=scenario.seed)
     return kind, CameraPerception(config, seed=scenario.seed)

@@ -71,8 +71,11 @@ def simulate(scenario: Scenario, *, avoidance: bool = True,
         avoidance: False runs the tracking controller alone (the "no avoidance" baseline).
         controller: Override of the scenario's controller tuning.
         perception: Perception source with PerceptionModel's ``observe`` (e.g. a
-            :class:`~.camera_estimation.CameraPerception`), one obstacle only; default: the
-            scenario's emulator.
+            :class:`~.camera_estimation.CameraPerception`), one obstacle only; or one with
+            MultiPerception's and ``sees_several`` (a
+            :class:`~.camera_tracks.MultiCameraPerception`: its ids are track ids, so the
+            ``meas_*`` columns hold the first track's and ``obstacles_meas_valid`` is
+            False); default: the scenario's emulator.
         selection: Override of the scenario's multi-obstacle rule.
 
     Returns:
@@ -86,11 +89,12 @@ def simulate(scenario: Scenario, *, avoidance: bool = True,
     obstacles = scenario.obstacles
     names = scenario.obstacle_names
     k = len(obstacles)
-    if perception is not None and k > 1:
+    several = bool(getattr(perception, 'sees_several', False))
+    if perception is not None and k > 1 and not several:
         raise ParameterError('perception', f'a custom perception source sees one obstacle; '
                                            f'the scenario has {k}')
     camera = MultiPerception(scenario.perception, names, seed=scenario.seed) \
-        if perception is None else None
+        if perception is None else (perception if several else None)
     session = AvoidanceSession(params=scenario.params,
                                controller=controller or scenario.controller,
                                tracking=scenario.tracking, mission=scenario.trajectory, dt=dt,
@@ -111,7 +115,8 @@ def simulate(scenario: Scenario, *, avoidance: bool = True,
         valid = [m.scalar() for m in released if bool(m.valid)]
         measurement = None  # the first obstacle's newest (the record's meas_* columns)
         for m in valid:
-            if m.obstacle_id == names[0] or camera is None:
+            first_track = several and measurement is None
+            if m.obstacle_id == names[0] or camera is None or first_track:
                 measurement = m
         # noise-free odometry at the step's instant (mission time 0 = the first step)
         session.add_odometry(OdometrySample(t, float(robot.x), float(robot.y),
