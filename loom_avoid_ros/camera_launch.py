@@ -39,6 +39,8 @@ def camera_parameters(scenario: Scenario, parameters: Mapping[str, Mapping[str, 
         'use_sim_time': True, 'lockstep': True, 'odom_pairing': 'exact',
         'executor': tracker.get('executor', out['sim'].get('executor', 'events')),
         'coast_mode': config.coast_mode, **fields}
+    if len(scenario.obstacles) > 1:   # every blob tracked, perception/multi (the emulator's)
+        out['camera_perception']['perception_output'] = 'multi'
     out['sim'].update(perception='camera', camera_compressed=compressed)
     return out
 

@@ -86,9 +86,6 @@ def run_loop(scenario_name: str, out_dir: Path, *, record: bool = False,
     from .camera_launch import PERCEPTION_NODES, camera_parameters, camera_topics
     from .core.camera_estimation import perception_source
     source = perception_source(scenario, perception)[0]
-    if source == 'camera' and multi_obstacle_topics(scenario):
-        raise LoomAvoidError(f'{scenario.source}: several obstacles run with trackers only (no '
-                             'camera yet): --perception tracker')
     if source == 'camera':
         if rate_factor is not None:
             raise LoomAvoidError('--perception camera runs in lockstep only (no --realtime)')

@@ -58,3 +58,20 @@ def test_a_noisy_ring_from_the_camera_section_matches_the_core(tmp_path):
         scenario.robot_start.position_xy(), scenario.robot_start.yaw,
         scenario.obstacle_start.position_xy())
     np.testing.assert_array_equal(raw, first[1])
+
+
+def test_two_converging_obstacles_on_the_camera_path_match_the_core(tmp_path):
+    # several obstacles: sim renders both, camera_perception tracks every blob and publishes
+    # perception/multi (track ids), avoidance reads it with the multi-obstacle rule
+    summary = run_loop('two_converging', tmp_path, trace=True, perception='camera')
+    scenario = load_scenario(SHIPPED['two_converging'])
+    kind, camera = perception_source(scenario, 'camera')
+    core = simulate(scenario, perception=camera)
+    assert kind == 'camera' and camera.tracker.created == 5
+    assert not summary['collided'] and not summary['entered_anti_target'], summary
+    assert_same_run(summary, np.load(tmp_path / 'trace.npz'), core)
+    per = {o['name']: o['rho_min'] for o in summary['per_obstacle']}
+    assert per == pytest.approx({o['name']: o['rho_min'] for o in core.summary['per_obstacle']},
+                                abs=1e-6)
+    log = (tmp_path / 'camera_perception.log').read_text()
+    assert 'Traceback' not in log

@@ -149,14 +149,44 @@ def test_a_new_blob_gets_a_new_id_and_a_lost_one_is_retired():
         TrackerConfig(gate_los=0.0)
 
 
+class Labelled(MultiCameraPerception):
+    """Records, per detected track estimate, the true obstacle nearest its LOS angle."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.owners = []       # (t, track id, index of the nearest true obstacle, error [rad])
+
+    def observe(self, t, robot_xy, robot_vxy, robot_yaw, obstacles):
+        out = super().observe(t, robot_xy, robot_vxy, robot_yaw, obstacles)
+        truth = [math.atan2(xy[1] - robot_xy[1], xy[0] - robot_xy[0]) for xy, _ in obstacles]
+        for tid, est in self.last_tracks:
+            if est.outcome.value == 'detected':
+                err = [abs(math.remainder(est.los - lam, 2 * math.pi)) for lam in truth]
+                self.owners.append((t, tid, int(np.argmin(err)), min(err)))
+        return out
+
+
+def id_switches(owners):
+    """How often a track's nearest true obstacle changes, and the ids of each obstacle."""
+    last, switches, ids = {}, 0, {}
+    for _, tid, j, _ in owners:
+        switches += tid in last and last[tid] != j
+        last[tid] = j
+        ids.setdefault(j, set()).add(tid)
+    return switches, {j: sorted(v) for j, v in ids.items()}
+
+
 def test_two_converging_with_the_camera_stays_out_of_the_anti_target():
     scenario = load_scenario(SHIPPED['two_converging'])
-    kind, camera = perception_source(scenario, 'camera')
-    assert kind == 'camera' and isinstance(camera, MultiCameraPerception)
-    result = simulate(scenario, perception=camera)
-    s = result.summary
+    kind, source = perception_source(scenario, 'camera')
+    assert kind == 'camera' and isinstance(source, MultiCameraPerception)
+    camera = Labelled(source.config, seed=scenario.seed)
+    s = simulate(scenario, perception=camera).summary
     assert not s['collided'] and not s['entered_anti_target'], s
-    # pinned numbers of the shipped scenario (docs/camera.md): the tracker emulator's 0.92 m
-    assert s['rho_min'] == pytest.approx(0.540, abs=0.01), s['rho_min']
-    assert [round(o['rho_min'], 2) for o in s['per_obstacle']] == [0.54, 2.2]
-    assert camera.tracker.created == 5
+    # pinned numbers of the shipped scenario (docs/camera.md); the tracker emulator: 0.92 m
+    assert s['rho_min'] == pytest.approx(0.522, abs=0.005), s['rho_min']
+    assert [round(o['rho_min'], 2) for o in s['per_obstacle']] == [0.52, 2.23]
+    # each obstacle kept one id, no track jumped to the other obstacle
+    assert id_switches(camera.owners) == (0, {0: ['track_1'], 1: ['track_2']})
+    assert max(e for *_, e in camera.owners) < 0.1      # LOS error of every estimate [rad]
+    assert camera.tracker.created == 5                  # 3 short-lived: merged/split blobs

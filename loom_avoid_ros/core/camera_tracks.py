@@ -291,9 +291,12 @@ class MultiCameraPerception:
                 obstacles: list[tuple[Any, Any]]) -> list[Measurement]:
         """Render frame ``t`` of every obstacle, detect and track; one measurement per track.
 
-        Velocities are not used: a camera does not see them.
+        Velocities are not used: a camera does not see them. The tracker gets the frame time
+        at the nanosecond resolution of a message stamp (what camera_perception gets), so a
+        gap or timeout that ends exactly on a frame ends on the same frame on both paths.
         """
         images = self.rig.render_scene(robot_xy, float(robot_yaw), [xy for xy, _ in obstacles])
+        stamp = round(float(t) * 1e9) * 1e-9
         return [Measurement(float(t), est.los, est.los_rate, est.loom, int(Reason.DETECTED),
                             '', track_id)
-                for track_id, est in self.process(t, float(robot_yaw), images)]
+                for track_id, est in self.process(stamp, float(robot_yaw), images)]

@@ -27,6 +27,13 @@ Publications:
     perception/theta (std_msgs/Float64): apparent angular size of the obstacle [rad].
     diagnostics (diagnostic_msgs/DiagnosticArray): every ``diagnostics_every`` frames:
         frames, detection rate, frames without a detection, processing time per frame.
+
+Several obstacles (``perception_output: multi``; default ``single``, the one-obstacle
+estimate above, unchanged): every blob is tracked with a stable camera-track id and its own
+estimator, and each frame goes out as one sensor_msgs/JointState on ``perception/multi``
+instead of ``perception`` (the emulator's contract; :mod:`.camera_tracks`); diagnostics add
+the track counts. The camera cannot know how many obstacles there are, so there is no
+``auto``: the launcher sets ``multi`` for a scenario with several.
 """
 
 from __future__ import annotations
@@ -49,6 +56,7 @@ from ..core.camera_estimation import CameraEstimator, Outcome
 from ..core.errors import LoomAvoidError
 from .common import (ThrottledCounter, describe, latched_qos, reliable_qos, require_choice,
                      run_node, sensor_qos, to_nanoseconds, to_stamp, tracker_from_msg)
+from .camera_tracks import PERCEPTION_OUTPUTS, CameraTracks
 from .image_io import image_to_array, intrinsics_from_info
 
 __all__ = ['CameraPerceptionNode', 'main', 'default_camera_names', 'ESTIMATOR_PARAMETERS',
@@ -126,6 +134,11 @@ class CameraPerceptionNode(Node):
         self._diag_every = p('diagnostics_every', 50, describe(
             'publish diagnostics every this many frames', low=1, high=10**6, integer=True,
             read_only=True)).value
+        output = p('perception_output', 'single', describe(
+            'single: the one-obstacle estimate on perception (Vector3Stamped); multi: every '
+            'blob tracked, sensor_msgs/JointState on perception/multi (name = track id)',
+            read_only=True)).value
+        require_choice('perception_output', output, PERCEPTION_OUTPUTS)
         self._values = values
         self._config: CameraConfig | None = None
         self._estimator: CameraEstimator | None = None
@@ -153,7 +166,9 @@ class CameraPerceptionNode(Node):
                                          lambda m, k=k: self._on_input(k, m), qos_in)
         self.create_subscription(Odometry, 'odom', self._on_odom,
                                  latched_qos(100) if lockstep else sensor_qos(50))
-        self._pub = self.create_publisher(Vector3Stamped, 'perception', out)
+        self._tracks = CameraTracks(self, out) if output == 'multi' else None
+        if self._tracks is None:
+            self._pub = self.create_publisher(Vector3Stamped, 'perception', out)
         self._pub_frame = self.create_publisher(TimeReference, 'perception/frame', out)
         self._pub_theta = self.create_publisher(Float64, 'perception/theta', out)
         self._pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
@@ -170,6 +185,8 @@ class CameraPerceptionNode(Node):
                                                 height=intrinsics.height, hfov=hfov,
                                                 **self._values)
                     self._estimator = CameraEstimator(self._config)
+                    if self._tracks is not None:
+                        self._tracks.start(self._config)
             except LoomAvoidError as exc:
                 self._rejects.reject('camera_info', f'{self._names[k]}: {exc}')
                 return
@@ -239,8 +256,10 @@ class CameraPerceptionNode(Node):
 
     # one frame ------------------------------------------------------------------------------
 
-    def _detect(self, k: int, msg: Any) -> Detection | None:
+    def _detect(self, k: int, msg: Any) -> Detection | None | list[Detection]:
         pixels = self._pixels[k]
+        if self._tracks is not None:
+            return self._tracks.detect(self._input, msg, pixels, self._config, k)
         if self._input == 'image':
             return detect(image_to_array(msg), pixels, self._config, k)
         if len(msg.polygon.points) < 2:
@@ -258,12 +277,19 @@ class CameraPerceptionNode(Node):
             except LoomAvoidError as exc:
                 self._rejects.reject('bad_input', f'{self._names[k]}: {exc}')
                 detections.append(None)
-        est = self._estimator.update(t, heading, detections)
         self.frames += 1
-        self.detected += any(d is not None and not d.truncated for d in detections)
-        outcome = self._estimator.outcome
+        if self._tracks is not None:
+            found = [d for ds in detections if ds for d in ds]
+            self.detected += any(not d.truncated for d in found)
+            sent, outcome = self._tracks.frame(t, heading, found, frame_id)
+            self.published += sent
+            est = sent or None
+        else:
+            est = self._estimator.update(t, heading, detections)
+            self.detected += any(d is not None and not d.truncated for d in detections)
+            outcome = self._estimator.outcome
         self.outcomes[outcome.value] = self.outcomes.get(outcome.value, 0) + 1
-        if est is not None:
+        if est is not None and self._tracks is None:
             msg = Vector3Stamped()
             msg.header.stamp = to_stamp(t)
             msg.header.frame_id = frame_id
@@ -295,7 +321,8 @@ class CameraPerceptionNode(Node):
                   'processing_ms_mean': 1e3 * self._busy / self.frames,
                   'processing_ms_max': 1e3 * self._busy_max,
                   **{f'outcome_{k}': v for k, v in sorted(self.outcomes.items())},
-                  **{f'rejected_{k}': v for k, v in sorted(self._rejects.counts.items())}}
+                  **{f'rejected_{k}': v for k, v in sorted(self._rejects.counts.items())},
+                  **(self._tracks.diagnostics() if self._tracks is not None else {})}
         status.values = [KeyValue(key=k, value=f'{v:.3f}' if isinstance(v, float) else str(v))
                          for k, v in values.items()]
         msg = DiagnosticArray(status=[status])

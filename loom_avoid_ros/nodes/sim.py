@@ -32,7 +32,7 @@ Publications (all stamped t_n):
         latched): the live view for RViz/Foxglove (:mod:`.sim_view`; on by default in real
         time only, so a lockstep step does the same work as before).
 
-Several obstacles (a scenario's ``obstacles:`` list, trackers only): their poses
+Several obstacles (a scenario's ``obstacles:`` list; the camera renders them all): their poses
 on obstacles/<name>/pose, ground_truth/ranges per obstacle and per_obstacle in the summary;
 see :mod:`.sim_obstacles`.
 
@@ -309,11 +309,6 @@ class SimNode(Node):
             self._pub_path.publish(path_message(to_stamp(0.0), self._world,
                                                 self._view.path_xy))
         if self._multi is not None:
-            if self._camera is not None:
-                self.get_logger().error('several obstacles run with trackers only (no camera '
-                                        'yet)')
-                self.exit_status = 1
-                return
             (self._multi.run_realtime if self.mode == 'realtime'
              else self._multi.run_lockstep)(executor)
         elif self.mode == 'realtime':

@@ -7,7 +7,8 @@ publishes, stamped with the step's sim time:
     <name>/image_raw/compressed (sensor_msgs/CompressedImage, PNG; only when ``compressed``,
     for bags: the raw images of one 640x480 camera are 15 MB per simulated second).
 The renderer is :class:`~loom_avoid_ros.core.camera.CameraRig` seeded with the scenario's
-seed, as in the pure-core simulation, so both paths see the same images.
+seed, as in the pure-core simulation, so both paths see the same images; with several
+obstacles it renders them all (:meth:`SimCamera.publish_scene`).
 """
 
 from __future__ import annotations
@@ -55,6 +56,14 @@ class SimCamera:
         """Render the state and publish every camera's messages stamped ``stamp``."""
         images = self.rig.render_all(robot.position_xy(), float(robot.yaw),
                                      obstacle.position_xy())
+        self._send(stamp, images)
+
+    def publish_scene(self, stamp: Any, robot: Any, obstacles: list[Any]) -> None:
+        """Render several obstacles (nearer over farther) and publish, stamped ``stamp``."""
+        self._send(stamp, self.rig.render_scene(robot.position_xy(), float(robot.yaw),
+                                                [o.position_xy() for o in obstacles]))
+
+    def _send(self, stamp: Any, images: list[Any]) -> None:
         for k, image in enumerate(images):
             frame = f'{self.names[k]}_optical'
             self._info[k].publish(camera_info(self.rig.intrinsics, stamp, frame))

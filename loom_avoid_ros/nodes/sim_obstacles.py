@@ -90,6 +90,8 @@ class MultiObstacleSim:
         msg.min_range, msg.max_range = 0.0, float('inf')
         msg.range = nearest
         node._pub_range.publish(msg)
+        if node._camera is not None:   # the images last, as the single-obstacle loop's
+            node._camera.publish_scene(stamp, robot, states)
         collided = bool(nearest <= node.scenario.params.r)
         if node.mode == 'realtime' or collided is not node._collided:
             node._collided = collided
@@ -119,6 +121,8 @@ class MultiObstacleSim:
         node = self.node
         deadline = time.monotonic() + node._startup_timeout
         while time.monotonic() < deadline:
+            if node._camera is not None:   # the camera path perceives images, not poses
+                return True
             if all(p.get_subscription_count() >= node._expected for p in self.pubs):
                 return True
             executor.spin_once(timeout_sec=0.05)
