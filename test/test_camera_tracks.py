@@ -189,4 +189,5 @@ def test_two_converging_with_the_camera_stays_out_of_the_anti_target():
     # each obstacle kept one id, no track jumped to the other obstacle
     assert id_switches(camera.owners) == (0, {0: ['track_1'], 1: ['track_2']})
     assert max(e for *_, e in camera.owners) < 0.1      # LOS error of every estimate [rad]
-    assert camera.tracker.created == 5                  # 3 short-lived: merged/split blobs
+    # 3 more tracks, never published: border-cut blobs of an obstacle leaving the view
+    assert camera.tracker.created == 5

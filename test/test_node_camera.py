@@ -49,7 +49,9 @@ def make(ros, count=1, inputs='image', **params):
            'diag': Collector(test, DiagnosticArray, 'diagnostics')}
     every = [pubs['odom'], *pubs['info'], *pubs['input']]
     spin_until(executor, lambda: all(p.get_subscription_count() for p in every)
-               and all(c.sub.get_publisher_count() for c in out.values()), 10)
+               and all(c.sub.get_publisher_count() for name, c in out.items()
+                       if name != 'perception' or params.get('perception_output') != 'multi'),
+               10)
     return node, pubs, out, executor
 
 
@@ -154,3 +156,43 @@ def test_image_conversions_round_trip():
     idat = png[png.index(b'IDAT') + 4:png.index(b'IEND') - 8]
     raw = np.frombuffer(zlib.decompress(idat), np.uint8).reshape(12, 11)
     np.testing.assert_array_equal(raw[:, 1:], img)
+
+
+def test_several_obstacles_go_out_as_tracks_on_perception_multi(ros):
+    from sensor_msgs.msg import JointState
+    from loom_avoid_ros.core.camera_tracks import MultiCameraPerception
+    cfg = CameraConfig(hfov=math.radians(100.0), noise_std=3.0, width=320, height=240)
+    node, pubs, out, ex = make(ros, perception_output='multi')
+    listener = node.__class__.__mro__[1]('multi_test', context=ros[0],
+                                         namespace=node.get_namespace())
+    ex.add_node(listener)
+    multi = Collector(listener, JointState, 'perception/multi', latched_qos(100))
+    spin_until(ex, lambda: multi.sub.get_publisher_count() >= 1, 10)
+    render = CameraRig(cfg, seed=3)
+    core = MultiCameraPerception(cfg, seed=3)
+    expected = []
+    for k in range(25):
+        t, yaw = k * DT, 0.1 * k * DT
+        images = render.render_scene((0.0, 0.0), yaw, [(5.0 - t, 0.9), (4.0, -1.2 + 0.5 * t)])
+        tracks = core.process(t, yaw, images)
+        if tracks:
+            expected.append([(tid, e.los, e.los_rate, e.loom) for tid, e in tracks])
+        stamp = to_stamp(t)
+        pubs['odom'].publish(odometry(t, 0.0, 0.0, yaw, turn=0.1))
+        pubs['info'][0].publish(camera_info(render.intrinsics, stamp, 'camera'))
+        pubs['input'][0].publish(array_to_image(images[0], stamp, 'camera'))
+        spin_until(ex, lambda: len(out['frame']) and out['frame'].last.header.stamp == stamp, 5)
+        if tracks:
+            spin_until(ex, lambda: len(multi) and multi.last.header.stamp == stamp, 5)
+    got = [list(zip(m.name, m.position, m.velocity, m.effort)) for m in multi.messages]
+    assert len(expected) == 25 - cfg.min_points + 1 and len(got) == len(expected)
+    assert [[e[0] for e in g] for g in got] == [['track_1', 'track_2']] * len(expected)
+    for g, e in zip(got, expected):
+        np.testing.assert_allclose(np.array([x[1:] for x in g]), np.array([x[1:] for x in e]),
+                                   rtol=0, atol=1e-12)
+    assert len(out['perception']) == 0                 # nothing on the single-obstacle topic
+    spin_until(ex, lambda: len(out['diag']) >= 5, 5)
+    values = {kv.key: kv.value for kv in out['diag'].last.status[0].values}
+    assert values['tracks_active'] == '2' and values['tracks_created'] == '2'
+    assert values['frames_with_2_tracks'] == str(len(got))
+    assert values['frames_with_0_tracks'] == str(25 - len(got))    # warming up
