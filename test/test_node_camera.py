@@ -181,9 +181,10 @@ def test_several_obstacles_go_out_as_tracks_on_perception_multi(ros):
         pubs['odom'].publish(odometry(t, 0.0, 0.0, yaw, turn=0.1))
         pubs['info'][0].publish(camera_info(render.intrinsics, stamp, 'camera'))
         pubs['input'][0].publish(array_to_image(images[0], stamp, 'camera'))
-        spin_until(ex, lambda: len(out['frame']) and out['frame'].last.header.stamp == stamp, 5)
+        spin_until(ex, lambda s=stamp: len(out['frame']) and out['frame'].last.header.stamp == s,
+                   5)
         if tracks:
-            spin_until(ex, lambda: len(multi) and multi.last.header.stamp == stamp, 5)
+            spin_until(ex, lambda s=stamp: len(multi) and multi.last.header.stamp == s, 5)
     got = [list(zip(m.name, m.position, m.velocity, m.effort)) for m in multi.messages]
     assert len(expected) == 25 - cfg.min_points + 1 and len(got) == len(expected)
     assert [[e[0] for e in g] for g in got] == [['track_1', 'track_2']] * len(expected)
