@@ -86,7 +86,8 @@ def test_a_noisy_ring_from_the_camera_section_matches_the_core(tmp_path):
 def test_two_converging_obstacles_on_the_camera_path_match_the_core(tmp_path):
     # several obstacles: sim renders both, camera_perception tracks every blob and publishes
     # perception/multi (track ids), avoidance reads it with the multi-obstacle rule
-    summary = run_loop('two_converging', tmp_path, trace=True, perception='camera')
+    summary = run_loop('two_converging', tmp_path, trace=True, perception='camera',
+                       record=True)
     scenario = load_scenario(SHIPPED['two_converging'])
     kind, camera = perception_source(scenario, 'camera')
     core = simulate(scenario, perception=camera)
@@ -98,3 +99,13 @@ def test_two_converging_obstacles_on_the_camera_path_match_the_core(tmp_path):
                                 abs=1e-6)
     log = (tmp_path / 'camera_perception.log').read_text()
     assert 'Traceback' not in log
+    # the bag holds perception/multi with the camera's track ids (never the obstacle names)
+    from loom_avoid_ros.bag.data import RunData, run_parameters
+    from loom_avoid_ros.bag.evaluate import evaluate_run
+    from loom_avoid_ros.bag.read import open_bag
+    from loom_avoid_ros.core.errors import BagError
+    bag = open_bag(tmp_path / 'bag')
+    ids = {name for m in bag.decode('/perception/multi') for name in m.name}
+    assert ids == {'track_1', 'track_2'}
+    with pytest.raises(BagError, match='does not re-run the blob tracker'):
+        evaluate_run(RunData(bag), run_parameters(bag))

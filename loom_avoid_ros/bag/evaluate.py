@@ -37,7 +37,7 @@ from ..core.geometry import los_geometry
 from ..core.metrics import SUMMARY_KEYS, saturated_commands, summarize
 from ..core.pairing import PosePairer, PoseSample, Rejection
 from ..core.session import AvoidanceSession, OdometrySample
-from .camera_frames import camera_frames
+from .camera_frames import camera_frames, camera_parameters
 from .data import PoseSeries, RunData, RunParameters, seconds
 from .perceive import perceive_frames
 
@@ -158,6 +158,10 @@ def evaluate_run(run: RunData, params: RunParameters) -> Evaluation:
     if params.multi:
         from .multi import evaluate_multi
         return evaluate_multi(run, params)
+    if (camera_parameters(run) or {}).get('perception_output') == 'multi':
+        raise BagError(f'{run.bag.path}: a camera run with several obstacles (camera_perception '
+                       'perception_output multi): evaluate does not re-run the blob tracker '
+                       '(core.camera_tracks) yet')
     robot = run.poses('robot', 'the offline re-run (robot tracker poses)')
     obstacle = run.poses('obstacle', 'the offline re-run (obstacle tracker poses)')
     run.bag.require(run.topics['odom'], 'the offline re-run (robot odometry)',
