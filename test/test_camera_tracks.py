@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from conftest import KnownLimitError, known_limit
 from loom_avoid_ros.core import load_scenario, simulate
 from loom_avoid_ros.core.camera import CameraConfig, CameraRig, detect
 from loom_avoid_ros.core.camera_estimation import perception_source
@@ -191,3 +192,20 @@ def test_two_converging_with_the_camera_stays_out_of_the_anti_target():
     assert max(e for *_, e in camera.owners) < 0.1      # LOS error of every estimate [rad]
     # 3 more tracks, never published: border-cut blobs of an obstacle leaving the view
     assert camera.tracker.created == 5
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, raises=KnownLimitError, reason=(
+    'crowd_crossing with a noisy front camera (noise 3 DN, blur 0.7 px, exposure jitter 3 %) '
+    'collides with the oncoming obstacle: rho_min 0.270 m (noise-free: 1.787 m; tracker '
+    'emulator: 1.869 m) at 18.0 s; 13 tracks created (obstacles lost and re-acquired under new '
+    'ids), no track jumps between obstacles'))
+def test_a_noisy_camera_in_the_crowd_stays_out_of_the_anti_target():
+    # the closest approach is at 18.0 s of 24 s: the run ends at 18.5 s
+    scenario = load_scenario(SHIPPED['crowd_crossing']).with_changes(duration=18.5)
+    camera = Labelled(CameraConfig(noise_std=3.0, blur_sigma=0.7, exposure_jitter=0.03),
+                      seed=scenario.seed)
+    s = simulate(scenario, perception=camera).summary
+    assert s['rho_min'] == pytest.approx(0.270, abs=0.01), s['rho_min']   # the limit, pinned
+    assert id_switches(camera.owners)[0] == 0 and camera.tracker.created == 13
+    known_limit(not s['entered_anti_target'], s['per_obstacle'])
