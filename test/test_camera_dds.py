@@ -83,7 +83,7 @@ def test_a_noisy_ring_from_the_camera_section_matches_the_core(tmp_path):
                 (b[t].los, b[t].los_rate, b[t].loom), rel=0, abs=1e-12)
 
 
-def test_two_converging_obstacles_on_the_camera_path_match_the_core(tmp_path):
+def test_two_converging_obstacles_on_the_camera_path_match_the_core(tmp_path, monkeypatch):
     # several obstacles: sim renders both, camera_perception tracks every blob and publishes
     # perception/multi (track ids), avoidance reads it with the multi-obstacle rule
     summary = run_loop('two_converging', tmp_path, trace=True, perception='camera',
@@ -107,5 +107,19 @@ def test_two_converging_obstacles_on_the_camera_path_match_the_core(tmp_path):
     bag = open_bag(tmp_path / 'bag')
     ids = {name for m in bag.decode('/perception/multi') for name in m.name}
     assert ids == {'track_1', 'track_2'}
-    with pytest.raises(BagError, match='does not re-run the blob tracker'):
-        evaluate_run(RunData(bag), run_parameters(bag))
+    # evaluate re-runs detection and the blob tracker from the PNGs: the recorded commands
+    result = evaluate_run(RunData(bag), run_parameters(bag))
+    assert result.perception == 'camera images'
+    gap = result.agreement
+    assert gap['compared_steps'] >= scenario.steps - 2 and gap['engaged_mismatches'] == 0
+    for key in ('omega', 'v', 'u_ca', 'u_tr'):
+        assert gap[key]['max'] <= 1e-12, (key, gap[key])
+    assert [o['rho_min'] for o in result.summary['per_obstacle']] == pytest.approx(
+        [o['rho_min'] for o in core.summary['per_obstacle']], abs=1e-6)
+    # a camera bag with several obstacles and no images cannot be re-run
+    from loom_avoid_ros.bag.multi import evaluate_multi_camera
+    from loom_avoid_ros.bag import camera_frames as frames_module
+    recorded = frames_module._recorded(RunData(bag))
+    monkeypatch.setattr(frames_module, 'camera_frames', lambda run, lockstep: recorded)
+    with pytest.raises(BagError, match='re-run from its images'):
+        evaluate_multi_camera(RunData(bag), run_parameters(bag))

@@ -30,6 +30,7 @@ import yaml
 
 from ..core.camera import CameraConfig, Intrinsics, PixelGeometry, detect
 from ..core.camera_estimation import CameraEstimator
+from ..core.camera_tracks import BlobTracker, detect_all
 from ..core.errors import BagError
 from ..core.perception import Measurement, Reason
 from .data import RunData, _ns, seconds
@@ -48,12 +49,14 @@ class CameraFrames:
 
     Attributes:
         t_ns: Frame stamps [ns], in order.
-        measurements: Per frame the measurement published (None: none).
+        measurements: Per frame the measurement published (None: none); with several
+            obstacles (``perception_output: multi``) the list of the frame's track
+            measurements (``obstacle_id`` = track id; :mod:`..core.camera_tracks`).
         source: ``camera images`` (the pipeline re-run) or ``recorded perception``.
     """
 
     t_ns: np.ndarray
-    measurements: list[Measurement | None]
+    measurements: list[Any]
     source: str
 
 
@@ -168,6 +171,7 @@ def _rerun(run: RunData, values: Mapping[str, Any], images: list[str], infos: li
     fields = {k: values[k] for k in _ESTIMATOR_FIELDS if k in values}
     config = CameraConfig(width=int(info.width), height=int(info.height), hfov=hfov, **fields)
     estimator = CameraEstimator(config)
+    tracker = BlobTracker(config) if values.get('perception_output') == 'multi' else None
     pixels = [PixelGeometry(k) for k in intrinsics]
     per_camera = [{_ns(m.header.stamp): m for m in run.bag.decode(t)} for t in images]
     stamps = sorted(set.intersection(*(set(d) for d in per_camera)))
@@ -179,11 +183,18 @@ def _rerun(run: RunData, values: Mapping[str, Any], images: list[str], infos: li
         j = int(np.searchsorted(odom_ns, ns, side='right')) - 1
         if j < 0 or (lockstep and odom_ns[j] != ns):
             continue   # the node waits for the heading at this stamp
+        t = ns * 1e-9
+        out_ns.append(ns)
+        if tracker is not None:   # several obstacles: every blob, one measurement per track
+            found = [d for k, c in enumerate(per_camera)
+                     for d in detect_all(_pixels(c[ns]), pixels[k], config, k)]
+            stamp = float(seconds(np.array([ns]))[0])
+            out.append([Measurement.detected(stamp, e.los, e.los_rate, e.loom, '', tid)
+                        for tid, e in tracker.update(t, float(odom_yaw[j]), found)])
+            continue
         detections = [detect(_pixels(d[ns]), pixels[k], config, k)
                       for k, d in enumerate(per_camera)]
-        t = ns * 1e-9
         est = estimator.update(t, float(odom_yaw[j]), detections)
-        out_ns.append(ns)
         # the avoidance node reads the published stamp as sec + nanosec * 1e-9
         out.append(None if est is None else Measurement(
             float(seconds(np.array([ns]))[0]), est.los, est.los_rate, est.loom,

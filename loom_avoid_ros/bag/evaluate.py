@@ -159,9 +159,8 @@ def evaluate_run(run: RunData, params: RunParameters) -> Evaluation:
         from .multi import evaluate_multi
         return evaluate_multi(run, params)
     if (camera_parameters(run) or {}).get('perception_output') == 'multi':
-        raise BagError(f'{run.bag.path}: a camera run with several obstacles (camera_perception '
-                       'perception_output multi): evaluate does not re-run the blob tracker '
-                       '(core.camera_tracks) yet')
+        from .multi import evaluate_multi_camera
+        return evaluate_multi_camera(run, params)
     robot = run.poses('robot', 'the offline re-run (robot tracker poses)')
     obstacle = run.poses('obstacle', 'the offline re-run (obstacle tracker poses)')
     run.bag.require(run.topics['odom'], 'the offline re-run (robot odometry)',

@@ -35,8 +35,7 @@ from .data import PoseSeries, RunData, RunParameters, _ns, _poses, seconds
 from .read import absolute_topic
 
 __all__ = ['resolve_topic', 'obstacle_poses', 'multi_perception', 'has_multi_perception',
-           'is_multi_bag',
-           'evaluate_multi']
+           'is_multi_bag', 'evaluate_multi', 'evaluate_multi_camera']
 
 _SAFETY = ('rho_min', 'tau_min', 'entered_anti_target', 'collided')
 
@@ -159,8 +158,47 @@ def _perceive(params: RunParameters, frames: list[MultiFrame]
     return out, count
 
 
-def evaluate_multi(run: RunData, params: RunParameters) -> Any:
+def evaluate_multi_camera(run: RunData, params: RunParameters) -> Any:
+    """:func:`evaluate_multi` of a camera run with several obstacles (``perception_output``).
+
+    A camera_perception run with ``perception_output: multi``: the measurements are the
+    camera pipeline re-run from the recorded images with the blob tracker
+    (:mod:`.camera_frames`); the obstacles' ground-truth poses are the sim's
+    ``obstacles/<name>/pose``, named by the recorded scenario.
+
+    Raises:
+        BagError: No recorded images, or no recorded scenario with several obstacles.
+    """
+    import dataclasses
+
+    from ..core.node_params import obstacle_pose_topics
+    from ..core.scenario import scenario_from_mapping
+    from .camera_frames import camera_frames
+
+    camera = camera_frames(run, params.lockstep)
+    if camera is None or camera.source != 'camera images':
+        raise BagError(f'{run.bag.path}: a camera run with several obstacles is re-run from '
+                       'its images; the bag has none')
+    import yaml
+    try:
+        names = scenario_from_mapping(yaml.safe_load(params.scenario_text)).obstacle_names
+    except Exception as exc:  # noqa: BLE001 - any unreadable scenario: the same answer
+        raise BagError(f'{run.bag.path}: the obstacles of a camera run with several obstacles '
+                       f'are named by its recorded scenario, which cannot be read: '
+                       f'{exc}') from None
+    params = dataclasses.replace(params, obstacle_ids=tuple(names),
+                                 obstacle_topics=obstacle_pose_topics(names))
+    return evaluate_multi(run, params, camera)
+
+
+def evaluate_multi(run: RunData, params: RunParameters, camera: Any = None) -> Any:
     """:func:`~.evaluate.evaluate_run` of a bag with several obstacles (see the module).
+
+    Args:
+        run: The bag.
+        params: The run's parameters.
+        camera: A camera run's re-run frames (:class:`~.camera_frames.CameraFrames` of track
+            measurements); None: the emulator re-run on the tracker poses.
 
     Raises:
         BagError: A needed topic is missing or has the wrong type.
@@ -175,12 +213,17 @@ def evaluate_multi(run: RunData, params: RunParameters) -> Any:
     has_cmd = run.has('cmd')
     start = time.perf_counter()
     rejected: dict[str, int] = {}
-    frames = _frames(robot, obstacles, params, rejected)
-    if not frames:
+    if camera is not None:
+        frames = camera.measurements
+        frame_ns, frame_meas = camera.t_ns, camera.measurements
+        measurements = sum(len(m) for m in frame_meas)
+    else:
+        frames = _frames(robot, obstacles, params, rejected)
+        frame_ns = np.array([round(f.robot.stamp * 1e9) for f in frames], dtype=np.int64)
+        frame_meas, measurements = _perceive(params, frames)
+    if not len(frames):
         raise BagError(f'{run.bag.path}: no perception frame can be formed from '
                        f'{robot.topic} and the {len(obstacles)} obstacle topics')
-    frame_ns = np.array([round(f.robot.stamp * 1e9) for f in frames], dtype=np.int64)
-    frame_meas, measurements = _perceive(params, frames)
     ok = odom.valid
     odom_ns, odom_t = odom.t_ns[ok], odom.t[ok]
     odom_rows = list(zip(odom_t.tolist(), odom.x[ok].tolist(), odom.y[ok].tolist(),
@@ -265,4 +308,5 @@ def evaluate_multi(run: RunData, params: RunParameters) -> Any:
             recorded.update({k: again[k] for k in _SAFETY})
             recorded['per_obstacle'] = obstacle_summaries(params.law, names, r2, rd2)
     return Evaluation(n, summary['sim_duration'], summary, recorded, agreement, columns,
-                      len(frames), measurements, rejected, loop_time)
+                      len(frames), measurements, rejected, loop_time,
+                      'tracker poses' if camera is None else camera.source)
