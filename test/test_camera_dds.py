@@ -81,3 +81,47 @@ def test_a_noisy_ring_from_the_camera_section_matches_the_core(tmp_path):
         if a[t] is not None:
             assert (a[t].los, a[t].los_rate, a[t].loom) == pytest.approx(
                 (b[t].los, b[t].los_rate, b[t].loom), rel=0, abs=1e-12)
+
+
+def test_two_converging_obstacles_on_the_camera_path_match_the_core(tmp_path, monkeypatch):
+    # several obstacles: sim renders both, camera_perception tracks every blob and publishes
+    # perception/multi (track ids), avoidance reads it with the multi-obstacle rule
+    summary = run_loop('two_converging', tmp_path, trace=True, perception='camera',
+                       record=True)
+    scenario = load_scenario(SHIPPED['two_converging'])
+    kind, camera = perception_source(scenario, 'camera')
+    core = simulate(scenario, perception=camera)
+    assert kind == 'camera' and camera.tracker.created == 5
+    assert not summary['collided'] and not summary['entered_anti_target'], summary
+    assert_same_run(summary, np.load(tmp_path / 'trace.npz'), core)
+    per = {o['name']: o['rho_min'] for o in summary['per_obstacle']}
+    assert per == pytest.approx({o['name']: o['rho_min'] for o in core.summary['per_obstacle']},
+                                abs=1e-6)
+    log = (tmp_path / 'camera_perception.log').read_text()
+    assert 'Traceback' not in log
+    # the bag holds perception/multi with the camera's track ids (never the obstacle names)
+    from loom_avoid_ros.bag.data import RunData, run_parameters
+    from loom_avoid_ros.bag.evaluate import evaluate_run
+    from loom_avoid_ros.bag.read import open_bag
+    from loom_avoid_ros.core.errors import BagError
+    bag = open_bag(tmp_path / 'bag')
+    ids = {name for m in bag.decode('/perception/multi') for name in m.name}
+    assert ids == {'track_1', 'track_2'}
+    # evaluate re-runs detection and the blob tracker from the PNGs: the recorded commands
+    result = evaluate_run(RunData(bag), run_parameters(bag))
+    assert result.perception == 'camera images'
+    gap = result.agreement
+    # the recorder stops when the sim exits: on a loaded machine the last steps' messages may
+    # still be in flight (1092 of 1100 seen once); every recorded step must agree exactly
+    assert gap['compared_steps'] >= 0.9 * scenario.steps and gap['engaged_mismatches'] == 0
+    for key in ('omega', 'v', 'u_ca', 'u_tr'):
+        assert gap[key]['max'] <= 1e-12, (key, gap[key])
+    assert [o['rho_min'] for o in result.summary['per_obstacle']] == pytest.approx(
+        [o['rho_min'] for o in core.summary['per_obstacle']], abs=1e-6)
+    # a camera bag with several obstacles and no images cannot be re-run
+    from loom_avoid_ros.bag.multi import evaluate_multi_camera
+    from loom_avoid_ros.bag import camera_frames as frames_module
+    recorded = frames_module._recorded(RunData(bag))
+    monkeypatch.setattr(frames_module, 'camera_frames', lambda run, lockstep: recorded)
+    with pytest.raises(BagError, match='re-run from its images'):
+        evaluate_multi_camera(RunData(bag), run_parameters(bag))
