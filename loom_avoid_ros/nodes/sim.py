@@ -48,6 +48,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -71,7 +72,8 @@ from ..core.unicycle import robot_step
 from .common import (TRACKER_TYPES, check_stop, describe, latched_qos, make_executor,
                      reliable_qos, require_choice, run_node, sensor_qos, to_nanoseconds,
                      to_stamp)
-from .sim_view import CMD_TYPES, CommandInput, ViewState, path_message, path_points, view_markers
+from .sim_view import (CMD_TYPES, CommandInput, RealtimeLag, ViewState, path_message, path_points,
+                       view_markers)
 from .wire import odometry_bytes, read_message
 
 __all__ = ['SimNode', 'main', 'MODES']
@@ -410,6 +412,46 @@ class SimNode(Node):
                 return command, k
         return (0.0, 0.0), -1
 
+    def _realtime_steps(self, executor: Executor, period: float, lag: RealtimeLag
+                        ) -> Iterator[int]:
+        """The step indices ``0 .. steps - 1``, each when its wall-clock time is due.
+
+        Spins ``executor`` until then (callbacks run even when behind), counts the lag in
+        ``lag``, restarts the schedule from now once a step is more than ``max_lag`` late
+        (warning at most every 5 s) and re-discovers the command inputs every 25 steps.
+
+        Args:
+            executor: The executor to spin while waiting.
+            period: Wall-clock time of one step [s].
+            lag: Where the lag statistics go (updated before each index is yielded).
+
+        Yields:
+            The index of the step that is due.
+        """
+        logged = -math.inf
+        start = time.monotonic()
+        for n in range(self.scenario.steps):
+            due = start + n * period
+            executor.spin_once(timeout_sec=0.0)  # callbacks run even when behind
+            while (remaining := due - time.monotonic()) > 0:
+                executor.spin_once(timeout_sec=remaining)
+                check_stop()
+            behind = -remaining
+            lag.max_lag = max(lag.max_lag, behind)
+            lag.late += behind > period
+            if behind > self._max_lag:
+                start += behind  # drop the debt: restart the schedule from now
+                lag.resets += 1
+                if time.monotonic() - logged > 5.0:
+                    logged = time.monotonic()
+                    self.get_logger().warn(
+                        f'step {n}: {behind:.3f} s behind real time x{self._rate_factor:g} '
+                        f'({lag.resets} schedule reset(s)); this machine cannot keep up')
+            if n % 25 == 0:
+                for inp in self._inputs:
+                    inp.discover()
+            yield n
+
     def _run_realtime(self, executor: Executor) -> None:
         sc = self.scenario
         if self._wait_controller:
@@ -422,32 +464,11 @@ class SimNode(Node):
                  'rho', 'rho_dot', 'v_cmd', 'w_cmd', 'command_source', 'held_u_ca',
                  'held_engaged', 'obstacle_heading', 'obstacle_speed')
         rows = []
-        late = resets = idle = 0
+        idle = 0
         sources = [0] * len(self._inputs)
-        max_lag = 0.0
-        logged = -math.inf
+        lag = RealtimeLag()
         wall_start = time.perf_counter()
-        start = time.monotonic()
-        for n in range(sc.steps):
-            due = start + n * period
-            executor.spin_once(timeout_sec=0.0)  # callbacks run even when behind
-            while (remaining := due - time.monotonic()) > 0:
-                executor.spin_once(timeout_sec=remaining)
-                check_stop()
-            lag = -remaining
-            max_lag = max(max_lag, lag)
-            late += lag > period
-            if lag > self._max_lag:
-                start += lag  # drop the debt: restart the schedule from now
-                resets += 1
-                if time.monotonic() - logged > 5.0:
-                    logged = time.monotonic()
-                    self.get_logger().warn(
-                        f'step {n}: {lag:.3f} s behind real time x{self._rate_factor:g} '
-                        f'({resets} schedule reset(s)); this machine cannot keep up')
-            if n % 25 == 0:
-                for inp in self._inputs:
-                    inp.discover()
+        for n in self._realtime_steps(executor, period, lag):
             t_ns = n * dt_ns
             self._t = t_ns * 1e-9
             stamp = to_stamp(self._t)
@@ -474,7 +495,7 @@ class SimNode(Node):
         hits = np.flatnonzero(cols['rho'] <= sc.params.r)
         extra = {
             'mode': 'realtime', 'rate_factor': self._rate_factor,
-            'late_steps': late, 'max_lag': max_lag, 'schedule_resets': resets,
+            'late_steps': lag.late, 'max_lag': lag.max_lag, 'schedule_resets': lag.resets,
             'first_collision_time': float(cols['t'][hits[0]]) if hits.size else None,
             'steps_without_command': idle,
             'commands': {inp.topic: {'type': inp.kind if inp.subscription else None,

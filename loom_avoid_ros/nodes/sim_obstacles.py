@@ -44,7 +44,7 @@ from ..core.metrics import multi_obstacle_assumptions, obstacle_summaries, summa
 from ..core.node_params import obstacle_pose_topics
 from ..core.unicycle import robot_step
 from .common import check_stop, to_stamp
-from .sim_view import OBSTACLE_RADIUS, _disc, _marker, _points
+from .sim_view import OBSTACLE_RADIUS, RealtimeLag, _disc, _marker, _points
 
 __all__ = ['MultiObstacleSim', 'multi_summary']
 
@@ -213,25 +213,10 @@ class MultiObstacleSim:
                  *(f'obs_{k}_{q}' for k in range(len(obstacles))
                    for q in ('x', 'y', 'heading', 'speed', 'rho', 'rho_dot')))
         rows = []
-        late = resets = idle = 0
-        max_lag = 0.0
+        idle = 0
+        lag = RealtimeLag()
         wall_start = time.perf_counter()
-        start = time.monotonic()
-        for n in range(sc.steps):
-            due = start + n * period
-            executor.spin_once(timeout_sec=0.0)  # callbacks run even when behind
-            while (remaining := due - time.monotonic()) > 0:
-                executor.spin_once(timeout_sec=remaining)
-                check_stop()
-            lag = -remaining
-            max_lag = max(max_lag, lag)
-            late += lag > period
-            if lag > node._max_lag:
-                start += lag  # drop the debt: restart the schedule from now
-                resets += 1
-            if n % 25 == 0:
-                for inp in node._inputs:
-                    inp.discover()
+        for n in node._realtime_steps(executor, period, lag):
             t = n * dt_ns * 1e-9
             node._t = t
             stamp = to_stamp(t)
@@ -259,8 +244,9 @@ class MultiObstacleSim:
             robot = robot_step(robot, command[0], command[1], dt, sc.limits)
         wall = time.perf_counter() - wall_start
         cols = np.array(rows, dtype=float).reshape(len(rows), len(names))
-        extra = {'mode': 'realtime', 'rate_factor': node._rate_factor, 'late_steps': late,
-                 'max_lag': max_lag, 'schedule_resets': resets, 'steps_without_command': idle}
+        extra = {'mode': 'realtime', 'rate_factor': node._rate_factor, 'late_steps': lag.late,
+                 'max_lag': lag.max_lag, 'schedule_resets': lag.resets,
+                 'steps_without_command': idle}
         got = all(node._debug[k] for k in ('u_ca', 'engaged'))
         debug = ({'u_ca': cols[:, names.index('held_u_ca')], 'u_tr': np.zeros(len(rows)),
                   'engaged': cols[:, names.index('held_engaged')]} if got else None)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 from builtin_interfaces.msg import Duration as DurationMsg
@@ -32,8 +33,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 from ..core.angles import quaternion_from_yaw
 from .common import require_choice, to_nanoseconds
 
-__all__ = ['CMD_TYPES', 'CommandInput', 'ViewState', 'path_message', 'path_points',
-           'view_markers', 'ROBOT_RADIUS', 'OBSTACLE_RADIUS']
+__all__ = ['CMD_TYPES', 'CommandInput', 'RealtimeLag', 'ViewState', 'path_message',
+           'path_points', 'view_markers', 'ROBOT_RADIUS', 'OBSTACLE_RADIUS']
 
 ROBOT_RADIUS = 0.25
 """Drawn radius of the robot [m] (about a Jackal's half width; drawing only)."""
@@ -131,6 +132,21 @@ class CommandInput:
         if self._latest is None or t - self._received_at > self.timeout:
             return None
         return self._latest
+
+
+@dataclass
+class RealtimeLag:
+    """How far the sim's real-time loop fell behind its schedule (``SimNode._realtime_steps``).
+
+    Attributes:
+        late: Steps that started more than one period late.
+        resets: Times the schedule was restarted (a step more than ``max_lag`` late).
+        max_lag: Largest lateness of a step [s] (0 if no step was late).
+    """
+
+    late: int = 0
+    resets: int = 0
+    max_lag: float = 0.0
 
 
 class ViewState:
