@@ -180,19 +180,7 @@ def evaluate_run(run: RunData, params: RunParameters) -> Evaluation:
         measurements = sum(m is not None for m in frame_meas)
 
     # when the node steps ---------------------------------------------------------------------
-    odom_ok = odom.valid
-    odom_ns = odom.t_ns[odom_ok]
-    odom_t = odom.t[odom_ok]
-    odom_x, odom_y = odom.x[odom_ok], odom.y[odom_ok]
-    odom_yaw, odom_v = odom.yaw[odom_ok], odom.speed[odom_ok]
-    if params.lockstep:
-        step_ns = np.intersect1d(frame_ns, odom_ns)
-    elif has_cmd:
-        step_ns = np.unique(run.commands()['t_ns'])
-    else:
-        step_ns = np.unique(odom_ns)
-    if odom_ns.size:
-        step_ns = step_ns[step_ns >= odom_ns[0]]
+    odom_ns, samples, step_ns = _step_stamps(run, params, odom, frame_ns, has_cmd)
     if not len(frames):
         why = ', '.join(f'{k} {v}' for k, v in sorted(rejected.items())) or 'none rejected'
         raise BagError(f'{run.bag.path}: no perception frame can be formed from '
@@ -218,9 +206,6 @@ def evaluate_run(run: RunData, params: RunParameters) -> Evaluation:
     next_frame = 0
     # the columns as lists once: the loop below runs per step on Python numbers
     step_list, odom_list, frame_list = step_ns.tolist(), odom_ns.tolist(), frame_ns.tolist()
-    samples = [OdometrySample(*row) for row in zip(odom_t.tolist(), odom_x.tolist(),
-                                                  odom_y.tolist(), odom_yaw.tolist(),
-                                                  odom_v.tolist())]
     step_t = (None if params.lockstep else seconds(step_ns).tolist())
     rows: list[tuple[int, float, float, float, float, float, float, bool, int]] = []
     for i in range(n):
@@ -261,6 +246,37 @@ def evaluate_run(run: RunData, params: RunParameters) -> Evaluation:
     return Evaluation(n, summary['sim_duration'], summary, recorded, agreement, columns,
                       len(frames), measurements, rejected, loop_time,
                       'tracker poses' if camera is None else camera.source)
+
+
+def _step_stamps(run: RunData, params: RunParameters, odom: PoseSeries, frame_ns: np.ndarray,
+                 has_cmd: bool) -> tuple[np.ndarray, list[OdometrySample], np.ndarray]:
+    """When the node steps (see the module), and the valid odometry it steps with.
+
+    Args:
+        run: The run.
+        params: Its parameters (``lockstep``: one step per frame with odometry of its stamp).
+        odom: The robot's odometry.
+        frame_ns: Stamps of the perception frames [ns].
+        has_cmd: Whether the run recorded commands (their stamps are the steps' otherwise).
+
+    Returns:
+        The valid odometry's stamps [ns] and samples, and the steps' stamps [ns] (none before
+        the first valid odometry; possibly none at all).
+    """
+    ok = odom.valid
+    odom_ns = odom.t_ns[ok]
+    samples = [OdometrySample(*row) for row in zip(odom.t[ok].tolist(), odom.x[ok].tolist(),
+                                                  odom.y[ok].tolist(), odom.yaw[ok].tolist(),
+                                                  odom.speed[ok].tolist())]
+    if params.lockstep:
+        step_ns = np.intersect1d(frame_ns, odom_ns)
+    elif has_cmd:
+        step_ns = np.unique(run.commands()['t_ns'])
+    else:
+        step_ns = np.unique(odom_ns)
+    if odom_ns.size:
+        step_ns = step_ns[step_ns >= odom_ns[0]]
+    return odom_ns, samples, step_ns
 
 
 def _against_recorded(run: RunData, params: RunParameters, columns: dict[str, np.ndarray]

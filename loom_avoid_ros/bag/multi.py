@@ -30,7 +30,7 @@ from ..core.multi_pairing import MultiFrame, MultiPosePairer
 from ..core.node_params import MULTI_PERCEPTION_TOPIC
 from ..core.pairing import PoseSample
 from ..core.perception import Measurement, MultiPerception
-from ..core.session import AvoidanceSession, OdometrySample
+from ..core.session import AvoidanceSession
 from .data import PoseSeries, RunData, RunParameters, _ns, _poses, seconds
 from .read import absolute_topic
 
@@ -165,7 +165,7 @@ def evaluate_multi(run: RunData, params: RunParameters) -> Any:
     Raises:
         BagError: A needed topic is missing or has the wrong type.
     """
-    from .evaluate import Evaluation, _against_recorded, _truth
+    from .evaluate import Evaluation, _against_recorded, _step_stamps, _truth
 
     robot = run.poses('robot', 'the offline re-run (robot tracker poses)')
     obstacles = obstacle_poses(run, params, 'the offline re-run (obstacle tracker poses)')
@@ -181,18 +181,7 @@ def evaluate_multi(run: RunData, params: RunParameters) -> Any:
                        f'{robot.topic} and the {len(obstacles)} obstacle topics')
     frame_ns = np.array([round(f.robot.stamp * 1e9) for f in frames], dtype=np.int64)
     frame_meas, measurements = _perceive(params, frames)
-    ok = odom.valid
-    odom_ns, odom_t = odom.t_ns[ok], odom.t[ok]
-    odom_rows = list(zip(odom_t.tolist(), odom.x[ok].tolist(), odom.y[ok].tolist(),
-                         odom.yaw[ok].tolist(), odom.speed[ok].tolist()))
-    if params.lockstep:
-        step_ns = np.intersect1d(frame_ns, odom_ns)
-    elif has_cmd:
-        step_ns = np.unique(run.commands()['t_ns'])
-    else:
-        step_ns = np.unique(odom_ns)
-    if odom_ns.size:
-        step_ns = step_ns[step_ns >= odom_ns[0]]
+    odom_ns, samples, step_ns = _step_stamps(run, params, odom, frame_ns, has_cmd)
     if step_ns.size == 0:
         raise BagError(f'{run.bag.path}: no control step (no valid {odom.topic} message at '
                        'a perception frame or before the recorded commands)')
@@ -210,13 +199,13 @@ def evaluate_multi(run: RunData, params: RunParameters) -> Any:
     for i in range(n):
         ns = int(step_ns[i])
         while next_odom < odom_ns.size and odom_ns[next_odom] <= ns:
-            session.add_odometry(OdometrySample(*odom_rows[next_odom]))
+            session.add_odometry(samples[next_odom])
             next_odom += 1
         pending: list[Measurement] = []
         while next_frame < frame_ns.size and frame_ns[next_frame] <= ns:
             pending.extend(frame_meas[next_frame])
             next_frame += 1
-        now = (float(odom_t[next_odom - 1]) if params.lockstep
+        now = (samples[next_odom - 1].stamp if params.lockstep
                else float(seconds(np.array([ns]))[0]))
         t_steps[i] = now
         cmd = session.step(now, measurements=pending)
