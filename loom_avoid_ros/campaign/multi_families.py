@@ -25,10 +25,9 @@ from typing import Any
 import numpy as np
 
 from ..core.controller import ControllerConfig
-from ..core.encounters import encounter_mapping
 from ..core.params import AvoidanceParams
-from .sampling import Swept, start_far_enough
-from .settings import CampaignSettings, Law, controller_dict
+from .sampling import Swept, start_far_enough, swept_mapping
+from .settings import CampaignSettings, Law
 
 __all__ = ['CROWD_SIZE', 'PAIR_ANGLES', 'PAIR_SPREAD', 'sample_obstacles', 'multi_mapping']
 
@@ -92,16 +91,8 @@ def multi_mapping(family: str, seed: int, settings: CampaignSettings, law: Law,
     mapping: dict[str, Any] = {}
     swept = sample_obstacles(family, seed, settings, law.params)
     for j, s in enumerate(swept):
-        one = encounter_mapping(
-            _GEOMETRY, speed=s.speed, angle=s.angle, miss=s.miss, seed=seed,
-            duration=settings.duration, t_conflict=s.t_conflict,
-            mission_speed=settings.mission_speed,
-            control_rate=control_rate or settings.control_rate,
-            perception=dict(settings.perception) or None, params=law.params.as_dict(),
-            controller=controller_dict(controller or law.controller),
-            turn_rate=law.params.psi_dot_o_max,
-            tracking={'k_heading': law.tracking.k_heading, 'k_speed': law.tracking.k_speed},
-            robot_limits=dict(robot_limits) if robot_limits else None)
+        one = swept_mapping(_GEOMETRY, s, seed, settings, law, controller,
+                            control_rate=control_rate, robot_limits=robot_limits)
         obstacles.append({'name': f'o{j + 1}', **one.pop('obstacle')})
         if j == 0:
             mapping = one

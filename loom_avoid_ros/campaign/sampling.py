@@ -21,7 +21,7 @@ __all__ = ['ANGLE_RANGES', 'MISS_RANGES', 'OVERTAKE_MARGIN', 'HARMLESS_MARGIN', 
            'start_far_enough',
            'Swept',
            'encounter_seed', 'sample_encounter', 'harmless_miss', 'encounter_mapping_for',
-           'build_spec']
+           'swept_mapping', 'build_spec']
 
 ANGLE_RANGES = {
     'head-on': (180.0, 180.0), 'crossing': (15.0, 165.0), 'overtaking': (0.0, 0.0),
@@ -159,8 +159,31 @@ def encounter_mapping_for(family: str, seed: int, settings: CampaignSettings, la
         return multi_mapping(family, seed, settings, law, controller, control_rate=control_rate,
                              robot_limits=robot_limits)
     swept = sample_encounter(family, seed, settings, law.params)
+    return swept_mapping(family, swept, seed, settings, law, controller,
+                         control_rate=control_rate, robot_limits=robot_limits)
+
+
+def swept_mapping(geometry: str, swept: Swept, seed: int, settings: CampaignSettings, law: Law,
+                  controller: ControllerConfig | None = None, *,
+                  control_rate: float | None = None,
+                  robot_limits: Mapping[str, float] | None = None) -> dict[str, Any]:
+    """The scenario mapping of one obstacle's swept parameters with the campaign's settings.
+
+    Args:
+        geometry: The encounter geometry (a family's, as ``encounter_mapping`` takes it).
+        swept: The obstacle's speed, angle, aim offset and conflict time.
+        seed: The encounter's seed.
+        settings: The campaign settings (duration, mission speed, rate, perception).
+        law: The law (parameters, controller and tracking gains).
+        controller: The controller, if not the law's.
+        control_rate: The control rate [Hz], if not the settings'.
+        robot_limits: The robot's limits, if any.
+
+    Returns:
+        The mapping :func:`~loom_avoid_ros.core.encounters.encounter_mapping` builds.
+    """
     return encounter_mapping(
-        family, speed=swept.speed, angle=swept.angle, miss=swept.miss, seed=seed,
+        geometry, speed=swept.speed, angle=swept.angle, miss=swept.miss, seed=seed,
         duration=settings.duration, t_conflict=swept.t_conflict,
         mission_speed=settings.mission_speed,
         control_rate=control_rate or settings.control_rate,
