@@ -22,6 +22,7 @@ from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
                        qos_profile_sensor_data)
 from rclpy.signals import SignalHandlerOptions
+from sensor_msgs.msg import TimeReference
 
 from ..core.angles import yaw_from_quaternion
 from ..core.errors import LoomAvoidError
@@ -29,7 +30,7 @@ from ..core.node_params import ParamSpec
 from ..core.pairing import PoseSample
 
 __all__ = ['TrackerSample', 'TRACKER_TYPES', 'tracker_from_msg', 'to_seconds', 'to_stamp',
-           'to_nanoseconds', 'require_choice',
+           'to_nanoseconds', 'time_reference', 'require_choice',
            'sensor_qos', 'reliable_qos', 'latched_qos', 'describe', 'run_node',
            'ThrottledCounter', 'spin_interruptibly', 'EXECUTORS', 'declare_executor',
            'make_executor', 'stop_requested', 'check_stop', 'declare_table']
@@ -71,6 +72,20 @@ def to_stamp(seconds: float) -> Time:
     """Seconds to builtin_interfaces/Time (rounded to the nanosecond)."""
     ns = round(seconds * 1e9)
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def time_reference(stamp: float, frame_id: str, time_ref: float | None, source: str
+                   ) -> TimeReference:
+    """A sensor_msgs/TimeReference stamped ``stamp`` [s] that refers to ``time_ref`` [s].
+
+    ``time_ref`` None (nothing to refer to) is ``sec = -1`` (0 is a valid sim time).
+    """
+    msg = TimeReference()
+    msg.header.stamp = to_stamp(stamp)
+    msg.header.frame_id = frame_id
+    msg.time_ref = to_stamp(time_ref) if time_ref is not None else Time(sec=-1)
+    msg.source = source
+    return msg
 
 
 def sensor_qos(depth: int = 10) -> QoSProfile:

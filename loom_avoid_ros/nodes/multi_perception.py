@@ -30,15 +30,14 @@ from collections.abc import Sequence
 from dataclasses import replace
 from typing import Any
 
-from builtin_interfaces.msg import Time
-from sensor_msgs.msg import JointState, TimeReference
+from sensor_msgs.msg import JointState
 
 from ..core.angles import wrap_angle
 from ..core.errors import LoomAvoidError
 from ..core.multi_pairing import MultiFrame, MultiPosePairer
 from ..core.node_params import MULTI_PERCEPTION_TOPIC
 from ..core.perception import Measurement, MultiPerception, PerceptionConfig, Reason
-from .common import to_seconds, to_stamp, tracker_from_msg
+from .common import time_reference, to_seconds, to_stamp, tracker_from_msg
 
 __all__ = ['multi_message', 'measurements_from_message', 'message_error', 'MultiEmulator']
 
@@ -173,9 +172,4 @@ class MultiEmulator:
         delayed = this is Reason.DETECTED and node._model.config.delay > 0.0
         outcome = 'delayed' if delayed else this.name.lower()
         node.outcomes[outcome] = node.outcomes.get(outcome, 0) + 1
-        marker = TimeReference()
-        marker.header.stamp = to_stamp(r.stamp)
-        marker.header.frame_id = r.frame_id
-        marker.time_ref = to_stamp(newest) if newest is not None else Time(sec=-1)
-        marker.source = outcome
-        node._pub_frame.publish(marker)
+        node._pub_frame.publish(time_reference(r.stamp, r.frame_id, newest, outcome))

@@ -42,7 +42,6 @@ from __future__ import annotations
 
 import math
 
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
@@ -61,7 +60,7 @@ from ..core.pairing import PosePairer, PoseSample, Rejection
 from ..core.perception import PerceptionConfig, PerceptionModel, Reason
 from .avoidance_diagnostics import hardware_id, status
 from .common import (TRACKER_TYPES, ThrottledCounter, declare_table, latched_qos, reliable_qos,
-                     run_node, sensor_qos, to_stamp, tracker_from_msg)
+                     run_node, sensor_qos, time_reference, to_stamp, tracker_from_msg)
 from .wire import (odometry_fields, time_reference_bytes, tracker_from_fields,
                    vector3_stamped_bytes)
 
@@ -238,13 +237,8 @@ class PerceptionEmulator(Node):
             self._pub_frame.publish(time_reference_bytes(round(robot.stamp * 1e9),
                                                          robot.frame_id, *ref, outcome))
             return
-        frame = TimeReference()
-        frame.header.stamp = to_stamp(robot.stamp)
-        frame.header.frame_id = robot.frame_id
         # sec = -1: nothing released (0 is a valid sim time)
-        frame.time_ref = to_stamp(newest) if newest is not None else Time(sec=-1)
-        frame.source = outcome
-        self._pub_frame.publish(frame)
+        self._pub_frame.publish(time_reference(robot.stamp, robot.frame_id, newest, outcome))
 
     @property
     def rejected(self) -> dict[str, int]:
