@@ -7,6 +7,7 @@ import subprocess
 import sys
 
 import pytest
+from test_campaign_workers import comparable  # one result comparison for the campaign tests
 
 from loom_avoid_ros.campaign.executors import IN_FLIGHT_PER_WORKER, ordered_map
 from loom_avoid_ros.campaign.export import write_json
@@ -17,13 +18,6 @@ from loom_avoid_ros.campaign.settings import CampaignSettings
 from loom_avoid_ros.core import LoomAvoidError
 
 CLUSTER_DEADLINE = 120.0  # [s] to start the LocalCluster and to connect to it
-
-
-def comparable(result):
-    doc = result.to_dict()
-    for key in ('created', 'wall_time', 'timing'):
-        doc.pop(key)
-    return doc
 
 
 @pytest.mark.slow

@@ -11,6 +11,7 @@ from loom_avoid_ros.core import LoomAvoidError
 
 
 def comparable(result):
+    """The result's document without what differs from run to run (times, timing)."""
     doc = result.to_dict()
     for key in ('created', 'wall_time', 'timing'):
         doc.pop(key)
