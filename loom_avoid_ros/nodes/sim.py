@@ -342,19 +342,7 @@ class SimNode(Node):
             truth = self._publish_lockstep(stamp, robot, obstacle)
             # the obstacle's next state needs no command: computed while the nodes work
             next_obstacle = sc.obstacle.step(obstacle, t_ns * 1e-9, dt, robot.position_xy())
-            deadline = time.monotonic() + (self._deadline if n else self._startup_timeout)
-            while t_ns not in self._commands:
-                remaining = deadline - time.monotonic()
-                if remaining <= 0:
-                    self.missed_deadlines += 1
-                    self.get_logger().error(
-                        f'step {n} (t = {t_ns * 1e-9:.3f} s): no command within the deadline; '
-                        f'holding ({command[0]:.3f} m/s, {command[1]:.3f} rad/s) '
-                        f'[{self.missed_deadlines} missed]')
-                    break
-                executor.spin_once(timeout_sec=min(remaining, 0.1))
-                check_stop()
-            command = self._commands.pop(t_ns, command)
+            command = self._await_command(executor, n, t_ns, command)
             rows.append((t_ns * 1e-9, robot.x, robot.y, robot.yaw, robot.v, obstacle.x,
                          obstacle.y, truth.rho, truth.rho_dot, *command, obstacle.heading,
                          obstacle.speed))
@@ -403,6 +391,27 @@ class SimNode(Node):
             f'{", ".join(i.topic for i in self._inputs)} or fewer than {self._expected} '
             'subscriber(s) on robot/pose, obstacle/pose; starting anyway (the robot stands '
             'until a command arrives)')
+
+    def _await_command(self, executor: Executor, n: int, t_ns: int,
+                       command: tuple[float, float]) -> tuple[float, float]:
+        """The command of lockstep step ``n`` (stamp ``t_ns``), or ``command`` held.
+
+        Spins ``executor`` until the command stamped ``t_ns`` arrived or the deadline passed
+        (the start-up timeout for the first step); a miss is counted and logged.
+        """
+        deadline = time.monotonic() + (self._deadline if n else self._startup_timeout)
+        while t_ns not in self._commands:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                self.missed_deadlines += 1
+                self.get_logger().error(
+                    f'step {n} (t = {t_ns * 1e-9:.3f} s): no command within the deadline; '
+                    f'holding ({command[0]:.3f} m/s, {command[1]:.3f} rad/s) '
+                    f'[{self.missed_deadlines} missed]')
+                break
+            executor.spin_once(timeout_sec=min(remaining, 0.1))
+            check_stop()
+        return self._commands.pop(t_ns, command)
 
     def _held_command(self, t: float) -> tuple[tuple[float, float], int]:
         """The command at sim time ``t`` and its source (index of the input; -1: none)."""

@@ -127,23 +127,6 @@ class MultiObstacleSim:
                                 f'{[p.get_subscription_count() for p in self.pubs]}')
         return False
 
-    def _await_command(self, executor: Executor, n: int, t_ns: int,
-                       command: tuple[float, float]) -> tuple[float, float]:
-        node = self.node
-        deadline = time.monotonic() + (node._deadline if n else node._startup_timeout)
-        while t_ns not in node._commands:
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                node.missed_deadlines += 1
-                node.get_logger().error(
-                    f'step {n} (t = {t_ns * 1e-9:.3f} s): no command within the deadline; '
-                    f'holding ({command[0]:.3f} m/s, {command[1]:.3f} rad/s) '
-                    f'[{node.missed_deadlines} missed]')
-                break
-            executor.spin_once(timeout_sec=min(remaining, 0.1))
-            check_stop()
-        return node._commands.pop(t_ns, command)
-
     def run_lockstep(self, executor: Executor) -> None:
         """The lockstep loop with every obstacle (the sim's ``_run_lockstep`` for N > 1)."""
         node = self.node
@@ -173,7 +156,7 @@ class MultiObstacleSim:
             truths = [los_geometry(robot_xy, robot_vxy, s.position_xy(), s.velocity_xy())
                       for s in states]
             self.publish_state(stamp, robot, states, truths)
-            command = self._await_command(executor, n, t_ns, command)
+            command = node._await_command(executor, n, t_ns, command)
             near = int(np.argmin([float(g.rho) for g in truths]))
             first = states[0]
             rows.append((t, robot.x, robot.y, robot.yaw, robot.v, first.x, first.y,
