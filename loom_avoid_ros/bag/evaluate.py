@@ -160,9 +160,7 @@ def evaluate_run(run: RunData, params: RunParameters) -> Evaluation:
         return evaluate_multi(run, params)
     robot = run.poses('robot', 'the offline re-run (robot tracker poses)')
     obstacle = run.poses('obstacle', 'the offline re-run (obstacle tracker poses)')
-    run.bag.require(run.topics['odom'], 'the offline re-run (robot odometry)',
-                    ('nav_msgs/msg/Odometry',))
-    odom = run.poses('odom', 'the offline re-run (robot odometry)')
+    odom = _robot_odometry(run)
     has_cmd = run.has('cmd')
     start = time.perf_counter()
     rejected: dict[str, int] = {}
@@ -246,6 +244,17 @@ def evaluate_run(run: RunData, params: RunParameters) -> Evaluation:
     return Evaluation(n, summary['sim_duration'], summary, recorded, agreement, columns,
                       len(frames), measurements, rejected, loop_time,
                       'tracker poses' if camera is None else camera.source)
+
+
+def _robot_odometry(run: RunData) -> PoseSeries:
+    """The robot's odometry the re-run steps with (it must be nav_msgs/Odometry).
+
+    Raises:
+        BagError: The topic is missing or has another type.
+    """
+    run.bag.require(run.topics['odom'], 'the offline re-run (robot odometry)',
+                    ('nav_msgs/msg/Odometry',))
+    return run.poses('odom', 'the offline re-run (robot odometry)')
 
 
 def _step_stamps(run: RunData, params: RunParameters, odom: PoseSeries, frame_ns: np.ndarray,

@@ -165,13 +165,12 @@ def evaluate_multi(run: RunData, params: RunParameters) -> Any:
     Raises:
         BagError: A needed topic is missing or has the wrong type.
     """
-    from .evaluate import Evaluation, _against_recorded, _step_stamps, _truth
+    from .evaluate import (Evaluation, _against_recorded, _robot_odometry, _step_stamps,
+                           _truth)
 
     robot = run.poses('robot', 'the offline re-run (robot tracker poses)')
     obstacles = obstacle_poses(run, params, 'the offline re-run (obstacle tracker poses)')
-    run.bag.require(run.topics['odom'], 'the offline re-run (robot odometry)',
-                    ('nav_msgs/msg/Odometry',))
-    odom = run.poses('odom', 'the offline re-run (robot odometry)')
+    odom = _robot_odometry(run)
     has_cmd = run.has('cmd')
     start = time.perf_counter()
     rejected: dict[str, int] = {}
