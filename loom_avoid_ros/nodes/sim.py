@@ -421,7 +421,7 @@ class SimNode(Node):
                 return command, k
         return (0.0, 0.0), -1
 
-    def _realtime_steps(self, executor: Executor, period: float, lag: RealtimeLag
+    def _realtime_steps(self, executor: Executor, dt: float, lag: RealtimeLag
                         ) -> Iterator[int]:
         """The step indices ``0 .. steps - 1``, each when its wall-clock time is due.
 
@@ -431,12 +431,13 @@ class SimNode(Node):
 
         Args:
             executor: The executor to spin while waiting.
-            period: Wall-clock time of one step [s].
+            dt: Sim time of one step [s] (``rate_factor`` times its wall-clock time).
             lag: Where the lag statistics go (updated before each index is yielded).
 
         Yields:
             The index of the step that is due.
         """
+        period = dt / self._rate_factor  # wall-clock time of one step [s]
         logged = -math.inf
         start = time.monotonic()
         for n in range(self.scenario.steps):
@@ -467,7 +468,6 @@ class SimNode(Node):
             self._wait_realtime(executor)
         dt_ns = round(1e9 / sc.control_rate)
         dt = dt_ns * 1e-9
-        period = dt / self._rate_factor  # wall-clock time of one step [s]
         robot, obstacle = sc.robot_start, sc.obstacle_start
         names = ('t', 'robot_x', 'robot_y', 'robot_yaw', 'robot_v', 'obstacle_x', 'obstacle_y',
                  'rho', 'rho_dot', 'v_cmd', 'w_cmd', 'command_source', 'held_u_ca',
@@ -477,7 +477,7 @@ class SimNode(Node):
         sources = [0] * len(self._inputs)
         lag = RealtimeLag()
         wall_start = time.perf_counter()
-        for n in self._realtime_steps(executor, period, lag):
+        for n in self._realtime_steps(executor, dt, lag):
             t_ns = n * dt_ns
             self._t = t_ns * 1e-9
             stamp = to_stamp(self._t)

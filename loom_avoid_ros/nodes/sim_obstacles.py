@@ -187,7 +187,6 @@ class MultiObstacleSim:
             node._wait_realtime(executor)
         dt_ns = round(1e9 / sc.control_rate)
         dt = dt_ns * 1e-9
-        period = dt / node._rate_factor  # wall-clock time of one step [s]
         obstacles = sc.obstacles
         robot, states = sc.robot_start, [o.start for o in obstacles]
         names = ('t', 'robot_x', 'robot_y', 'robot_yaw', 'robot_v', 'obstacle_x', 'obstacle_y',
@@ -199,7 +198,7 @@ class MultiObstacleSim:
         idle = 0
         lag = RealtimeLag()
         wall_start = time.perf_counter()
-        for n in node._realtime_steps(executor, period, lag):
+        for n in node._realtime_steps(executor, dt, lag):
             t = n * dt_ns * 1e-9
             node._t = t
             stamp = to_stamp(t)
