@@ -44,7 +44,7 @@ from ..core.metrics import multi_obstacle_assumptions, obstacle_summaries, summa
 from ..core.node_params import obstacle_pose_topics
 from ..core.unicycle import robot_step
 from .common import check_stop, to_stamp
-from .sim_view import OBSTACLE_RADIUS, _disc, _marker, _points
+from .sim_view import OBSTACLE_RADIUS, RealtimeLag, _disc, _marker, _points
 
 __all__ = ['MultiObstacleSim', 'multi_summary']
 
@@ -131,23 +131,6 @@ class MultiObstacleSim:
                                 f'{[p.get_subscription_count() for p in self.pubs]}')
         return False
 
-    def _await_command(self, executor: Executor, n: int, t_ns: int,
-                       command: tuple[float, float]) -> tuple[float, float]:
-        node = self.node
-        deadline = time.monotonic() + (node._deadline if n else node._startup_timeout)
-        while t_ns not in node._commands:
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                node.missed_deadlines += 1
-                node.get_logger().error(
-                    f'step {n} (t = {t_ns * 1e-9:.3f} s): no command within the deadline; '
-                    f'holding ({command[0]:.3f} m/s, {command[1]:.3f} rad/s) '
-                    f'[{node.missed_deadlines} missed]')
-                break
-            executor.spin_once(timeout_sec=min(remaining, 0.1))
-            check_stop()
-        return node._commands.pop(t_ns, command)
-
     def run_lockstep(self, executor: Executor) -> None:
         """The lockstep loop with every obstacle (the sim's ``_run_lockstep`` for N > 1)."""
         node = self.node
@@ -177,7 +160,7 @@ class MultiObstacleSim:
             truths = [los_geometry(robot_xy, robot_vxy, s.position_xy(), s.velocity_xy())
                       for s in states]
             self.publish_state(stamp, robot, states, truths)
-            command = self._await_command(executor, n, t_ns, command)
+            command = node._await_command(executor, n, t_ns, command)
             near = int(np.argmin([float(g.rho) for g in truths]))
             first = states[0]
             rows.append((t, robot.x, robot.y, robot.yaw, robot.v, first.x, first.y,
@@ -208,7 +191,6 @@ class MultiObstacleSim:
             node._wait_realtime(executor)
         dt_ns = round(1e9 / sc.control_rate)
         dt = dt_ns * 1e-9
-        period = dt / node._rate_factor  # wall-clock time of one step [s]
         obstacles = sc.obstacles
         robot, states = sc.robot_start, [o.start for o in obstacles]
         names = ('t', 'robot_x', 'robot_y', 'robot_yaw', 'robot_v', 'obstacle_x', 'obstacle_y',
@@ -217,25 +199,10 @@ class MultiObstacleSim:
                  *(f'obs_{k}_{q}' for k in range(len(obstacles))
                    for q in ('x', 'y', 'heading', 'speed', 'rho', 'rho_dot')))
         rows = []
-        late = resets = idle = 0
-        max_lag = 0.0
+        idle = 0
+        lag = RealtimeLag()
         wall_start = time.perf_counter()
-        start = time.monotonic()
-        for n in range(sc.steps):
-            due = start + n * period
-            executor.spin_once(timeout_sec=0.0)  # callbacks run even when behind
-            while (remaining := due - time.monotonic()) > 0:
-                executor.spin_once(timeout_sec=remaining)
-                check_stop()
-            lag = -remaining
-            max_lag = max(max_lag, lag)
-            late += lag > period
-            if lag > node._max_lag:
-                start += lag  # drop the debt: restart the schedule from now
-                resets += 1
-            if n % 25 == 0:
-                for inp in node._inputs:
-                    inp.discover()
+        for n in node._realtime_steps(executor, dt, lag):
             t = n * dt_ns * 1e-9
             node._t = t
             stamp = to_stamp(t)
@@ -263,8 +230,9 @@ class MultiObstacleSim:
             robot = robot_step(robot, command[0], command[1], dt, sc.limits)
         wall = time.perf_counter() - wall_start
         cols = np.array(rows, dtype=float).reshape(len(rows), len(names))
-        extra = {'mode': 'realtime', 'rate_factor': node._rate_factor, 'late_steps': late,
-                 'max_lag': max_lag, 'schedule_resets': resets, 'steps_without_command': idle}
+        extra = {'mode': 'realtime', 'rate_factor': node._rate_factor, 'late_steps': lag.late,
+                 'max_lag': lag.max_lag, 'schedule_resets': lag.resets,
+                 'steps_without_command': idle}
         got = all(node._debug[k] for k in ('u_ca', 'engaged'))
         debug = ({'u_ca': cols[:, names.index('held_u_ca')], 'u_tr': np.zeros(len(rows)),
                   'engaged': cols[:, names.index('held_engaged')]} if got else None)
