@@ -41,7 +41,11 @@ def realtime_parameters(params: dict[str, dict[str, Any]], rate_factor: float
     """
     if not (math.isfinite(rate_factor) and 0.01 <= rate_factor <= 100.0):
         raise LoomAvoidError(f'realtime rate factor must be in [0.01, 100], got {rate_factor}')
-    params['sim'].update(mode='realtime', rate_factor=float(rate_factor))
+    # the sim takes cmd_vel as the avoidance node sends it, not as the ROS graph lists it: the
+    # graph can still hold a publisher of another type whose process has just ended
+    cmd_type = params['avoidance'].get('cmd_vel_type', 'twist_stamped')
+    params['sim'].update(mode='realtime', rate_factor=float(rate_factor),
+                         cmd_vel_type=cmd_type)
     params['perception_emulator']['lockstep'] = False
     params['avoidance']['lockstep'] = False
     # the lockstep loop's lighter publishing off: the nodes' defaults, as on a robot

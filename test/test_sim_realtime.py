@@ -268,6 +268,9 @@ def test_demo_realtime_parameters_leave_lockstep_everywhere():
     assert params['sim']['mode'] == 'realtime' and params['sim']['rate_factor'] == 4.0
     assert not params['avoidance']['lockstep'] and not params['perception_emulator']['lockstep']
     assert params['avoidance']['use_sim_time'] and params['perception_emulator']['use_sim_time']
+    # the sim is told the avoidance node's command type (not left to the graph)
+    assert params['sim']['cmd_vel_type'] == params['avoidance'].get('cmd_vel_type',
+                                                                    'twist_stamped')
     with pytest.raises(LoomAvoidError, match='rate factor'):
         realtime_parameters(node_parameters(load_scenario(path), path), 0.0)
 
