@@ -27,7 +27,7 @@ from .errors import ParameterError
 
 __all__ = ['COAST_MODES', 'CameraConfig', 'Intrinsics', 'Detection', 'CameraRig',
            'PixelGeometry', 'detect', 'detection_from_box', 'ideal_detection',
-           'camera_config_from_mapping', 'foreground', 'measure_blob']
+           'camera_config_from_mapping', 'foreground', 'measure_blob', 'image_for']
 
 
 COAST_MODES = ('hold', 'predict')
@@ -431,6 +431,20 @@ def foreground(img: np.ndarray, config: CameraConfig) -> tuple[float, np.ndarray
     return bg, img > threshold
 
 
+
+def image_for(image: np.ndarray, pixels: PixelGeometry) -> np.ndarray:
+    """The image as an array, checked against the size of ``pixels``' intrinsics.
+
+    Raises:
+        ParameterError: The image is not ``width x height`` of the intrinsics.
+    """
+    img = np.asarray(image)
+    h, w = img.shape
+    if (h, w) != (pixels.intrinsics.height, pixels.intrinsics.width):
+        raise ParameterError('image', f'{w}x{h} image for {pixels.intrinsics.width}x'
+                                      f'{pixels.intrinsics.height} intrinsics')
+    return img
+
 def detect(image: np.ndarray, pixels: PixelGeometry, config: CameraConfig,
            camera: int = 0) -> Detection | None:
     """Find the obstacle in a mono8 image; None if nothing stands out of the background.
@@ -441,11 +455,7 @@ def detect(image: np.ndarray, pixels: PixelGeometry, config: CameraConfig,
     and size use every pixel of the box plus a margin, weighted by its excess intensity, so
     blur and anti-aliased edges add sub-pixel information instead of being thresholded away.
     """
-    img = np.asarray(image)
-    h, w = img.shape
-    if (h, w) != (pixels.intrinsics.height, pixels.intrinsics.width):
-        raise ParameterError('image', f'{w}x{h} image for {pixels.intrinsics.width}x'
-                                      f'{pixels.intrinsics.height} intrinsics')
+    img = image_for(image, pixels)
     bg, mask = foreground(img, config)
     cols = _best_run(np.count_nonzero(mask, axis=0))
     if cols is None:

@@ -31,7 +31,8 @@ from typing import Any
 import numpy as np
 
 from .angles import wrap_angle
-from .camera import CameraConfig, CameraRig, Detection, PixelGeometry, foreground, measure_blob
+from .camera import (CameraConfig, CameraRig, Detection, PixelGeometry, foreground, image_for,
+                     measure_blob)
 from .camera_estimation import CameraEstimator, Estimate, Outcome, angular_radius
 from .errors import ParameterError
 from .perception import Measurement, Reason
@@ -92,11 +93,7 @@ def detect_all(image: np.ndarray, pixels: PixelGeometry, config: CameraConfig,
     least ``min_pixels`` is measured by :func:`~.camera.measure_blob` with the other
     components' pixels ignored.
     """
-    img = np.asarray(image)
-    h, w = img.shape
-    if (h, w) != (pixels.intrinsics.height, pixels.intrinsics.width):
-        raise ParameterError('image', f'{w}x{h} image for {pixels.intrinsics.width}x'
-                                      f'{pixels.intrinsics.height} intrinsics')
+    img = image_for(image, pixels)
     bg, mask = foreground(img, config)
     if not mask.any():
         return []
