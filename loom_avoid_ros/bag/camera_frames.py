@@ -33,7 +33,7 @@ from ..core.camera_estimation import CameraEstimator
 from ..core.camera_tracks import BlobTracker, detect_all
 from ..core.errors import BagError
 from ..core.perception import Measurement, Reason
-from .data import RunData, _ns, seconds
+from .data import _LOADER, RunData, _ns, seconds
 from .record import PARAMS_KEY
 
 __all__ = ['CameraFrames', 'camera_parameters', 'camera_frames', 'decode_png']
@@ -66,7 +66,7 @@ def camera_parameters(run: RunData) -> dict[str, Any] | None:
     if not text:
         return None
     try:
-        doc = yaml.safe_load(text)
+        doc = yaml.load(text, Loader=_LOADER)  # noqa: S506 - a safe loader (libyaml)
     except yaml.YAMLError:
         return None
     section = doc.get('camera_perception') if isinstance(doc, Mapping) else None
