@@ -121,7 +121,9 @@ def test_foreign_controller_in_realtime_collides_and_the_view_is_published(ros, 
 
         def running():
             # while it runs, note what the sim publishes (from the graph, once it is seen)
-            if '/sim/markers' not in published and 'sim' in probe.get_node_names():
+            # until both view topics are listed: the graph can show the sim with part of them
+            if not {'/sim/markers', '/sim/path'} <= set(published) and (
+                    'sim' in probe.get_node_names()):
                 published.update(probe.get_publisher_names_and_types_by_node('sim', '/'))
             return sim.returncode is None
 
