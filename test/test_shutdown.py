@@ -62,6 +62,31 @@ def test_bad_parameters_at_start_up_are_one_fatal_line_and_exit_1(override):
         result.stderr
 
 
+def test_a_node_whose_constructor_raises_is_destroyed_before_shutdown(ros):
+    # left to the garbage collector at interpreter exit, a half-built node's DDS handles can hang
+    # the process after its FATAL line (seen once in CI): run_node's build_node destroys it
+    from rclpy.exceptions import InvalidHandle
+    from std_msgs.msg import String
+
+    from loom_avoid_ros.core.errors import LoomAvoidError
+    from loom_avoid_ros.nodes.common import build_node
+
+    context, _ = ros
+    built = []
+
+    class RaisesAfterInit(Node):
+        def __init__(self):
+            super().__init__('raises_after_init', context=context)
+            built.append(self)
+            self.create_publisher(String, 'half_built', 1)
+            raise LoomAvoidError('a bad parameter')
+
+    with pytest.raises(LoomAvoidError, match='a bad parameter'):
+        build_node(RaisesAfterInit)
+    with pytest.raises(InvalidHandle):
+        built[0].get_node_names()
+
+
 def test_rejections_are_logged_per_reason():
     from loom_avoid_ros.nodes.common import ThrottledCounter
 

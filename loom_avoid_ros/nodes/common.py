@@ -31,7 +31,7 @@ from ..core.pairing import PoseSample
 
 __all__ = ['TrackerSample', 'TRACKER_TYPES', 'tracker_from_msg', 'to_seconds', 'to_stamp',
            'to_nanoseconds', 'time_reference', 'require_choice',
-           'sensor_qos', 'reliable_qos', 'latched_qos', 'describe', 'run_node',
+           'sensor_qos', 'reliable_qos', 'latched_qos', 'describe', 'build_node', 'run_node',
            'ThrottledCounter', 'spin_interruptibly', 'EXECUTORS', 'declare_executor',
            'make_executor', 'stop_requested', 'check_stop', 'declare_table']
 
@@ -261,7 +261,29 @@ def spin_interruptibly(node: Node, period: float = 0.1) -> None:
         executor.remove_node(node)
 
 
-def run_node(factory: Callable[[], Node], args: Iterable[str] | None = None,
+def build_node(node_class: type[Node]) -> Node:
+    """Construct ``node_class()``; if its constructor raises, destroy what it had created.
+
+    A constructor that fails on a bad parameter has already created the DDS participant (in
+    rclpy's ``Node.__init__``). Left to the garbage collector at interpreter exit, its handles are
+    torn down after ``rclpy.shutdown`` from a finalising interpreter, which can hang the process
+    (a CI run timed out after the FATAL line); so it is destroyed here, while rclpy is alive.
+    """
+    node = node_class.__new__(node_class)
+    try:
+        node.__init__()
+    except BaseException:
+        for destroy in (node.destroy_node, lambda: Node.destroy_node(node)):
+            try:
+                destroy()  # the subclass's clean-up first; it may need what was not built
+                break
+            except Exception:  # noqa: BLE001 - Node.__init__ itself failed: nothing to destroy
+                continue
+        raise
+    return node
+
+
+def run_node(factory: type[Node], args: Iterable[str] | None = None,
              spin: Callable[[Node], None] = spin_interruptibly) -> int:
     """The Jazzy ``main`` idiom: init, spin, catch interrupts, destroy, try_shutdown.
 
@@ -271,7 +293,8 @@ def run_node(factory: Callable[[], Node], args: Iterable[str] | None = None,
     destroyed. A custom ``spin`` must call :func:`check_stop` between its waits.
 
     Args:
-        factory: Creates the node (after rclpy.init).
+        factory: The node class, constructed without arguments after rclpy.init (a
+            constructor that raises has what it created destroyed: :func:`build_node`).
         args: Command line (``--ros-args ...``); default sys.argv.
         spin: What runs the node; a simulator passes its own driver loop.
 
@@ -290,7 +313,7 @@ def run_node(factory: Callable[[], Node], args: Iterable[str] | None = None,
     node = None
     status = 0
     try:
-        node = factory()
+        node = build_node(factory)
         declare_executor(node)
         spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
