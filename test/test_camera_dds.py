@@ -86,12 +86,14 @@ def test_a_noisy_ring_from_the_camera_section_matches_the_core(tmp_path):
 def test_two_converging_obstacles_on_the_camera_path_match_the_core(tmp_path, monkeypatch):
     # several obstacles: sim renders both, camera_perception tracks every blob and publishes
     # perception/multi (track ids), avoidance reads it with the multi-obstacle rule
-    summary = run_loop('two_converging', tmp_path, trace=True, perception='camera',
-                       record=True)
-    scenario = load_scenario(SHIPPED['two_converging'])
+    # the first 14 s of 22 (CI time): both closest approaches (left 0.539 m, right 2.23 m) and
+    # every engagement are in it
+    scenario = load_scenario(SHIPPED['two_converging']).with_changes(duration=14.0)
+    path = dump_scenario(scenario, tmp_path / 'two_converging_14s.yaml')
+    summary = run_loop(str(path), tmp_path, trace=True, perception='camera', record=True)
     kind, camera = perception_source(scenario, 'camera')
     core = simulate(scenario, perception=camera)
-    assert kind == 'camera' and camera.tracker.created == 5
+    assert kind == 'camera' and camera.tracker.created == 4
     assert not summary['collided'] and not summary['entered_anti_target'], summary
     assert_same_run(summary, np.load(tmp_path / 'trace.npz'), core)
     per = {o['name']: o['rho_min'] for o in summary['per_obstacle']}

@@ -20,17 +20,20 @@ def comparable(result):
 
 @pytest.mark.slow
 def test_workers_and_chunks_do_not_change_any_result():
-    settings = CampaignSettings(seed=9, n=5, duration=12.0,
-                                families=('head-on', 'pursuit', 'random', 'near-miss'))
+    # Small on purpose (CI time): 6 encounters in chunks of 2 over 2 workers, 3 of them
+    # counterexamples whose ideal re-check runs in a worker, the variants over 2 workers.
+    settings = CampaignSettings(seed=9, n=3, duration=12.0, families=('near-miss', 'pursuit'),
+                                controllers=('none', 'node', 'reference'))
     serial = run_campaign(settings)
     parallel = run_campaign(settings, workers=2, chunk=2)
     assert comparable(parallel) == comparable(serial)
     assert serial.counterexamples, 'seed 9 has counterexamples (ideal re-check in chunks)'
-    assert (run_variants(parallel, 4, workers=2, chunk=3) == run_variants(serial, 4))
+    assert (run_variants(parallel, 2, workers=2, chunk=1) == run_variants(serial, 2))
     # ... through the noisy camera too (per-encounter noise streams)
-    noisy = dataclasses.replace(settings, perception=dict(NOISY_CAMERA),
-                                controllers=('none', 'node'), ideal_check=False)
-    assert (comparable(run_campaign(noisy, workers=2, chunk=3))
+    noisy = dataclasses.replace(settings, families=('random', 'near-miss'),
+                                perception=dict(NOISY_CAMERA), controllers=('none', 'node'),
+                                ideal_check=False)
+    assert (comparable(run_campaign(noisy, workers=2, chunk=2))
             == comparable(run_campaign(noisy)))
 
 

@@ -32,6 +32,7 @@ from loom_avoid_ros.launcher import ProcessGroup, write_params_file
 ROOT = Path(__file__).resolve().parents[1]
 LAYOUT = ROOT / 'config' / 'foxglove_layout.json'
 RATE_FACTOR = 5.0  # 250 steps per wall second: a loaded 2-core machine keeps up
+DEMO_DURATION = 12.0  # the real-time demo's run [s of sim time]
 SPEED = 1.0  # the foreign controller's forward speed [m/s]
 
 
@@ -289,7 +290,14 @@ def test_demo_in_realtime_avoids_and_records_the_live_view(tmp_path, record_prop
     # rho_min is about 2.0 m on an idle machine (as in lockstep) and fell to 0.87 m at x2 with
     # the load average near 6 (late perception, stale-perception stops), still outside r = 0.5 m.
     # The assertion is the one that matters: the run stays outside the safety radius.
-    summary = run_loop('paper_scenario_1', tmp_path, record=True, rate_factor=1.0)
+    # Scenario 1 cut to 12 s of sim time (CI time): the obstacle starts at 3.5 s and the closest
+    # approach is near 8 s, so the whole encounter is in the run.
+    scenario = yaml.safe_load((ROOT / 'config' / 'scenarios' / 'paper_scenario_1.yaml')
+                              .read_text())
+    scenario['duration'] = DEMO_DURATION
+    scenario_file = tmp_path / 'paper_scenario_1_short.yaml'
+    scenario_file.write_text(yaml.safe_dump(scenario))
+    summary = run_loop(str(scenario_file), tmp_path, record=True, rate_factor=1.0)
     for key in ('real_time_factor', 'late_steps', 'max_lag', 'rho_min'):
         record_property(key, summary[key])
     assert summary['mode'] == 'realtime' and summary['debug_complete']
@@ -299,7 +307,7 @@ def test_demo_in_realtime_avoids_and_records_the_live_view(tmp_path, record_prop
     bag = open_bag(tmp_path / 'bag')
     _, raw = bag.raw('/sim/markers')
     arrays = [deserialize_message(data, MarkerArray) for data in raw]
-    assert len(arrays) > 100  # 10 Hz over 20 s of sim time
+    assert len(arrays) > 8 * DEMO_DURATION  # 10 Hz of sim time, the recorder's first ones aside
     assert {'robot', 'obstacle', 'safety_radius', 'path'} <= {
         m.ns for a in arrays for m in a.markers}
     assert bag.has('/sim/path')
