@@ -1,7 +1,7 @@
 """Several obstacles over DDS: the lockstep loop equals the pure core step for step, and its bag
 re-evaluates to the recorded commands and plots every obstacle.
 
-crowd_crossing (multi-core's shipped 3-obstacle scenario): 2000 steps, the selection rule
+crowd_crossing (multi-core's shipped 3-obstacle scenario): 1200 steps, the selection rule
 switches obstacle several times, so a step the DDS loop gets wrong (a message of one obstacle
 lost, ids swapped, the rule's clock not run on a frame without measurements) shows up.
 The bag test records its first 12 s.
