@@ -7,7 +7,9 @@ environment says. The caller's ROS_DOMAIN_ID is only a preference (taken when fr
 the lowest free domain after a random start in 1-101 is used. The chosen id is written into
 ``os.environ``, so every node process a test starts inherits it. Discovery is forced to this
 host and every setting that could route the traffic elsewhere (static peers, a discovery
-server, a custom RMW or Fast DDS profile) is removed for the session.
+server, a custom RMW or Fast DDS profile) is removed for the session. Under pytest-xdist every
+worker is a session of its own and claims its own domain (the controller's is locked, so a
+worker takes another), so the workers' node processes never see each other's traffic.
 """
 
 import fcntl

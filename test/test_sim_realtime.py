@@ -307,7 +307,12 @@ def test_demo_in_realtime_avoids_and_records_the_live_view(tmp_path, record_prop
     bag = open_bag(tmp_path / 'bag')
     _, raw = bag.raw('/sim/markers')
     arrays = [deserialize_message(data, MarkerArray) for data in raw]
-    assert len(arrays) > 8 * DEMO_DURATION  # 10 Hz of sim time, the recorder's first ones aside
+    # 10 Hz of sim time while the recorder listened (it may join a few seconds late under load:
+    # 93 of 120 arrays once): distinct stamps, at least 90 % of 10 Hz between first and last
+    stamps = sorted({a.markers[0].header.stamp.sec + 1e-9 * a.markers[0].header.stamp.nanosec
+                     for a in arrays})
+    assert len(stamps) == len(arrays) and stamps[-1] - stamps[0] > 0.5 * DEMO_DURATION
+    assert len(stamps) >= 0.9 * 10.0 * (stamps[-1] - stamps[0])
     assert {'robot', 'obstacle', 'safety_radius', 'path'} <= {
         m.ns for a in arrays for m in a.markers}
     assert bag.has('/sim/path')
