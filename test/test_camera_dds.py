@@ -12,6 +12,7 @@ from loom_avoid_ros.demo import run_loop
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 SHIPPED = builtin_scenarios()
+RECORDER_LOSS = 0.05  # the share of a camera bag's frames a loaded machine may lose (see below)
 
 
 def assert_same_run(summary, trace, core):
@@ -48,8 +49,11 @@ def test_a_noisy_ring_from_the_camera_section_matches_the_core(tmp_path):
     from loom_avoid_ros.core.camera import CameraRig
     bag = open_bag(tmp_path / 'out' / 'bag')
     pngs = bag.decode('/camera_1/image_raw/compressed')
-    # (the recorder is stopped when the sim exits: the last image may still be in flight)
-    assert len(pngs) >= scenario.steps - 2 and pngs[0].format == 'mono8; png compressed'
+    # Under load the recorder loses a few PNG frames, mid-run, not only the tail (two busy
+    # loops beside it on 2 cores: 1-3 of 400 frames missing in 4 runs of 4; CI once 3): at
+    # most RECORDER_LOSS of them may be missing, and every frame recorded must be exact.
+    assert len(pngs) >= (1 - RECORDER_LOSS) * scenario.steps
+    assert pngs[0].format == 'mono8; png compressed'
     assert pngs[0].header.stamp.sec == 0 and pngs[0].header.stamp.nanosec == 0
     data = bytes(pngs[0].data)
     idat = data[data.index(b'IDAT') + 4:data.index(b'IEND') - 8]
@@ -66,13 +70,14 @@ def test_a_noisy_ring_from_the_camera_section_matches_the_core(tmp_path):
     result = evaluate_run(run, run_parameters(bag))
     assert result.perception == 'camera images'
     gap = result.agreement
-    assert gap['compared_steps'] >= scenario.steps - 2 and gap['engaged_mismatches'] == 0
+    assert (gap['compared_steps'] >= (1 - RECORDER_LOSS) * scenario.steps
+            and gap['engaged_mismatches'] == 0)
     for key in ('omega', 'v', 'u_ca', 'u_tr'):
         assert gap[key]['max'] <= 1e-12, (key, gap[key])
     # and what it re-computes is what camera_perception published
     rerun, recorded = camera_frames(run, True), _recorded(run)
     common = np.intersect1d(rerun.t_ns, recorded.t_ns)
-    assert common.size >= scenario.steps - 2
+    assert common.size >= (1 - RECORDER_LOSS) * scenario.steps
     a = {int(t): m for t, m in zip(rerun.t_ns, rerun.measurements)}
     b = {int(t): m for t, m in zip(recorded.t_ns, recorded.measurements)}
     assert sum(a[t] is not None for t in common.tolist()) > 100
