@@ -42,6 +42,7 @@ from .batch import BatchSpec, BatchSummary, ObstacleTrack, run_spec
 from .errors import ParameterError
 from .obstacles import ObstacleState, take_model, take_state
 from .params import AvoidanceParams
+from .reference_lean import run_lean
 from .tracking import tracking_command
 from .unicycle import RobotLimits, UnicycleState, robot_step
 
@@ -291,6 +292,12 @@ class _Track:
     cos_h: np.ndarray
     sin_h: np.ndarray
     straight_from: np.ndarray   # (g,) first step from which it moves in a straight line
+    turn_rate: np.ndarray
+    accel: np.ndarray
+
+    def take(self, index: np.ndarray) -> _Track:
+        """The columns (encounters) at ``index``."""
+        return _Track(*(getattr(self, f.name)[..., index] for f in fields(self)))
 
     @classmethod
     def of(cls, spec: BatchSpec, obstacle: ObstacleTrack | None = None) -> _Track:
@@ -302,13 +309,16 @@ class _Track:
         for i in range(spec.steps):
             vxy = state.velocity_xy()
             rows.append((state.x, state.y, state.heading, state.speed, vxy[..., 0],
-                         vxy[..., 1]))
+                         vxy[..., 1], *np.broadcast_arrays(state.turn_rate, state.accel,
+                                                           state.x)[:2]))
             state = model.step(state, i * spec.dt, spec.dt, robot_xy)
-        x, y, heading, speed, vx, vy = (np.array(col, dtype=float) for col in zip(*rows))
+        x, y, heading, speed, vx, vy, turn_rate, accel = (np.array(col, dtype=float)
+                                                          for col in zip(*rows))
         changed = np.vstack([np.ones((1, spec.n), dtype=bool),
                              (heading[1:] != heading[:-1]) | (speed[1:] != speed[:-1])])
         last = spec.steps - 1 - np.argmax(changed[::-1], axis=0)
-        return cls(x, y, heading, speed, vx, vy, np.cos(heading), np.sin(heading), last)
+        return cls(x, y, heading, speed, vx, vy, np.cos(heading), np.sin(heading), last,
+                   turn_rate, accel)
 
 
 def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarray,
@@ -423,10 +433,11 @@ def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarr
 
 
 def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan,
-                 floor: np.ndarray) -> np.ndarray:
+                 floor: np.ndarray, track: _Track | None = None) -> np.ndarray:
     """Keys (len(which), size - 1) of every escape candidate, by :func:`_rank`.
 
-    ``floor``: tracking only's key of each searched encounter. Keys of candidates that cannot be
+    ``floor``: tracking only's key of each searched encounter; ``track``: the (single,
+    non-reactive) obstacle's states of every encounter of ``spec``, if known. Keys of candidates that cannot be
     chosen (below tracking only's or an earlier candidate's) are upper bounds, the others exact.
     """
     m = len(candidates.kind) - 1
@@ -448,8 +459,8 @@ def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan,
                 rank_multi, tracks=[_Track.of(group, o) for o in group.tracks()],
                 present=np.stack([o.presence(group.n) for o in group.tracks()], axis=1))
         else:
-            rank = functools.partial(_rank, track=None if getattr(
-                type(group.obstacle), 'reactive', True) else _Track.of(group))
+            rank = functools.partial(_rank, track=track.take(which[rows]) if track else (
+                None if getattr(type(group.obstacle), 'reactive', True) else _Track.of(group)))
         best = floor[rows].copy()
         for block, until, turn_and_run in blocks:
             if not block.size:
@@ -490,8 +501,20 @@ def run_reference(spec: BatchSpec, grid: EscapeGrid | None = None, *,
     # them (the fast ranking of several obstacles steps their tracks once per encounter).
     exhaustive = exhaustive or (spec.n_obstacles > 1 and any(
         getattr(type(o.model), 'reactive', True) for o in spec.tracks()))
-    base = run_spec(spec, avoidance=False, tracking_only=True,
-                    rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
+    # One obstacle that does not react to the robot: its states are stepped once and the full
+    # runs (tracking only, the winners) fly the robot alone (core/reference_lean.py).
+    track = (_Track.of(spec) if not exhaustive and spec.n_obstacles == 1
+             and not getattr(type(spec.obstacle), 'reactive', True) else None)
+
+    def full(index: np.ndarray | None, plan: EscapePlan | None) -> BatchSummary:
+        part = spec if index is None else spec.take(index)
+        if track is not None:
+            return run_lean(part, track if index is None else track.take(index), plan,
+                            rejoin_tolerance=rejoin_tolerance)
+        return run_spec(part, avoidance=False, tracking_only=True, override=plan,
+                        rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
+
+    base = full(None, None)
     if search is None:
         search = base.entered_anti_target
     search = np.asarray(search, dtype=bool)
@@ -510,7 +533,8 @@ def run_reference(spec: BatchSpec, grid: EscapeGrid | None = None, *,
                             rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
             escape_keys = reference_key(runs).reshape(which.size, m)
         else:
-            escape_keys = _search_fast(spec, which, candidates, reference_key(base)[which])
+            escape_keys = _search_fast(spec, which, candidates, reference_key(base)[which],
+                                       track)
         keys = np.concatenate([reference_key(base)[which][:, None], escape_keys], axis=1)
         best = np.argmax(keys, axis=1)         # first maximum: tracking only wins ties
         escaped = best > 0
@@ -519,9 +543,7 @@ def run_reference(spec: BatchSpec, grid: EscapeGrid | None = None, *,
         else:
             chosen = base.take(which)
             if escaped.any():
-                winners = run_spec(spec.take(which[escaped]), avoidance=False,
-                                   tracking_only=True, override=candidates.take(best[escaped]),
-                                   rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
+                winners = full(which[escaped], candidates.take(best[escaped]))
                 metrics = chosen.metrics()
                 for key, value in winners.metrics().items():
                     metrics[key][escaped] = value
