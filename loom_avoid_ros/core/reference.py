@@ -42,7 +42,7 @@ from .batch import BatchSpec, BatchSummary, ObstacleTrack, run_spec
 from .errors import ParameterError
 from .obstacles import ObstacleState, take_model, take_state
 from .params import AvoidanceParams
-from .reference_lean import run_lean
+from .reference_lean import run_lean, step_robot, targets_of
 from .tracking import tracking_command
 from .unicycle import RobotLimits, UnicycleState, robot_step
 
@@ -322,7 +322,8 @@ class _Track:
 
 
 def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarray,
-          floor: np.ndarray, *, tracking_until: float, turn_and_run: bool) -> np.ndarray:
+          floor: np.ndarray, *, tracking_until: float, turn_and_run: bool,
+          targets: np.ndarray | None = None) -> np.ndarray:
     """:func:`reference_key` of every element's outcome, ranking metrics only.
 
     ``floor[e]`` is a key some earlier candidate of encounter ``e`` reaches (tracking only's,
@@ -336,7 +337,8 @@ def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarr
     fleeing dodges from the start, turn-and-run from its start time), the obstacle's own steps
     when ``track`` holds them (``enc``: each element's column), the other metrics; and it
     retires a turn-and-run element once nothing can change its key: the robot holds its
-    heading and speed, the obstacle moves straight, and the range grows.
+    heading and speed, the obstacle moves straight, and the range grows. ``targets``: the
+    virtual target at every step (``reference_lean.targets_of``), if known.
     """
     p, dt, limits = spec.params, spec.dt, spec.limits
     n = spec.n
@@ -409,7 +411,7 @@ def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarr
                     obstacle = take_state(obstacle, kept)
                     model = take_model(spec.obstacle, alive, spec.n)
         if t < tracking_until:
-            target = spec.trajectory.position(t)
+            target = spec.trajectory.position(t) if targets is None else targets[i]
             omega, v = tracking_command(spec.tracking, p, x=robot.x, y=robot.y,
                                         heading=robot.yaw, target=target, v_prev=v_prev,
                                         dt=dt)
@@ -425,7 +427,7 @@ def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarr
         v_prev = np.asarray(v, dtype=float)
         if track is None:
             next_obstacle = model.step(obstacle, t, dt, np.stack([rx, ry], axis=-1))
-        robot = robot_step(robot, v, omega, dt, limits)
+        robot = step_robot(robot, v_prev, np.asarray(omega, dtype=float), dt, limits)
         if track is None:
             obstacle = next_obstacle
     keys[alive] = _key(collided, entered, rho_min, margin_min)
@@ -460,7 +462,8 @@ def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan,
                 present=np.stack([o.presence(group.n) for o in group.tracks()], axis=1))
         else:
             rank = functools.partial(_rank, track=track.take(which[rows]) if track else (
-                None if getattr(type(group.obstacle), 'reactive', True) else _Track.of(group)))
+                None if getattr(type(group.obstacle), 'reactive', True) else _Track.of(group)),
+                targets=targets_of(group))
         best = floor[rows].copy()
         for block, until, turn_and_run in blocks:
             if not block.size:
@@ -506,11 +509,13 @@ def run_reference(spec: BatchSpec, grid: EscapeGrid | None = None, *,
     track = (_Track.of(spec) if not exhaustive and spec.n_obstacles == 1
              and not getattr(type(spec.obstacle), 'reactive', True) else None)
 
+    targets = targets_of(spec) if track is not None else None
+
     def full(index: np.ndarray | None, plan: EscapePlan | None) -> BatchSummary:
         part = spec if index is None else spec.take(index)
         if track is not None:
             return run_lean(part, track if index is None else track.take(index), plan,
-                            rejoin_tolerance=rejoin_tolerance)
+                            rejoin_tolerance=rejoin_tolerance, targets=targets)
         return run_spec(part, avoidance=False, tracking_only=True, override=plan,
                         rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
 

@@ -20,35 +20,79 @@ import numpy as np
 
 from .batch import BatchSpec, BatchSummary, _Metrics
 from .geometry import los_geometry
+from .angles import wrap_angle
+from .arrays import clip
 from .obstacles import ObstacleState
 from .tracking import tracking_command
-from .unicycle import robot_step
+from .unicycle import RobotLimits, UnicycleState, _rate_bounds, robot_step
 
-__all__ = ['fly', 'summarize_flight', 'run_lean']
+__all__ = ['fly', 'summarize_flight', 'run_lean', 'step_robot', 'targets_of']
+
+
+def targets_of(spec: BatchSpec) -> np.ndarray:
+    """The virtual target at every step, (steps, 2) (``trajectory.position(i dt)``)."""
+    return np.asarray(spec.trajectory.position(np.arange(spec.steps) * spec.dt), dtype=float)
+
+
+def step_robot(robot: UnicycleState, v_cmd: np.ndarray, w_cmd: np.ndarray, dt: float,
+               limits: RobotLimits) -> UnicycleState:
+    """``robot_step`` on arrays, the same operations without the generic limiter's cost.
+
+    Limits that keep the turning radius take ``robot_step`` itself. Otherwise the limiter
+    slews each axis alone (``limit_velocity``'s legacy and independent branches, which agree
+    when the limits are symmetric: the rate bounds are then the same scalars whichever the
+    sign of the old velocity) and the pose follows ``unicycle_step``'s exact arc.
+    """
+    if limits.preserve_turning_radius:
+        return robot_step(robot, v_cmd, w_cmd, dt, limits)
+    v_old, w_old = robot.v, robot.w
+    if limits.legacy or limits.brake_max == limits.a_max:
+        v_lo, v_hi = -limits.a_max * dt, limits.a_max * dt
+    else:
+        v_lo, v_hi = _rate_bounds(np.asarray(v_old, dtype=float), limits.a_max,
+                                  limits.brake_max, dt)
+    w_lo, w_hi = -limits.alpha_max * dt, limits.alpha_max * dt
+    v = v_old + clip(clip(v_cmd, -limits.v_max, limits.v_max) - v_old, v_lo, v_hi)
+    w = w_old + clip(clip(w_cmd, -limits.w_max, limits.w_max) - w_old, w_lo, w_hi)
+    # unicycle_step, operation for operation
+    yaw = robot.yaw
+    dtheta = w * dt
+    small = np.abs(dtheta) < 1e-9
+    safe = np.where(small, 1.0, dtheta)
+    s_fac = np.where(small, 1.0 - dtheta * dtheta / 6.0, np.sin(safe) / safe)
+    c_fac = np.where(small, dtheta / 2.0, (1.0 - np.cos(safe)) / safe)
+    dist = v * dt
+    cos_y, sin_y = np.cos(yaw), np.sin(yaw)
+    x = robot.x + dist * (s_fac * cos_y - c_fac * sin_y)
+    y = robot.y + dist * (s_fac * sin_y + c_fac * cos_y)
+    return UnicycleState(x, y, np.asarray(wrap_angle(yaw + dtheta)), v, w)
 
 _CHUNK = 1024
 """Encounters flown together (bounds the recorded (steps, n) arrays)."""
 
 
-def fly(spec: BatchSpec, track: Any, plan: Any = None) -> dict[str, np.ndarray]:
+def fly(spec: BatchSpec, track: Any, plan: Any = None,
+        targets: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """The robot's states at every step (arrays (steps, n)) and the target's (steps, 2).
 
     Args:
         spec: The encounters (one non-reactive obstacle each).
         track: Their obstacle's states (``reference._Track``, columns in the order of ``spec``).
         plan: The override of every encounter (an ``EscapePlan``), or None (tracking only).
+        targets: :func:`targets_of` ``spec``, if known.
     """
     p, dt, limits, steps, n = spec.params, spec.dt, spec.limits, spec.steps, spec.n
     out = {k: np.empty((steps, n)) for k in ('x', 'y', 'yaw', 'v')}
-    target_xy = np.empty((steps, 2))
+    target_xy = targets_of(spec) if targets is None else targets
     robot = spec.robot_start
+    robot = UnicycleState(*(np.array(getattr(robot, k), dtype=float)
+                            for k in ('x', 'y', 'yaw', 'v', 'w')))
     v_prev = np.asarray(robot.v, dtype=float).copy()
     for i in range(steps):
         t = i * dt
         out['x'][i], out['y'][i], out['yaw'][i], out['v'][i] = (robot.x, robot.y, robot.yaw,
                                                                  robot.v)
-        target = spec.trajectory.position(t)
-        target_xy[i] = target
+        target = target_xy[i]
         u_tr, v_tr = tracking_command(spec.tracking, p, x=robot.x, y=robot.y,
                                       heading=robot.yaw, target=target, v_prev=v_prev, dt=dt)
         v_cmd, w_cmd = v_tr, u_tr
@@ -56,7 +100,7 @@ def fly(spec: BatchSpec, track: Any, plan: Any = None) -> dict[str, np.ndarray]:
             obstacle = ObstacleState(track.x[i], track.y[i], track.heading[i], track.speed[i])
             v_cmd, w_cmd = plan.command(t, robot, obstacle, v_cmd, w_cmd, limits, p, dt)
         v_prev = np.asarray(v_cmd, dtype=float)
-        robot = robot_step(robot, v_cmd, w_cmd, dt, limits)
+        robot = step_robot(robot, v_prev, np.asarray(w_cmd, dtype=float), dt, limits)
     out['target_x'], out['target_y'] = target_xy[:, 0], target_xy[:, 1]
     return out
 
@@ -114,7 +158,7 @@ def summarize_flight(spec: BatchSpec, track: Any, flight: dict[str, np.ndarray],
 
 
 def run_lean(spec: BatchSpec, track: Any, plan: Any = None, *,
-             rejoin_tolerance: float = 0.5) -> BatchSummary:
+             rejoin_tolerance: float = 0.5, targets: np.ndarray | None = None) -> BatchSummary:
     """``run_spec(spec, avoidance=False, tracking_only=True, override=plan)`` (its metrics).
 
     For one obstacle that does not react to the robot, whose states ``track`` holds.
@@ -126,6 +170,7 @@ def run_lean(spec: BatchSpec, track: Any, plan: Any = None, *,
         part_track = track if index.size == spec.n else track.take(index)
         part_plan = None if plan is None else (plan if index.size == spec.n
                                                else plan.take(index))
-        parts.append(summarize_flight(part, part_track, fly(part, part_track, part_plan),
+        parts.append(summarize_flight(part, part_track, fly(part, part_track, part_plan,
+                                                            targets),
                                       rejoin_tolerance))
     return parts[0] if len(parts) == 1 else BatchSummary.concatenate(parts)
