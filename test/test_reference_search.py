@@ -52,3 +52,44 @@ def test_every_candidate_key_bounds_the_full_runs_and_the_best_is_exact():
         np.testing.assert_array_equal(np.argmax(fast, axis=1), np.argmax(exact, axis=1))
         np.testing.assert_array_equal(fast.max(axis=1), exact.max(axis=1))
         assert np.any(fast != exact), f'{family}: expected some candidates to be dropped'
+
+
+def test_lean_runs_equal_run_spec():
+    # The reference's full runs without the batch loop (core/reference_lean.py): tracking only
+    # and a mix of every manoeuvre kind, all metrics bit for bit.
+    from loom_avoid_ros.core.reference import _Track
+    from loom_avoid_ros.core.reference_lean import run_lean
+    for family in ('crossing', 'zig-zag', 'random'):
+        spec = family_spec(family, 4, duration=12.0, seed=3)
+        track = _Track.of(spec)
+        candidates = EscapeGrid(headings=4, triggers=(1.5, 4.0)).plan(spec.params)
+        pick = np.arange(spec.n * 5) % len(candidates.kind)
+        tiled = spec.take(np.repeat(np.arange(spec.n), 5))
+        for plan, part, part_track in ((None, spec, track),
+                                       (candidates.take(pick), tiled,
+                                        track.take(np.repeat(np.arange(spec.n), 5)))):
+            lean = run_lean(part, part_track, plan)
+            full = run_spec(part, avoidance=False, tracking_only=True, override=plan)
+            for key, value in full.metrics().items():
+                np.testing.assert_array_equal(getattr(lean, key), value,
+                                              err_msg=f'{family} {key}')
+            for key, value in full.per_obstacle.items():
+                np.testing.assert_array_equal(lean.per_obstacle[key], value)
+
+
+@pytest.mark.slow
+def test_fast_reference_equals_the_exhaustive_one_on_210_encounters():
+    # 30 encounters of each of five single-obstacle families and crowd/pair (several
+    # obstacles), every encounter searched: same manoeuvre, same metrics.
+    for family in ('head-on', 'crossing', 'overtaking', 'zig-zag', 'random', 'crowd', 'pair'):
+        spec = family_spec(family, 30, duration=15.0, seed=2)
+        search = np.ones(spec.n, dtype=bool)
+        slow = run_reference(spec, search=search, exhaustive=True)
+        fast = run_reference(spec, search=search)
+        for name in PLAN_FIELDS:
+            np.testing.assert_array_equal(getattr(fast.plan, name), getattr(slow.plan, name),
+                                          err_msg=f'{family} {name}')
+        for key, value in slow.summary.metrics().items():
+            np.testing.assert_array_equal(getattr(fast.summary, key), value,
+                                          err_msg=f'{family} {key}')
+        assert np.any(fast.plan.kind != 0), family
