@@ -444,14 +444,16 @@ def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan,
     """
     m = len(candidates.kind) - 1
     keys = np.zeros((which.size, m))
-    blocks = [(np.flatnonzero((candidates.kind == TURN_AND_RUN) & (candidates.start == t)),
-               float(t), True) for t in np.unique(candidates.start[candidates.kind
-                                                                    == TURN_AND_RUN])]
-    dodge = candidates.kind == DODGE
-    # Fleeing dodges (which always steer) first: they often find the best escape, and the
-    # floor it sets drops the hopeless candidates of the later blocks early.
-    blocks = ([(np.flatnonzero(dodge & candidates.flee), 0.0, False)] + blocks
-              + [(np.flatnonzero(dodge & ~candidates.flee), math.inf, False)])
+    tnr, dodge = candidates.kind == TURN_AND_RUN, candidates.kind == DODGE
+    # Two blocks, each one time loop: every turn-and-run (tracking until the latest start,
+    # then each from its own), then every dodge. Turn-and-run first: it is the cheap block (no
+    # obstacle geometry in the command, settled candidates retire), it wins most searched
+    # encounters (62 of 63 crossing, 12 of 13 random at n 100), and the floor it sets drops
+    # the dodges that cannot beat it early (dodges never retire otherwise). Any order and
+    # grouping chooses the same: a candidate is dropped only below a key another candidate
+    # reaches, and ties go to the lowest index in the end.
+    blocks = [(np.flatnonzero(tnr), float(np.max(candidates.start[tnr], initial=0.0)), True),
+              (np.flatnonzero(dodge), math.inf, False)]
     for rows in np.array_split(np.arange(which.size), -(-which.size // _GROUP)):
         group = spec.take(which[rows])
         rank: Callable[..., np.ndarray]

@@ -14,6 +14,7 @@ updates, so the same numbers (a test compares them with ``run_spec``).
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -67,6 +68,7 @@ def step_robot(robot: UnicycleState, v_cmd: np.ndarray, w_cmd: np.ndarray, dt: f
     y = robot.y + dist * (s_fac * sin_y + c_fac * cos_y)
     return UnicycleState(x, y, np.asarray(wrap_angle(yaw + dtheta)), v, w)
 
+_TURN_AND_RUN = 1   # reference.TURN_AND_RUN (that module imports this one)
 _CHUNK = 1024
 """Encounters flown together (bounds the recorded (steps, n) arrays)."""
 
@@ -88,17 +90,36 @@ def fly(spec: BatchSpec, track: Any, plan: Any = None,
     robot = UnicycleState(*(np.array(getattr(robot, k), dtype=float)
                             for k in ('x', 'y', 'yaw', 'v', 'w')))
     v_prev = np.asarray(robot.v, dtype=float).copy()
+    # Turn-and-run elements take the plan's cheap command (no obstacle geometry, the same
+    # numbers: EscapePlan.turn_and_run_command); the others its full command, on their rows.
+    tracking_until = math.inf
+    if plan is not None:
+        open_loop = plan.kind == _TURN_AND_RUN
+        others = np.flatnonzero(~open_loop)
+        if others.size:
+            closed, closed_track = plan.take(others), track.take(others)
+        else:   # every element steers from its start time on: no tracking command then
+            tracking_until = float(np.max(plan.start))
     for i in range(steps):
         t = i * dt
         out['x'][i], out['y'][i], out['yaw'][i], out['v'][i] = (robot.x, robot.y, robot.yaw,
                                                                  robot.v)
-        target = target_xy[i]
-        u_tr, v_tr = tracking_command(spec.tracking, p, x=robot.x, y=robot.y,
-                                      heading=robot.yaw, target=target, v_prev=v_prev, dt=dt)
-        v_cmd, w_cmd = v_tr, u_tr
+        if t < tracking_until:
+            w_tr, v_tr = tracking_command(spec.tracking, p, x=robot.x, y=robot.y,
+                                          heading=robot.yaw, target=target_xy[i],
+                                          v_prev=v_prev, dt=dt)
+        else:
+            v_tr, w_tr = v_prev, v_prev   # every element steers: replaced below
+        v_cmd, w_cmd = v_tr, w_tr
         if plan is not None:
-            obstacle = ObstacleState(track.x[i], track.y[i], track.heading[i], track.speed[i])
-            v_cmd, w_cmd = plan.command(t, robot, obstacle, v_cmd, w_cmd, limits, p, dt)
+            v_cmd, w_cmd = plan.turn_and_run_command(t, robot, v_tr, w_tr, limits, dt)
+            if others.size:
+                sub = UnicycleState(robot.x[others], robot.y[others], robot.yaw[others],
+                                    robot.v[others], robot.w[others])
+                obstacle = ObstacleState(closed_track.x[i], closed_track.y[i],
+                                         closed_track.heading[i], closed_track.speed[i])
+                v_cmd[others], w_cmd[others] = closed.command(
+                    t, sub, obstacle, v_tr[others], w_tr[others], limits, p, dt)
         v_prev = np.asarray(v_cmd, dtype=float)
         robot = step_robot(robot, v_prev, np.asarray(w_cmd, dtype=float), dt, limits)
     out['target_x'], out['target_y'] = target_xy[:, 0], target_xy[:, 1]
