@@ -33,6 +33,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Callable
+from typing import Any
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -44,7 +45,7 @@ from .obstacles import ObstacleState, take_model, take_state
 from .params import AvoidanceParams
 from .reference_lean import run_lean, step_robot, targets_of
 from .tracking import tracking_command
-from .unicycle import RobotLimits, UnicycleState, robot_step
+from .unicycle import RobotLimits, UnicycleState
 
 __all__ = ['TRACK', 'TURN_AND_RUN', 'DODGE', 'EscapeGrid', 'EscapePlan', 'ReferenceResult',
            'reference_key', 'run_reference']
@@ -309,16 +310,24 @@ class _Track:
         for i in range(spec.steps):
             vxy = state.velocity_xy()
             rows.append((state.x, state.y, state.heading, state.speed, vxy[..., 0],
-                         vxy[..., 1], *np.broadcast_arrays(state.turn_rate, state.accel,
-                                                           state.x)[:2]))
+                         vxy[..., 1], state.turn_rate, state.accel))
             state = model.step(state, i * spec.dt, spec.dt, robot_xy)
-        x, y, heading, speed, vx, vy, turn_rate, accel = (np.array(col, dtype=float)
+        x, y, heading, speed, vx, vy, turn_rate, accel = (_columns(col, spec.n)
                                                           for col in zip(*rows))
         changed = np.vstack([np.ones((1, spec.n), dtype=bool),
                              (heading[1:] != heading[:-1]) | (speed[1:] != speed[:-1])])
         last = spec.steps - 1 - np.argmax(changed[::-1], axis=0)
         return cls(x, y, heading, speed, vx, vy, np.cos(heading), np.sin(heading), last,
                    turn_rate, accel)
+
+
+def _columns(values: tuple[Any, ...], n: int) -> np.ndarray:
+    """(steps, n) array of per-step values (arrays (n,), or floats a model left scalar)."""
+    try:
+        out = np.array(values, dtype=float)
+    except ValueError:   # some steps scalar, others arrays
+        return np.array([np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in values])
+    return out if out.ndim == 2 else np.repeat(out[:, None], n, axis=1)
 
 
 def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarray,
@@ -439,8 +448,9 @@ def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan,
     """Keys (len(which), size - 1) of every escape candidate, by :func:`_rank`.
 
     ``floor``: tracking only's key of each searched encounter; ``track``: the (single,
-    non-reactive) obstacle's states of every encounter of ``spec``, if known. Keys of candidates that cannot be
-    chosen (below tracking only's or an earlier candidate's) are upper bounds, the others exact.
+    non-reactive) obstacle's states of every encounter of ``spec``, if known. Keys of
+    candidates that cannot be chosen (below tracking only's or an earlier candidate's) are
+    upper bounds, the others exact.
     """
     m = len(candidates.kind) - 1
     keys = np.zeros((which.size, m))
