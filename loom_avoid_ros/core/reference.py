@@ -43,7 +43,7 @@ from .batch import BatchSpec, BatchSummary, ObstacleTrack, run_spec
 from .errors import ParameterError
 from .obstacles import ObstacleState, take_model, take_state
 from .params import AvoidanceParams
-from .reference_lean import run_lean, step_robot, targets_of
+from .reference_lean import rank_open_loop, run_lean, step_robot, targets_of
 from .tracking import tracking_command
 from .unicycle import RobotLimits, UnicycleState
 
@@ -481,9 +481,15 @@ def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan,
             if not block.size:
                 continue
             enc = np.repeat(np.arange(rows.size), block.size)
-            ranked = rank(group.take(enc), candidates.take(np.tile(block, rows.size)),
-                          enc=enc, floor=best, tracking_until=until,
-                          turn_and_run=turn_and_run).reshape(rows.size, block.size)
+            if turn_and_run and track is not None:   # metrics by windows (reference_lean)
+                ranked = rank_open_loop(group.take(enc), candidates.take(
+                    np.tile(block, rows.size)), track.take(which[rows]), enc, best,
+                    tracking_until=until, targets=targets_of(group))
+            else:
+                ranked = rank(group.take(enc), candidates.take(np.tile(block, rows.size)),
+                              enc=enc, floor=best, tracking_until=until,
+                              turn_and_run=turn_and_run)
+            ranked = ranked.reshape(rows.size, block.size)
             keys[rows[:, None], block[None, :] - 1] = ranked
             best = np.maximum(best, ranked.max(axis=1))   # exact where it rises
     return keys
