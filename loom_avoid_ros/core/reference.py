@@ -43,7 +43,8 @@ from .batch import BatchSpec, BatchSummary, ObstacleTrack, run_spec
 from .errors import ParameterError
 from .obstacles import ObstacleState, take_model, take_state
 from .params import AvoidanceParams
-from .reference_lean import rank_open_loop, run_lean, step_robot, targets_of
+from .reference_lean import (chosen_runs, rank_open_loop, rank_recorded, run_lean,
+                             step_robot, targets_of)
 from .tracking import tracking_command
 from .unicycle import RobotLimits, UnicycleState
 
@@ -332,7 +333,8 @@ def _columns(values: tuple[Any, ...], n: int) -> np.ndarray:
 
 def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarray,
           floor: np.ndarray, *, tracking_until: float, turn_and_run: bool,
-          targets: np.ndarray | None = None) -> np.ndarray:
+          targets: np.ndarray | None = None,
+          record: dict[str, np.ndarray] | None = None) -> np.ndarray:
     """:func:`reference_key` of every element's outcome, ranking metrics only.
 
     ``floor[e]`` is a key some earlier candidate of encounter ``e`` reaches (tracking only's,
@@ -347,7 +349,8 @@ def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarr
     when ``track`` holds them (``enc``: each element's column), the other metrics; and it
     retires a turn-and-run element once nothing can change its key: the robot holds its
     heading and speed, the obstacle moves straight, and the range grows. ``targets``: the
-    virtual target at every step (``reference_lean.targets_of``), if known.
+    virtual target at every step (``reference_lean.targets_of``), if known; ``record``: arrays
+    (steps, n) that get the robot's x, y, yaw and v of every element still running.
     """
     p, dt, limits = spec.params, spec.dt, spec.limits
     n = spec.n
@@ -419,6 +422,9 @@ def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarr
                     cos_h, sin_h = cos_h[kept], sin_h[kept]
                     obstacle = take_state(obstacle, kept)
                     model = take_model(spec.obstacle, alive, spec.n)
+        if record is not None:
+            for name, rows in record.items():
+                rows[i, alive] = getattr(robot, name)
         if t < tracking_until:
             target = spec.trajectory.position(t) if targets is None else targets[i]
             omega, v = tracking_command(spec.tracking, p, x=robot.x, y=robot.y,
@@ -444,13 +450,15 @@ def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarr
 
 
 def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan,
-                 floor: np.ndarray, track: _Track | None = None) -> np.ndarray:
+                 floor: np.ndarray, track: _Track | None = None,
+                 flights: dict[str, np.ndarray] | None = None) -> np.ndarray:
     """Keys (len(which), size - 1) of every escape candidate, by :func:`_rank`.
 
     ``floor``: tracking only's key of each searched encounter; ``track``: the (single,
     non-reactive) obstacle's states of every encounter of ``spec``, if known. Keys of
     candidates that cannot be chosen (below tracking only's or an earlier candidate's) are
-    upper bounds, the others exact.
+    upper bounds, the others exact. ``flights``: arrays (steps, len(which)) that get the
+    chosen candidate's robot states where the search recorded them (``recorded``: where).
     """
     m = len(candidates.kind) - 1
     keys = np.zeros((which.size, m))
@@ -477,6 +485,7 @@ def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan,
                 None if getattr(type(group.obstacle), 'reactive', True) else _Track.of(group)),
                 targets=targets_of(group))
         best = floor[rows].copy()
+        open_loop = None
         for block, until, turn_and_run in blocks:
             if not block.size:
                 continue
@@ -485,6 +494,10 @@ def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan,
                 ranked = rank_open_loop(group.take(enc), candidates.take(
                     np.tile(block, rows.size)), track.take(which[rows]), enc, best,
                     tracking_until=until, targets=targets_of(group))
+                open_loop = (block, ranked.reshape(rows.size, block.size))
+            elif flights is not None and track is not None and open_loop is not None:
+                ranked = rank_recorded(rank, group, candidates, block, open_loop, best,
+                                       floor[rows], flights, rows)
             else:
                 ranked = rank(group.take(enc), candidates.take(np.tile(block, rows.size)),
                               enc=enc, floor=best, tracking_until=until,
@@ -556,8 +569,11 @@ def run_reference(spec: BatchSpec, grid: EscapeGrid | None = None, *,
                             rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
             escape_keys = reference_key(runs).reshape(which.size, m)
         else:
+            flights = None if track is None else {   # the chosen ones' states, if recorded
+                'recorded': np.zeros(which.size, dtype=bool),
+                **{k: np.zeros((spec.steps, which.size)) for k in ('x', 'y', 'yaw', 'v')}}
             escape_keys = _search_fast(spec, which, candidates, reference_key(base)[which],
-                                       track)
+                                       track, flights)
         keys = np.concatenate([reference_key(base)[which][:, None], escape_keys], axis=1)
         best = np.argmax(keys, axis=1)         # first maximum: tracking only wins ties
         escaped = best > 0
@@ -566,9 +582,11 @@ def run_reference(spec: BatchSpec, grid: EscapeGrid | None = None, *,
         else:
             chosen = base.take(which)
             if escaped.any():
-                winners = full(which[escaped], candidates.take(best[escaped]))
+                won = np.flatnonzero(escaped)
+                winners = chosen_runs(spec, track, which[won], won, flights, lambda again: full(
+                    which[won[again]], candidates.take(best[won[again]])), rejoin_tolerance)
                 metrics = chosen.metrics()
-                for key, value in winners.metrics().items():
+                for key, value in winners.items():
                     metrics[key][escaped] = value
                 chosen = BatchSummary.from_metrics(metrics)
         metrics = {k: v.copy() for k, v in base.metrics().items()}

@@ -27,8 +27,8 @@ from .obstacles import ObstacleState
 from .tracking import tracking_command
 from .unicycle import RobotLimits, UnicycleState, _rate_bounds, robot_step
 
-__all__ = ['fly', 'summarize_flight', 'run_lean', 'rank_open_loop', 'step_robot', 't_of',
-           'targets_of']
+__all__ = ['fly', 'summarize_flight', 'run_lean', 'rank_open_loop', 'rank_recorded',
+           'step_robot', 't_of', 'targets_of']
 
 
 def targets_of(spec: BatchSpec) -> np.ndarray:
@@ -60,9 +60,12 @@ def step_robot(robot: UnicycleState, v_cmd: np.ndarray, w_cmd: np.ndarray, dt: f
     yaw = robot.yaw
     dtheta = w * dt
     small = np.abs(dtheta) < 1e-9
-    safe = np.where(small, 1.0, dtheta)
-    s_fac = np.where(small, 1.0 - dtheta * dtheta / 6.0, np.sin(safe) / safe)
-    c_fac = np.where(small, dtheta / 2.0, (1.0 - np.cos(safe)) / safe)
+    if small.any():
+        safe = np.where(small, 1.0, dtheta)
+        s_fac = np.where(small, 1.0 - dtheta * dtheta / 6.0, np.sin(safe) / safe)
+        c_fac = np.where(small, dtheta / 2.0, (1.0 - np.cos(safe)) / safe)
+    else:   # the same numbers: every element takes the chord factors
+        s_fac, c_fac = np.sin(dtheta) / dtheta, (1.0 - np.cos(dtheta)) / dtheta
     dist = v * dt
     cos_y, sin_y = np.cos(yaw), np.sin(yaw)
     x = robot.x + dist * (s_fac * cos_y - c_fac * sin_y)
@@ -288,3 +291,94 @@ def rank_open_loop(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray, floo
 def t_of(i: int, dt: float) -> float:
     """Time of step ``i`` [s], as the batch loop computes it."""
     return i * dt
+
+
+_RECORD_BYTES = 160e6
+"""Largest recording of a dodge block's states (else the chosen candidates are flown again)."""
+
+
+def rank_recorded(rank: Any, group: BatchSpec, candidates: Any, block: np.ndarray,
+                  open_loop: tuple[np.ndarray, np.ndarray], floor: np.ndarray,
+                  base_keys: np.ndarray, flights: dict[str, np.ndarray],
+                  rows: np.ndarray) -> np.ndarray:
+    """Rank the dodges ``block`` of a group, recording the states of the chosen candidates.
+
+    Each encounter's best turn-and-run (the first maximum of ``open_loop``'s keys) runs beside
+    its dodges through the same ``rank`` (``reference._rank``: an element's command and steps
+    are its own, and the floor does not rise in a dodge block, so the dodges' keys are those
+    of a run without it), and every element's robot states are recorded. The candidate
+    ``run_reference`` will choose -- the first maximum of (tracking only, turn-and-run,
+    dodges), as there -- has run to the end (a dodge is never retired, only dropped below a
+    key another candidate reaches): its states go to columns ``rows`` of ``flights``
+    (``flights['recorded']`` marks them), so it needs no second run.
+
+    Args:
+        rank: ``reference._rank`` with the group's track and targets.
+        group: The group's encounters.
+        candidates: Every candidate (``EscapePlan``).
+        block: The dodges' candidate indices.
+        open_loop: (turn-and-run candidate indices, their keys (g, size)).
+        floor: Per encounter, the best key so far.
+        base_keys: Per encounter, tracking only's key.
+        flights: Arrays (steps, searched) 'x', 'y', 'yaw', 'v' and (searched,) 'recorded'.
+        rows: The group's columns of ``flights``.
+
+    Returns:
+        The dodges' keys, (g * block.size,), encounter by encounter.
+    """
+    g, steps = group.n, group.steps
+    width = block.size + 1
+    tnr_block, tnr_keys = open_loop
+    enc = np.repeat(np.arange(g), block.size)
+    if g * width * steps * 32 > _RECORD_BYTES:
+        return rank(group.take(enc), candidates.take(np.tile(block, g)), enc=enc, floor=floor,
+                    tracking_until=math.inf, turn_and_run=False)
+    extra = tnr_block[np.argmax(tnr_keys, axis=1)]
+    cand = np.concatenate([np.tile(block, (g, 1)), extra[:, None]], axis=1).ravel()
+    enc = np.repeat(np.arange(g), width)
+    record = {k: np.zeros((steps, g * width)) for k in ('x', 'y', 'yaw', 'v')}
+    keys = rank(group.take(enc), candidates.take(cand), enc=enc, floor=floor,
+                tracking_until=math.inf, turn_and_run=False, record=record).reshape(g, width)
+    dodge_keys = keys[:, :-1]
+    every = np.full((g, len(candidates.kind)), -np.inf)
+    every[:, 0] = base_keys
+    every[:, tnr_block] = tnr_keys
+    every[:, block] = dodge_keys
+    chosen = np.argmax(every, axis=1)   # run_reference's choice
+    is_dodge = np.isin(chosen, block)
+    col = np.where(is_dodge, np.minimum(np.searchsorted(block, chosen), block.size - 1),
+                   width - 1)
+    ok = (chosen > 0) & (is_dodge | (chosen == extra))
+    flat = np.arange(g) * width + col
+    for name, states in record.items():
+        flights[name][:, rows[ok]] = states[:, flat[ok]]
+    flights['recorded'][rows[ok]] = True
+    return dodge_keys.ravel()
+
+
+def chosen_runs(spec: BatchSpec, track: Any, index: np.ndarray, columns: np.ndarray,
+                flights: dict[str, np.ndarray] | None, fly_again: Any,
+                rejoin_tolerance: float) -> dict[str, np.ndarray]:
+    """Metrics of the chosen manoeuvres of encounters ``index`` of ``spec``.
+
+    From the search's recording (``flights`` columns ``columns``) where it has one, else
+    ``fly_again(mask of index)`` (a :class:`BatchSummary`).
+    """
+    recorded = (np.zeros(index.size, dtype=bool) if flights is None
+                else flights['recorded'][columns])
+    parts = []
+    if recorded.any():
+        sel = columns[recorded]
+        flight = {k: flights[k][:, sel] for k in ('x', 'y', 'yaw', 'v')}
+        targets = targets_of(spec)
+        flight['target_x'], flight['target_y'] = targets[:, 0], targets[:, 1]
+        parts.append((recorded, summarize_flight(spec.take(index[recorded]),
+                                                 track.take(index[recorded]), flight,
+                                                 rejoin_tolerance)))
+    if not recorded.all():
+        parts.append((~recorded, fly_again(~recorded)))
+    metrics: dict[str, np.ndarray] = {}
+    for mask, part in parts:
+        for key, value in part.metrics().items():
+            metrics.setdefault(key, np.zeros(index.size, dtype=value.dtype))[mask] = value
+    return metrics
