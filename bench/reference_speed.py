@@ -3,17 +3,23 @@
 Usage: .venv/bin/python bench/reference_speed.py [--n 300] [--families head-on,pursuit]
        [--main REV]
 
+Issue 14's figure: ``--n 100 --families head-on,crossing,overtaking,zig-zag,random,crowd,pair
+--main abd58bf`` (the single-obstacle families against abd58bf's search, crowd and pair against
+the exhaustive search).
+
 For each family: the campaign's encounters (paper's gains, 30 s), ``run_reference`` with
 ``exhaustive=True`` (every candidate run with all its metrics) and by default (ranking metrics
-only, early retirement, only the winners run in full), measured side by side in one run;
+only, early retirement, the full runs flown on the obstacle's precomputed track,
+``core/reference_lean.py``), measured side by side in one run;
 prints both CPU times of this process (``time.process_time``: less sensitive than the wall
 clock to other processes sharing the cores), the ratio and whether the choices and the chosen
 metrics are identical. With ``--main REV`` (e.g. ``main``) it also runs the default search of
 ``core/reference.py`` as it is at git revision REV (loaded from ``git show`` into this package,
 so it runs on the same batch simulator) and prints this checkout's speed-up over it (single-
-obstacle families only: a revision without the multi-obstacle reference ranks the first
-obstacle alone). ``--families crowd,pair`` times the several-obstacle search (the fast ranking
-over N obstacle tracks, ``core/reference_multi.py``) against the exhaustive one.
+obstacle families only -- several-obstacle families skip it: a revision without the
+multi-obstacle reference ranks the first obstacle alone). ``--families crowd,pair`` times
+the several-obstacle search (the fast ranking over N obstacle tracks,
+``core/reference_multi.py``) against the exhaustive one.
 """
 
 import argparse
@@ -67,15 +73,20 @@ def main():
     print(f'{args.n} encounters per family, 30 s at 50 Hz; {os.cpu_count()} cores, '
           f'load {os.getloadavg()[0]:.2f}')
     total = {name: 0.0 for name, _ in runs}
+    fast_single = 0.0   # the fast search on the families main is timed on
     for family in args.families.split(','):
         seeds = [encounter_seed(args.seed, family, i) for i in range(args.n)]
         spec = build_spec(family, seeds, settings, law)
         times, results = {}, {}
         for name, fn in runs:
+            if name == 'main' and spec.n_obstacles > 1:
+                continue
             start = time.process_time()
             results[name] = fn(spec)
             times[name] = time.process_time() - start
             total[name] += times[name]
+            if spec.n_obstacles == 1 and name == 'fast':
+                fast_single += times[name]
         a, b = results['exhaustive'], results['fast']
         same_plan = all(np.array_equal(getattr(a.plan, f), getattr(b.plan, f)) for f in PLAN)
         same_metrics = all(np.array_equal(x, getattr(b.summary, k), equal_nan=True)
@@ -84,7 +95,7 @@ def main():
               f'{times["exhaustive"]:7.1f} s CPU, fast {times["fast"]:7.1f} s CPU, '
               f'{times["exhaustive"] / times["fast"]:4.1f}x; same choices {same_plan}, '
               f'same metrics {same_metrics}', flush=True)
-        if args.main:
+        if args.main and 'main' in results:
             c = results['main']
             same_main = all(np.array_equal(getattr(c.plan, f), getattr(b.plan, f))
                             for f in PLAN)
@@ -94,9 +105,9 @@ def main():
     print(f'all families: exhaustive {total["exhaustive"]:.1f} s CPU, '
           f'fast {total["fast"]:.1f} s CPU, '
           f'{total["exhaustive"] / total["fast"]:.2f}x; load now {os.getloadavg()[0]:.2f}')
-    if args.main:
-        print(f'all families: {args.main} {total["main"]:.1f} s CPU, this checkout '
-              f'{total["main"] / total["fast"]:.2f}x faster')
+    if args.main and total['main']:
+        print(f'single-obstacle families: {args.main} {total["main"]:.1f} s CPU, this checkout '
+              f'{fast_single:.1f} s CPU, {total["main"] / fast_single:.2f}x faster')
 
 
 if __name__ == '__main__':

@@ -33,7 +33,6 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Callable
-from typing import Any
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -43,8 +42,8 @@ from .batch import BatchSpec, BatchSummary, ObstacleTrack, run_spec
 from .errors import ParameterError
 from .obstacles import ObstacleState, take_model, take_state
 from .params import AvoidanceParams
-from .reference_lean import (chosen_runs, rank_open_loop, rank_recorded, run_lean,
-                             step_robot, targets_of)
+from .reference_lean import (ENCOUNTERS, chosen_runs, columns_of, rank_open_loop,
+                             rank_recorded, run_lean, split_reference, step_robot, targets_of)
 from .tracking import tracking_command
 from .unicycle import RobotLimits, UnicycleState
 
@@ -313,22 +312,13 @@ class _Track:
             rows.append((state.x, state.y, state.heading, state.speed, vxy[..., 0],
                          vxy[..., 1], state.turn_rate, state.accel))
             state = model.step(state, i * spec.dt, spec.dt, robot_xy)
-        x, y, heading, speed, vx, vy, turn_rate, accel = (_columns(col, spec.n)
+        x, y, heading, speed, vx, vy, turn_rate, accel = (columns_of(col, spec.n)
                                                           for col in zip(*rows))
         changed = np.vstack([np.ones((1, spec.n), dtype=bool),
                              (heading[1:] != heading[:-1]) | (speed[1:] != speed[:-1])])
         last = spec.steps - 1 - np.argmax(changed[::-1], axis=0)
         return cls(x, y, heading, speed, vx, vy, np.cos(heading), np.sin(heading), last,
                    turn_rate, accel)
-
-
-def _columns(values: tuple[Any, ...], n: int) -> np.ndarray:
-    """(steps, n) array of per-step values (arrays (n,), or floats a model left scalar)."""
-    try:
-        out = np.array(values, dtype=float)
-    except ValueError:   # some steps scalar, others arrays
-        return np.array([np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in values])
-    return out if out.ndim == 2 else np.repeat(out[:, None], n, axis=1)
 
 
 def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarray,
@@ -531,6 +521,10 @@ def run_reference(spec: BatchSpec, grid: EscapeGrid | None = None, *,
         The chosen manoeuvre and its metrics per encounter.
     """
     grid = grid or EscapeGrid()
+    if not exhaustive and spec.n > ENCOUNTERS:   # independent encounters: bounded memory
+        return split_reference(functools.partial(
+            run_reference, grid=grid, rejoin_tolerance=rejoin_tolerance,
+            chunk_size=chunk_size), spec, search)
     # Several obstacles that react to the robot: every candidate runs in full against all of
     # them (the fast ranking of several obstacles steps their tracks once per encounter).
     exhaustive = exhaustive or (spec.n_obstacles > 1 and any(

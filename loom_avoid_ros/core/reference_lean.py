@@ -14,12 +14,14 @@ updates, so the same numbers (a test compares them with ``run_spec``).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
 import numpy as np
 
 from .batch import BatchSpec, BatchSummary, _Metrics
+from .errors import ParameterError
 from .geometry import los_geometry
 from .angles import wrap_angle
 from .arrays import clip
@@ -27,8 +29,8 @@ from .obstacles import ObstacleState
 from .tracking import tracking_command
 from .unicycle import RobotLimits, UnicycleState, _rate_bounds, robot_step
 
-__all__ = ['fly', 'summarize_flight', 'run_lean', 'rank_open_loop', 'rank_recorded',
-           'step_robot', 't_of', 'targets_of']
+__all__ = ['ENCOUNTERS', 'chosen_runs', 'columns_of', 'fly', 'rank_open_loop', 'rank_recorded',
+           'run_lean', 'split_reference', 'step_robot', 'summarize_flight', 't_of', 'targets_of']
 
 
 def targets_of(spec: BatchSpec) -> np.ndarray:
@@ -73,8 +75,34 @@ def step_robot(robot: UnicycleState, v_cmd: np.ndarray, w_cmd: np.ndarray, dt: f
     return UnicycleState(x, y, np.asarray(wrap_angle(yaw + dtheta)), v, w)
 
 _TURN_AND_RUN = 1   # reference.TURN_AND_RUN (that module imports this one)
-_CHUNK = 1024
+_CHUNK = 256
 """Encounters flown together (bounds the recorded (steps, n) arrays)."""
+ENCOUNTERS = 512
+"""Encounters ``run_reference`` searches together (its obstacle tracks and recordings are
+(steps, n) arrays); a larger batch is split (each encounter's outcome is its own)."""
+
+
+def split_reference(run: Any, spec: BatchSpec, search: np.ndarray | None) -> Any:
+    """``run`` (``run_reference``) on parts of ``ENCOUNTERS`` encounters, joined."""
+    mask = None if search is None else np.asarray(search, dtype=bool)
+    if mask is not None and mask.shape != (spec.n,):
+        raise ParameterError('search', f'expected a mask of {spec.n} encounters')
+    parts = [run(spec.take(index), search=None if mask is None else mask[index])
+             for index in np.array_split(np.arange(spec.n), -(-spec.n // ENCOUNTERS))]
+    first = parts[0]
+    plan = type(first.plan)(*(np.concatenate([getattr(r.plan, f.name) for r in parts])
+                              for f in dataclasses.fields(first.plan)))
+    return type(first)(BatchSummary.concatenate([r.summary for r in parts]), plan,
+                       np.concatenate([r.searched for r in parts]), first.candidates)
+
+
+def columns_of(values: tuple[Any, ...], n: int) -> np.ndarray:
+    """(steps, n) array of per-step values (arrays (n,), or floats a model left scalar)."""
+    try:
+        out = np.array(values, dtype=float)
+    except ValueError:   # some steps scalar, others arrays
+        return np.array([np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in values])
+    return out if out.ndim == 2 else np.repeat(out[:, None], n, axis=1)
 
 
 def fly(spec: BatchSpec, track: Any, plan: Any = None,
@@ -293,7 +321,7 @@ def t_of(i: int, dt: float) -> float:
     return i * dt
 
 
-_RECORD_BYTES = 160e6
+_RECORD_BYTES = 100e6
 """Largest recording of a dodge block's states (else the chosen candidates are flown again)."""
 
 
