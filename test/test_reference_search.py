@@ -93,3 +93,19 @@ def test_fast_reference_equals_the_exhaustive_one_on_210_encounters():
             np.testing.assert_array_equal(getattr(fast.summary, key), value,
                                           err_msg=f'{family} {key}')
         assert np.any(fast.plan.kind != 0), family
+
+
+def test_a_batch_split_in_parts_gives_the_same_result(monkeypatch):
+    from loom_avoid_ros.core import reference_lean
+    spec = family_spec('crossing', 9, duration=12.0, seed=5)
+    whole = run_reference(spec)
+    monkeypatch.setattr(reference_lean, 'ENCOUNTERS', 4)
+    import loom_avoid_ros.core.reference as reference
+    monkeypatch.setattr(reference, 'ENCOUNTERS', 4)
+    parts = run_reference(spec)
+    for name in PLAN_FIELDS:
+        np.testing.assert_array_equal(getattr(parts.plan, name), getattr(whole.plan, name))
+    for key, value in whole.summary.metrics().items():
+        np.testing.assert_array_equal(getattr(parts.summary, key), value, err_msg=key)
+    np.testing.assert_array_equal(parts.searched, whole.searched)
+    assert whole.searched.any()

@@ -512,10 +512,11 @@ def run_reference(spec: BatchSpec, grid: EscapeGrid | None = None, *,
         chunk_size: Elements simulated together.
         exhaustive: Run every candidate through ``run_spec`` with all its metrics (the
             reference implementation of the search); by default candidates are ranked with
-            the ranking metrics only (:func:`_rank`) and only the chosen ones are run in full,
-            which chooses the same manoeuvres (a test compares) several times faster.
-            Encounters with several obstacles that react to the robot always run the
-            exhaustive search.
+            the ranking metrics only (:func:`_rank`) and only the chosen ones are run in full
+            (one non-reactive obstacle: flown on its track, ``reference_lean``, or taken from
+            the search's recording), which chooses the same manoeuvres with the same metrics
+            (tests compare) several times faster. Encounters with several obstacles that
+            react to the robot always run the exhaustive search.
 
     Returns:
         The chosen manoeuvre and its metrics per encounter.
