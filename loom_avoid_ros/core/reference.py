@@ -42,8 +42,10 @@ from .batch import BatchSpec, BatchSummary, ObstacleTrack, run_spec
 from .errors import ParameterError
 from .obstacles import ObstacleState, take_model, take_state
 from .params import AvoidanceParams
+from .reference_lean import (ENCOUNTERS, chosen_runs, columns_of, rank_open_loop,
+                             rank_recorded, run_lean, split_reference, step_robot, targets_of)
 from .tracking import tracking_command
-from .unicycle import RobotLimits, UnicycleState, robot_step
+from .unicycle import RobotLimits, UnicycleState
 
 __all__ = ['TRACK', 'TURN_AND_RUN', 'DODGE', 'EscapeGrid', 'EscapePlan', 'ReferenceResult',
            'reference_key', 'run_reference']
@@ -291,6 +293,12 @@ class _Track:
     cos_h: np.ndarray
     sin_h: np.ndarray
     straight_from: np.ndarray   # (g,) first step from which it moves in a straight line
+    turn_rate: np.ndarray
+    accel: np.ndarray
+
+    def take(self, index: np.ndarray) -> _Track:
+        """The columns (encounters) at ``index``."""
+        return _Track(*(getattr(self, f.name)[..., index] for f in fields(self)))
 
     @classmethod
     def of(cls, spec: BatchSpec, obstacle: ObstacleTrack | None = None) -> _Track:
@@ -302,17 +310,21 @@ class _Track:
         for i in range(spec.steps):
             vxy = state.velocity_xy()
             rows.append((state.x, state.y, state.heading, state.speed, vxy[..., 0],
-                         vxy[..., 1]))
+                         vxy[..., 1], state.turn_rate, state.accel))
             state = model.step(state, i * spec.dt, spec.dt, robot_xy)
-        x, y, heading, speed, vx, vy = (np.array(col, dtype=float) for col in zip(*rows))
+        x, y, heading, speed, vx, vy, turn_rate, accel = (columns_of(col, spec.n)
+                                                          for col in zip(*rows))
         changed = np.vstack([np.ones((1, spec.n), dtype=bool),
                              (heading[1:] != heading[:-1]) | (speed[1:] != speed[:-1])])
         last = spec.steps - 1 - np.argmax(changed[::-1], axis=0)
-        return cls(x, y, heading, speed, vx, vy, np.cos(heading), np.sin(heading), last)
+        return cls(x, y, heading, speed, vx, vy, np.cos(heading), np.sin(heading), last,
+                   turn_rate, accel)
 
 
 def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarray,
-          floor: np.ndarray, *, tracking_until: float, turn_and_run: bool) -> np.ndarray:
+          floor: np.ndarray, *, tracking_until: float, turn_and_run: bool,
+          targets: np.ndarray | None = None,
+          record: dict[str, np.ndarray] | None = None) -> np.ndarray:
     """:func:`reference_key` of every element's outcome, ranking metrics only.
 
     ``floor[e]`` is a key some earlier candidate of encounter ``e`` reaches (tracking only's,
@@ -326,7 +338,9 @@ def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarr
     fleeing dodges from the start, turn-and-run from its start time), the obstacle's own steps
     when ``track`` holds them (``enc``: each element's column), the other metrics; and it
     retires a turn-and-run element once nothing can change its key: the robot holds its
-    heading and speed, the obstacle moves straight, and the range grows.
+    heading and speed, the obstacle moves straight, and the range grows. ``targets``: the
+    virtual target at every step (``reference_lean.targets_of``), if known; ``record``: arrays
+    (steps, n) that get the robot's x, y, yaw and v of every element still running.
     """
     p, dt, limits = spec.params, spec.dt, spec.limits
     n = spec.n
@@ -398,8 +412,11 @@ def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarr
                     cos_h, sin_h = cos_h[kept], sin_h[kept]
                     obstacle = take_state(obstacle, kept)
                     model = take_model(spec.obstacle, alive, spec.n)
+        if record is not None:
+            for name, rows in record.items():
+                rows[i, alive] = getattr(robot, name)
         if t < tracking_until:
-            target = spec.trajectory.position(t)
+            target = spec.trajectory.position(t) if targets is None else targets[i]
             omega, v = tracking_command(spec.tracking, p, x=robot.x, y=robot.y,
                                         heading=robot.yaw, target=target, v_prev=v_prev,
                                         dt=dt)
@@ -415,7 +432,7 @@ def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarr
         v_prev = np.asarray(v, dtype=float)
         if track is None:
             next_obstacle = model.step(obstacle, t, dt, np.stack([rx, ry], axis=-1))
-        robot = robot_step(robot, v, omega, dt, limits)
+        robot = step_robot(robot, v_prev, np.asarray(omega, dtype=float), dt, limits)
         if track is None:
             obstacle = next_obstacle
     keys[alive] = _key(collided, entered, rho_min, margin_min)
@@ -423,22 +440,28 @@ def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarr
 
 
 def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan,
-                 floor: np.ndarray) -> np.ndarray:
+                 floor: np.ndarray, track: _Track | None = None,
+                 flights: dict[str, np.ndarray] | None = None) -> np.ndarray:
     """Keys (len(which), size - 1) of every escape candidate, by :func:`_rank`.
 
-    ``floor``: tracking only's key of each searched encounter. Keys of candidates that cannot be
-    chosen (below tracking only's or an earlier candidate's) are upper bounds, the others exact.
+    ``floor``: tracking only's key of each searched encounter; ``track``: the (single,
+    non-reactive) obstacle's states of every encounter of ``spec``, if known. Keys of
+    candidates that cannot be chosen (below tracking only's or an earlier candidate's) are
+    upper bounds, the others exact. ``flights``: arrays (steps, len(which)) that get the
+    chosen candidate's robot states where the search recorded them (``recorded``: where).
     """
     m = len(candidates.kind) - 1
     keys = np.zeros((which.size, m))
-    blocks = [(np.flatnonzero((candidates.kind == TURN_AND_RUN) & (candidates.start == t)),
-               float(t), True) for t in np.unique(candidates.start[candidates.kind
-                                                                    == TURN_AND_RUN])]
-    dodge = candidates.kind == DODGE
-    # Fleeing dodges (which always steer) first: they often find the best escape, and the
-    # floor it sets drops the hopeless candidates of the later blocks early.
-    blocks = ([(np.flatnonzero(dodge & candidates.flee), 0.0, False)] + blocks
-              + [(np.flatnonzero(dodge & ~candidates.flee), math.inf, False)])
+    tnr, dodge = candidates.kind == TURN_AND_RUN, candidates.kind == DODGE
+    # Two blocks, each one time loop: every turn-and-run (tracking until the latest start,
+    # then each from its own), then every dodge. Turn-and-run first: it is the cheap block (no
+    # obstacle geometry in the command, settled candidates retire), it wins most searched
+    # encounters (62 of 63 crossing, 12 of 13 random at n 100), and the floor it sets drops
+    # the dodges that cannot beat it early (dodges never retire otherwise). Any order and
+    # grouping chooses the same: a candidate is dropped only below a key another candidate
+    # reaches, and ties go to the lowest index in the end.
+    blocks = [(np.flatnonzero(tnr), float(np.max(candidates.start[tnr], initial=0.0)), True),
+              (np.flatnonzero(dodge), math.inf, False)]
     for rows in np.array_split(np.arange(which.size), -(-which.size // _GROUP)):
         group = spec.take(which[rows])
         rank: Callable[..., np.ndarray]
@@ -448,16 +471,28 @@ def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan,
                 rank_multi, tracks=[_Track.of(group, o) for o in group.tracks()],
                 present=np.stack([o.presence(group.n) for o in group.tracks()], axis=1))
         else:
-            rank = functools.partial(_rank, track=None if getattr(
-                type(group.obstacle), 'reactive', True) else _Track.of(group))
+            rank = functools.partial(_rank, track=track.take(which[rows]) if track else (
+                None if getattr(type(group.obstacle), 'reactive', True) else _Track.of(group)),
+                targets=targets_of(group))
         best = floor[rows].copy()
+        open_loop = None
         for block, until, turn_and_run in blocks:
             if not block.size:
                 continue
             enc = np.repeat(np.arange(rows.size), block.size)
-            ranked = rank(group.take(enc), candidates.take(np.tile(block, rows.size)),
-                          enc=enc, floor=best, tracking_until=until,
-                          turn_and_run=turn_and_run).reshape(rows.size, block.size)
+            if turn_and_run and track is not None:   # metrics by windows (reference_lean)
+                ranked = rank_open_loop(group.take(enc), candidates.take(
+                    np.tile(block, rows.size)), track.take(which[rows]), enc, best,
+                    tracking_until=until, targets=targets_of(group))
+                open_loop = (block, ranked.reshape(rows.size, block.size))
+            elif flights is not None and track is not None and open_loop is not None:
+                ranked = rank_recorded(rank, group, candidates, block, open_loop, best,
+                                       floor[rows], flights, rows)
+            else:
+                ranked = rank(group.take(enc), candidates.take(np.tile(block, rows.size)),
+                              enc=enc, floor=best, tracking_until=until,
+                              turn_and_run=turn_and_run)
+            ranked = ranked.reshape(rows.size, block.size)
             keys[rows[:, None], block[None, :] - 1] = ranked
             best = np.maximum(best, ranked.max(axis=1))   # exact where it rises
     return keys
@@ -477,21 +512,40 @@ def run_reference(spec: BatchSpec, grid: EscapeGrid | None = None, *,
         chunk_size: Elements simulated together.
         exhaustive: Run every candidate through ``run_spec`` with all its metrics (the
             reference implementation of the search); by default candidates are ranked with
-            the ranking metrics only (:func:`_rank`) and only the chosen ones are run in full,
-            which chooses the same manoeuvres (a test compares) several times faster.
-            Encounters with several obstacles that react to the robot always run the
-            exhaustive search.
+            the ranking metrics only (:func:`_rank`) and only the chosen ones are run in full
+            (one non-reactive obstacle: flown on its track, ``reference_lean``, or taken from
+            the search's recording), which chooses the same manoeuvres with the same metrics
+            (tests compare) several times faster. Encounters with several obstacles that
+            react to the robot always run the exhaustive search.
 
     Returns:
         The chosen manoeuvre and its metrics per encounter.
     """
     grid = grid or EscapeGrid()
+    if not exhaustive and spec.n > ENCOUNTERS:   # independent encounters: bounded memory
+        return split_reference(functools.partial(
+            run_reference, grid=grid, rejoin_tolerance=rejoin_tolerance,
+            chunk_size=chunk_size), spec, search)
     # Several obstacles that react to the robot: every candidate runs in full against all of
     # them (the fast ranking of several obstacles steps their tracks once per encounter).
     exhaustive = exhaustive or (spec.n_obstacles > 1 and any(
         getattr(type(o.model), 'reactive', True) for o in spec.tracks()))
-    base = run_spec(spec, avoidance=False, tracking_only=True,
-                    rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
+    # One obstacle that does not react to the robot: its states are stepped once and the full
+    # runs (tracking only, the winners) fly the robot alone (core/reference_lean.py).
+    track = (_Track.of(spec) if not exhaustive and spec.n_obstacles == 1
+             and not getattr(type(spec.obstacle), 'reactive', True) else None)
+
+    targets = targets_of(spec) if track is not None else None
+
+    def full(index: np.ndarray | None, plan: EscapePlan | None) -> BatchSummary:
+        part = spec if index is None else spec.take(index)
+        if track is not None:
+            return run_lean(part, track if index is None else track.take(index), plan,
+                            rejoin_tolerance=rejoin_tolerance, targets=targets)
+        return run_spec(part, avoidance=False, tracking_only=True, override=plan,
+                        rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
+
+    base = full(None, None)
     if search is None:
         search = base.entered_anti_target
     search = np.asarray(search, dtype=bool)
@@ -510,7 +564,11 @@ def run_reference(spec: BatchSpec, grid: EscapeGrid | None = None, *,
                             rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
             escape_keys = reference_key(runs).reshape(which.size, m)
         else:
-            escape_keys = _search_fast(spec, which, candidates, reference_key(base)[which])
+            flights = None if track is None else {   # the chosen ones' states, if recorded
+                'recorded': np.zeros(which.size, dtype=bool),
+                **{k: np.zeros((spec.steps, which.size)) for k in ('x', 'y', 'yaw', 'v')}}
+            escape_keys = _search_fast(spec, which, candidates, reference_key(base)[which],
+                                       track, flights)
         keys = np.concatenate([reference_key(base)[which][:, None], escape_keys], axis=1)
         best = np.argmax(keys, axis=1)         # first maximum: tracking only wins ties
         escaped = best > 0
@@ -519,11 +577,11 @@ def run_reference(spec: BatchSpec, grid: EscapeGrid | None = None, *,
         else:
             chosen = base.take(which)
             if escaped.any():
-                winners = run_spec(spec.take(which[escaped]), avoidance=False,
-                                   tracking_only=True, override=candidates.take(best[escaped]),
-                                   rejoin_tolerance=rejoin_tolerance, chunk_size=chunk_size)
+                won = np.flatnonzero(escaped)
+                winners = chosen_runs(spec, track, which[won], won, flights, lambda again: full(
+                    which[won[again]], candidates.take(best[won[again]])), rejoin_tolerance)
                 metrics = chosen.metrics()
-                for key, value in winners.metrics().items():
+                for key, value in winners.items():
                     metrics[key][escaped] = value
                 chosen = BatchSummary.from_metrics(metrics)
         metrics = {k: v.copy() for k, v in base.metrics().items()}

@@ -1,0 +1,412 @@
+"""The reference's full runs without the batch loop: fly the robot, then the metrics over time.
+
+The full-information reference runs two kinds of complete runs: tracking only (candidate 0, for
+every encounter) and each searched encounter's chosen manoeuvre. Both are
+``run_spec(spec, avoidance=False, tracking_only=True, override=plan)``: no camera, no
+controller, an oracle command on a limited unicycle. With one obstacle that does not react to
+the robot, its states are known in advance (``reference._Track``), so :func:`fly` steps only the
+robot -- the tracking command, the manoeuvre's override, ``robot_step``, the same functions on
+the same numbers as the batch loop -- and records its states; :func:`summarize_flight` then
+computes every metric of ``batch._Metrics`` at once over the (steps, n) arrays: the same
+elementwise operations, and minima, maxima and first/last crossings in place of the running
+updates, so the same numbers (a test compares them with ``run_spec``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+
+from .batch import BatchSpec, BatchSummary, _Metrics
+from .errors import ParameterError
+from .geometry import los_geometry
+from .angles import wrap_angle
+from .arrays import clip
+from .obstacles import ObstacleState
+from .tracking import tracking_command
+from .unicycle import RobotLimits, UnicycleState, _rate_bounds, robot_step
+
+__all__ = ['ENCOUNTERS', 'chosen_runs', 'columns_of', 'fly', 'rank_open_loop', 'rank_recorded',
+           'run_lean', 'split_reference', 'step_robot', 'summarize_flight', 't_of', 'targets_of']
+
+
+def targets_of(spec: BatchSpec) -> np.ndarray:
+    """The virtual target at every step, (steps, 2) (``trajectory.position(i dt)``)."""
+    return np.asarray(spec.trajectory.position(np.arange(spec.steps) * spec.dt), dtype=float)
+
+
+def step_robot(robot: UnicycleState, v_cmd: np.ndarray, w_cmd: np.ndarray, dt: float,
+               limits: RobotLimits) -> UnicycleState:
+    """``robot_step`` on arrays, the same operations without the generic limiter's cost.
+
+    Limits that keep the turning radius take ``robot_step`` itself. Otherwise the limiter
+    slews each axis alone (``limit_velocity``'s legacy and independent branches, which agree
+    when the limits are symmetric: the rate bounds are then the same scalars whichever the
+    sign of the old velocity) and the pose follows ``unicycle_step``'s exact arc.
+    """
+    if limits.preserve_turning_radius:
+        return robot_step(robot, v_cmd, w_cmd, dt, limits)
+    v_old, w_old = robot.v, robot.w
+    if limits.legacy or limits.brake_max == limits.a_max:
+        v_lo, v_hi = -limits.a_max * dt, limits.a_max * dt
+    else:
+        v_lo, v_hi = _rate_bounds(np.asarray(v_old, dtype=float), limits.a_max,
+                                  limits.brake_max, dt)
+    w_lo, w_hi = -limits.alpha_max * dt, limits.alpha_max * dt
+    v = v_old + clip(clip(v_cmd, -limits.v_max, limits.v_max) - v_old, v_lo, v_hi)
+    w = w_old + clip(clip(w_cmd, -limits.w_max, limits.w_max) - w_old, w_lo, w_hi)
+    # unicycle_step, operation for operation
+    yaw = robot.yaw
+    dtheta = w * dt
+    small = np.abs(dtheta) < 1e-9
+    if small.any():
+        safe = np.where(small, 1.0, dtheta)
+        s_fac = np.where(small, 1.0 - dtheta * dtheta / 6.0, np.sin(safe) / safe)
+        c_fac = np.where(small, dtheta / 2.0, (1.0 - np.cos(safe)) / safe)
+    else:   # the same numbers: every element takes the chord factors
+        s_fac, c_fac = np.sin(dtheta) / dtheta, (1.0 - np.cos(dtheta)) / dtheta
+    dist = v * dt
+    cos_y, sin_y = np.cos(yaw), np.sin(yaw)
+    x = robot.x + dist * (s_fac * cos_y - c_fac * sin_y)
+    y = robot.y + dist * (s_fac * sin_y + c_fac * cos_y)
+    return UnicycleState(x, y, np.asarray(wrap_angle(yaw + dtheta)), v, w)
+
+_TURN_AND_RUN = 1   # reference.TURN_AND_RUN (that module imports this one)
+_CHUNK = 256
+"""Encounters flown together (bounds the recorded (steps, n) arrays)."""
+ENCOUNTERS = 512
+"""Encounters ``run_reference`` searches together (its obstacle tracks and recordings are
+(steps, n) arrays); a larger batch is split (each encounter's outcome is its own)."""
+
+
+def split_reference(run: Any, spec: BatchSpec, search: np.ndarray | None) -> Any:
+    """``run`` (``run_reference``) on parts of ``ENCOUNTERS`` encounters, joined."""
+    mask = None if search is None else np.asarray(search, dtype=bool)
+    if mask is not None and mask.shape != (spec.n,):
+        raise ParameterError('search', f'expected a mask of {spec.n} encounters')
+    parts = [run(spec.take(index), search=None if mask is None else mask[index])
+             for index in np.array_split(np.arange(spec.n), -(-spec.n // ENCOUNTERS))]
+    first = parts[0]
+    plan = type(first.plan)(*(np.concatenate([getattr(r.plan, f.name) for r in parts])
+                              for f in dataclasses.fields(first.plan)))
+    return type(first)(BatchSummary.concatenate([r.summary for r in parts]), plan,
+                       np.concatenate([r.searched for r in parts]), first.candidates)
+
+
+def columns_of(values: tuple[Any, ...], n: int) -> np.ndarray:
+    """(steps, n) array of per-step values (arrays (n,), or floats a model left scalar)."""
+    try:
+        out = np.array(values, dtype=float)
+    except ValueError:   # some steps scalar, others arrays
+        return np.array([np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in values])
+    return out if out.ndim == 2 else np.repeat(out[:, None], n, axis=1)
+
+
+def fly(spec: BatchSpec, track: Any, plan: Any = None,
+        targets: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """The robot's states at every step (arrays (steps, n)) and the target's (steps, 2).
+
+    Args:
+        spec: The encounters (one non-reactive obstacle each).
+        track: Their obstacle's states (``reference._Track``, columns in the order of ``spec``).
+        plan: The override of every encounter (an ``EscapePlan``), or None (tracking only).
+        targets: :func:`targets_of` ``spec``, if known.
+    """
+    p, dt, limits, steps, n = spec.params, spec.dt, spec.limits, spec.steps, spec.n
+    out = {k: np.empty((steps, n)) for k in ('x', 'y', 'yaw', 'v')}
+    target_xy = targets_of(spec) if targets is None else targets
+    robot = spec.robot_start
+    robot = UnicycleState(*(np.array(getattr(robot, k), dtype=float)
+                            for k in ('x', 'y', 'yaw', 'v', 'w')))
+    v_prev = np.asarray(robot.v, dtype=float).copy()
+    # Turn-and-run elements take the plan's cheap command (no obstacle geometry, the same
+    # numbers: EscapePlan.turn_and_run_command); the others its full command, on their rows.
+    tracking_until = math.inf
+    if plan is not None:
+        open_loop = plan.kind == _TURN_AND_RUN
+        others = np.flatnonzero(~open_loop)
+        if others.size:
+            closed, closed_track = plan.take(others), track.take(others)
+        else:   # every element steers from its start time on: no tracking command then
+            tracking_until = float(np.max(plan.start))
+    for i in range(steps):
+        t = i * dt
+        out['x'][i], out['y'][i], out['yaw'][i], out['v'][i] = (robot.x, robot.y, robot.yaw,
+                                                                 robot.v)
+        if t < tracking_until:
+            w_tr, v_tr = tracking_command(spec.tracking, p, x=robot.x, y=robot.y,
+                                          heading=robot.yaw, target=target_xy[i],
+                                          v_prev=v_prev, dt=dt)
+        else:
+            v_tr, w_tr = v_prev, v_prev   # every element steers: replaced below
+        v_cmd, w_cmd = v_tr, w_tr
+        if plan is not None:
+            v_cmd, w_cmd = plan.turn_and_run_command(t, robot, v_tr, w_tr, limits, dt)
+            if others.size:
+                sub = UnicycleState(robot.x[others], robot.y[others], robot.yaw[others],
+                                    robot.v[others], robot.w[others])
+                obstacle = ObstacleState(closed_track.x[i], closed_track.y[i],
+                                         closed_track.heading[i], closed_track.speed[i])
+                v_cmd[others], w_cmd[others] = closed.command(
+                    t, sub, obstacle, v_tr[others], w_tr[others], limits, p, dt)
+        v_prev = np.asarray(v_cmd, dtype=float)
+        robot = step_robot(robot, v_prev, np.asarray(w_cmd, dtype=float), dt, limits)
+    out['target_x'], out['target_y'] = target_xy[:, 0], target_xy[:, 1]
+    return out
+
+
+def _first(mask: np.ndarray) -> np.ndarray:
+    """Index of the first True along axis 0 (0 where none)."""
+    return np.argmax(mask, axis=0)
+
+
+def summarize_flight(spec: BatchSpec, track: Any, flight: dict[str, np.ndarray],
+                     rejoin_tolerance: float) -> BatchSummary:
+    """``run_spec``'s metrics of a flight (tracking only: no u_ca, never engaged)."""
+    p, dt, steps, n = spec.params, spec.dt, spec.steps, spec.n
+    x, y, yaw, v = flight['x'], flight['y'], flight['yaw'], flight['v']
+    # batch._range_and_rate (robot.velocity_xy, obstacle states as the loop sees them)
+    rvx, rvy = np.multiply(v, np.cos(yaw)), np.multiply(v, np.sin(yaw))
+    dx, dy = track.x - x, track.y - y
+    dvx, dvy = track.vx - rvx, track.vy - rvy
+    rho = np.hypot(dx, dy)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        rho_dot = np.where(rho > 0.0, (dx * dvx + dy * dvy) / rho, np.nan)
+    metrics = _Metrics(n, p, dt, steps, rejoin_tolerance)
+    start = spec.robot_start
+    metrics.start(rho[0], rho_dot[0], los_geometry(
+        start.position_xy(), start.velocity_xy(), np.stack([track.x[0], track.y[0]], axis=-1),
+        np.stack([track.vx[0], track.vy[0]], axis=-1)).los, start)
+    # batch._Metrics.update, every step at once
+    with np.errstate(divide='ignore', invalid='ignore'):
+        ttc = np.where(rho_dot < 0.0, rho / -rho_dot, np.inf)
+        loom = np.where(rho > 0.0, np.minimum(rho_dot / rho, 0.0), -np.inf)
+        margin = np.where(np.isfinite(rho_dot),
+                          rho - np.maximum(p.r, -p.tau_safe * rho_dot), -p.r)
+    hit = rho <= p.r
+    inside = hit | (loom <= -1.0 / p.tau_safe)
+    closest = np.argmin(rho, axis=0)   # the first minimum: the loop keeps strict decreases
+    metrics.rho_min = np.minimum(metrics.rho_min, rho.min(axis=0))
+    metrics.t_closest = np.where(np.isfinite(metrics.rho_min), closest * dt, 0.0)
+    np.minimum(metrics.tau_min, ttc.min(axis=0), out=metrics.tau_min)
+    np.minimum(metrics.margin, margin.min(axis=0), out=metrics.margin)
+    metrics.collided = hit.any(axis=0)
+    metrics.entered = inside.any(axis=0)
+    metrics.t_enter = np.where(metrics.entered, _first(inside) * dt, np.nan)
+    err = np.hypot(flight['target_x'][:, None] - x, flight['target_y'][:, None] - y)
+    np.maximum(metrics.err_max, err.max(axis=0), out=metrics.err_max)
+    bad = err > metrics.tol
+    last = steps - 1 - _first(bad[::-1])
+    metrics.last_bad = np.where(bad.any(axis=0), last * dt, -np.inf)
+    metrics.err_last = err[-1]
+    for name, field in (('o_speed', 'speed'), ('o_turn', 'turn_rate'), ('o_accel', 'accel')):
+        np.maximum(getattr(metrics, name), np.abs(getattr(track, field)).max(axis=0),
+                   out=getattr(metrics, name))
+    np.minimum(metrics.r_vmin, v.min(axis=0), out=metrics.r_vmin)
+    np.maximum(metrics.r_vmax, v.max(axis=0), out=metrics.r_vmax)
+    return metrics.result()
+
+
+def run_lean(spec: BatchSpec, track: Any, plan: Any = None, *,
+             rejoin_tolerance: float = 0.5, targets: np.ndarray | None = None) -> BatchSummary:
+    """``run_spec(spec, avoidance=False, tracking_only=True, override=plan)`` (its metrics).
+
+    For one obstacle that does not react to the robot, whose states ``track`` holds.
+    """
+    parts = []
+    for lo in range(0, spec.n, _CHUNK):
+        index = np.arange(lo, min(lo + _CHUNK, spec.n))
+        part = spec if index.size == spec.n else spec.take(index)
+        part_track = track if index.size == spec.n else track.take(index)
+        part_plan = None if plan is None else (plan if index.size == spec.n
+                                               else plan.take(index))
+        parts.append(summarize_flight(part, part_track, fly(part, part_track, part_plan,
+                                                            targets),
+                                      rejoin_tolerance))
+    return parts[0] if len(parts) == 1 else BatchSummary.concatenate(parts)
+
+
+def rank_open_loop(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray, floor: np.ndarray,
+                   *, tracking_until: float, targets: np.ndarray) -> np.ndarray:
+    """``reference._rank`` of turn-and-run elements against a non-reactive obstacle.
+
+    The command of a turn-and-run needs no obstacle geometry, so the ranking metrics are not
+    computed step by step: the robot's states are recorded between two retirement checks
+    (``reference._FINISH_EVERY`` steps) and the metrics of the window computed at once at the
+    check, with the same elementwise operations (minima and any() in place of the running
+    updates), so the same keys, the same retirements and the same result.
+    """
+    from .reference import _FINISH_EVERY, _RECEDING, _SETTLED, _key   # noqa: PLC0415
+    p, dt, limits, steps = spec.params, spec.dt, spec.limits, spec.steps
+    n = spec.n
+    keys = np.zeros(n)
+    alive = np.arange(n)
+    robot = spec.robot_start
+    robot = UnicycleState(*(np.array(getattr(robot, k), dtype=float)
+                            for k in ('x', 'y', 'yaw', 'v', 'w')))
+    v_prev = robot.v.copy()
+    floor = np.array(floor, dtype=float)
+    rho_min, margin_min = np.full(n, np.inf), np.full(n, np.inf)
+    collided, entered = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+    window = {k: np.empty((_FINISH_EVERY, n)) for k in ('x', 'y', 'yaw', 'v')}
+    first = 0   # step of the window's first row
+    for i in range(steps):
+        row = i - first
+        window['x'][row], window['y'][row] = robot.x, robot.y
+        window['yaw'][row], window['v'][row] = robot.yaw, robot.v
+        if i % _FINISH_EVERY == 0 or i == steps - 1:
+            # batch._range_and_rate and batch._Metrics.update over the window's steps
+            w = {k: a[:row + 1] for k, a in window.items()}
+            span = slice(first, i + 1)
+            rvx = np.multiply(w['v'], np.cos(w['yaw']))
+            rvy = np.multiply(w['v'], np.sin(w['yaw']))
+            dx, dy = track.x[span][:, enc] - w['x'], track.y[span][:, enc] - w['y']
+            dvx, dvy = track.vx[span][:, enc] - rvx, track.vy[span][:, enc] - rvy
+            rho = np.hypot(dx, dy)
+            with np.errstate(divide='ignore', invalid='ignore'):
+                rho_dot = np.where(rho > 0.0, (dx * dvx + dy * dvy) / rho, np.nan)
+                loom = np.where(rho > 0.0, np.minimum(rho_dot / rho, 0.0), -np.inf)
+                margin = np.where(np.isfinite(rho_dot),
+                                  rho - np.maximum(p.r, -p.tau_safe * rho_dot), -p.r)
+            low = np.fmin.reduce(rho, axis=0)   # a nan step leaves rho_min as it was
+            rho_min = np.where(low < rho_min, low, rho_min)
+            np.minimum(margin_min, margin.min(axis=0), out=margin_min)
+            hit = rho <= p.r
+            collided |= hit.any(axis=0)
+            entered |= (hit | (loom <= -1.0 / p.tau_safe)).any(axis=0)
+            first = i + 1
+            if i == steps - 1:
+                break
+            key_now = _key(collided, entered, rho_min, margin_min)
+            pruned = key_now < floor[enc]
+            done = pruned
+            if t_of(i, dt) >= tracking_until:
+                error = np.abs(np.asarray(wrap_angle(plan.heading - robot.yaw)))
+                done = pruned | ((error <= _SETTLED) & (np.abs(robot.w) <= _SETTLED)
+                                 & (np.abs(robot.v - plan.speed) <= _SETTLED)
+                                 & (rho_dot[-1] > _RECEDING) & (i >= track.straight_from[enc]))
+            if done.any():
+                keys[alive[done]] = key_now[done]
+                final = done & ~pruned
+                np.maximum.at(floor, enc[final], key_now[final])
+                keep = ~done
+                alive, enc = alive[keep], enc[keep]
+                if not alive.size:
+                    return keys
+                plan = plan.take(np.flatnonzero(keep))
+                robot = UnicycleState(*(getattr(robot, k)[keep]
+                                        for k in ('x', 'y', 'yaw', 'v', 'w')))
+                v_prev, rho_min, margin_min = v_prev[keep], rho_min[keep], margin_min[keep]
+                collided, entered = collided[keep], entered[keep]
+                window = {k: np.empty((_FINISH_EVERY, alive.size)) for k in window}
+        t = t_of(i, dt)
+        if t < tracking_until:
+            omega, v = tracking_command(spec.tracking, p, x=robot.x, y=robot.y,
+                                        heading=robot.yaw, target=targets[i], v_prev=v_prev,
+                                        dt=dt)
+        else:
+            v, omega = v_prev, v_prev   # every element steers: overridden below
+        v, omega = plan.turn_and_run_command(t, robot, v, omega, limits, dt)
+        v_prev = np.asarray(v, dtype=float)
+        robot = step_robot(robot, v_prev, np.asarray(omega, dtype=float), dt, limits)
+    keys[alive] = _key(collided, entered, rho_min, margin_min)
+    return keys
+
+
+def t_of(i: int, dt: float) -> float:
+    """Time of step ``i`` [s], as the batch loop computes it."""
+    return i * dt
+
+
+_RECORD_BYTES = 100e6
+"""Largest recording of a dodge block's states (else the chosen candidates are flown again)."""
+
+
+def rank_recorded(rank: Any, group: BatchSpec, candidates: Any, block: np.ndarray,
+                  open_loop: tuple[np.ndarray, np.ndarray], floor: np.ndarray,
+                  base_keys: np.ndarray, flights: dict[str, np.ndarray],
+                  rows: np.ndarray) -> np.ndarray:
+    """Rank the dodges ``block`` of a group, recording the states of the chosen candidates.
+
+    Each encounter's best turn-and-run (the first maximum of ``open_loop``'s keys) runs beside
+    its dodges through the same ``rank`` (``reference._rank``: an element's command and steps
+    are its own, and the floor does not rise in a dodge block, so the dodges' keys are those
+    of a run without it), and every element's robot states are recorded. The candidate
+    ``run_reference`` will choose -- the first maximum of (tracking only, turn-and-run,
+    dodges), as there -- has run to the end (a dodge is never retired, only dropped below a
+    key another candidate reaches): its states go to columns ``rows`` of ``flights``
+    (``flights['recorded']`` marks them), so it needs no second run.
+
+    Args:
+        rank: ``reference._rank`` with the group's track and targets.
+        group: The group's encounters.
+        candidates: Every candidate (``EscapePlan``).
+        block: The dodges' candidate indices.
+        open_loop: (turn-and-run candidate indices, their keys (g, size)).
+        floor: Per encounter, the best key so far.
+        base_keys: Per encounter, tracking only's key.
+        flights: Arrays (steps, searched) 'x', 'y', 'yaw', 'v' and (searched,) 'recorded'.
+        rows: The group's columns of ``flights``.
+
+    Returns:
+        The dodges' keys, (g * block.size,), encounter by encounter.
+    """
+    g, steps = group.n, group.steps
+    width = block.size + 1
+    tnr_block, tnr_keys = open_loop
+    enc = np.repeat(np.arange(g), block.size)
+    if g * width * steps * 32 > _RECORD_BYTES:
+        return rank(group.take(enc), candidates.take(np.tile(block, g)), enc=enc, floor=floor,
+                    tracking_until=math.inf, turn_and_run=False)
+    extra = tnr_block[np.argmax(tnr_keys, axis=1)]
+    cand = np.concatenate([np.tile(block, (g, 1)), extra[:, None]], axis=1).ravel()
+    enc = np.repeat(np.arange(g), width)
+    record = {k: np.zeros((steps, g * width)) for k in ('x', 'y', 'yaw', 'v')}
+    keys = rank(group.take(enc), candidates.take(cand), enc=enc, floor=floor,
+                tracking_until=math.inf, turn_and_run=False, record=record).reshape(g, width)
+    dodge_keys = keys[:, :-1]
+    every = np.full((g, len(candidates.kind)), -np.inf)
+    every[:, 0] = base_keys
+    every[:, tnr_block] = tnr_keys
+    every[:, block] = dodge_keys
+    chosen = np.argmax(every, axis=1)   # run_reference's choice
+    is_dodge = np.isin(chosen, block)
+    col = np.where(is_dodge, np.minimum(np.searchsorted(block, chosen), block.size - 1),
+                   width - 1)
+    ok = (chosen > 0) & (is_dodge | (chosen == extra))
+    flat = np.arange(g) * width + col
+    for name, states in record.items():
+        flights[name][:, rows[ok]] = states[:, flat[ok]]
+    flights['recorded'][rows[ok]] = True
+    return dodge_keys.ravel()
+
+
+def chosen_runs(spec: BatchSpec, track: Any, index: np.ndarray, columns: np.ndarray,
+                flights: dict[str, np.ndarray] | None, fly_again: Any,
+                rejoin_tolerance: float) -> dict[str, np.ndarray]:
+    """Metrics of the chosen manoeuvres of encounters ``index`` of ``spec``.
+
+    From the search's recording (``flights`` columns ``columns``) where it has one, else
+    ``fly_again(mask of index)`` (a :class:`BatchSummary`).
+    """
+    recorded = (np.zeros(index.size, dtype=bool) if flights is None
+                else flights['recorded'][columns])
+    parts = []
+    if recorded.any():
+        sel = columns[recorded]
+        flight = {k: flights[k][:, sel] for k in ('x', 'y', 'yaw', 'v')}
+        targets = targets_of(spec)
+        flight['target_x'], flight['target_y'] = targets[:, 0], targets[:, 1]
+        parts.append((recorded, summarize_flight(spec.take(index[recorded]),
+                                                 track.take(index[recorded]), flight,
+                                                 rejoin_tolerance)))
+    if not recorded.all():
+        parts.append((~recorded, fly_again(~recorded)))
+    metrics: dict[str, np.ndarray] = {}
+    for mask, part in parts:
+        for key, value in part.metrics().items():
+            metrics.setdefault(key, np.zeros(index.size, dtype=value.dtype))[mask] = value
+    return metrics
