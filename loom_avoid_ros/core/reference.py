@@ -273,8 +273,10 @@ class ReferenceResult:
         return ~self.summary.entered_anti_target
 
 
-_GROUP = 256
-"""Searched encounters whose candidates are ranked together (bounds the obstacle tracks)."""
+_GROUP = 1024
+"""Searched encounters whose candidates are ranked together (bounds the obstacle tracks; one
+time loop per group and block, so fewer groups cost fewer numpy calls: at 1,000 encounters 256
+took 1.2x the time of 1,024)."""
 _RECEDING = 1e-3   # [m/s] range rate above which a straight passage is over for good
 _SETTLED = 1e-9    # [rad], [rad/s], [m/s] a turn-and-run robot this close has settled
 _FINISH_EVERY = 25  # steps between retirements of finished candidates

@@ -75,11 +75,13 @@ def step_robot(robot: UnicycleState, v_cmd: np.ndarray, w_cmd: np.ndarray, dt: f
     return UnicycleState(x, y, np.asarray(wrap_angle(yaw + dtheta)), v, w)
 
 _TURN_AND_RUN = 1   # reference.TURN_AND_RUN (that module imports this one)
-_CHUNK = 256
-"""Encounters flown together (bounds the recorded (steps, n) arrays)."""
-ENCOUNTERS = 512
+_CHUNK = 1024
+"""Encounters flown together (bounds the recorded (steps, n) arrays; the per-step numpy calls
+of a loop cost as much as the arithmetic of ~1,000 elements, so smaller chunks are slower)."""
+ENCOUNTERS = 1024
 """Encounters ``run_reference`` searches together (its obstacle tracks and recordings are
-(steps, n) arrays); a larger batch is split (each encounter's outcome is its own)."""
+(steps, n) arrays, ~0.4 GB at 1,000 encounters of 30 s at 50 Hz); a larger batch is split (each
+encounter's outcome is its own). The campaign's chunks (1,000) run in one part."""
 
 
 def split_reference(run: Any, spec: BatchSpec, search: np.ndarray | None) -> Any:
