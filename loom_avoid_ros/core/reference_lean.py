@@ -26,6 +26,7 @@ from .geometry import los_geometry
 from .angles import wrap_angle
 from .arrays import clip
 from .obstacles import ObstacleState
+from .reference_bounds import key_bounds
 from .tracking import tracking_command
 from .unicycle import RobotLimits, UnicycleState, _rate_bounds, robot_step
 
@@ -255,6 +256,8 @@ def rank_open_loop(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray, floo
     collided, entered = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
     window = {k: np.empty((_FINISH_EVERY, n)) for k in ('x', 'y', 'yaw', 'v')}
     first = 0   # step of the window's first row
+    probed = np.zeros(n, dtype=bool)   # settled: the final key bounded (reference_bounds)
+    upper = np.full(n, np.inf)
     for i in range(steps):
         row = i - first
         window['x'][row], window['y'][row] = robot.x, robot.y
@@ -283,15 +286,20 @@ def rank_open_loop(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray, floo
             if i == steps - 1:
                 break
             key_now = _key(collided, entered, rho_min, margin_min)
-            pruned = key_now < floor[enc]
-            done = pruned
+            finished = np.zeros(alive.size, dtype=bool)
             if t_of(i, dt) >= tracking_until:
                 error = np.abs(np.asarray(wrap_angle(plan.heading - robot.yaw)))
-                done = pruned | ((error <= _SETTLED) & (np.abs(robot.w) <= _SETTLED)
-                                 & (np.abs(robot.v - plan.speed) <= _SETTLED)
-                                 & (rho_dot[-1] > _RECEDING) & (i >= track.straight_from[enc]))
+                settled = ((error <= _SETTLED) & (np.abs(robot.w) <= _SETTLED)
+                           & (np.abs(robot.v - plan.speed) <= _SETTLED))
+                finished = settled & (rho_dot[-1] > _RECEDING) & (i >= track.straight_from[enc])
+                _bound_settled(settled & ~probed, track, enc, robot, plan, p, i, dt,
+                               (collided, entered, rho_min, margin_min), upper, floor, _key)
+                probed |= settled
+            bound = np.minimum(key_now, upper)   # both bound the final key from above
+            pruned = bound < floor[enc]
+            done = pruned | finished
             if done.any():
-                keys[alive[done]] = key_now[done]
+                keys[alive[done]] = np.where(pruned, bound, key_now)[done]
                 final = done & ~pruned
                 np.maximum.at(floor, enc[final], key_now[final])
                 keep = ~done
@@ -303,6 +311,7 @@ def rank_open_loop(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray, floo
                                         for k in ('x', 'y', 'yaw', 'v', 'w')))
                 v_prev, rho_min, margin_min = v_prev[keep], rho_min[keep], margin_min[keep]
                 collided, entered = collided[keep], entered[keep]
+                probed, upper = probed[keep], upper[keep]
                 window = {k: np.empty((_FINISH_EVERY, alive.size)) for k in window}
         t = t_of(i, dt)
         if t < tracking_until:
@@ -316,6 +325,29 @@ def rank_open_loop(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray, floo
         robot = step_robot(robot, v_prev, np.asarray(omega, dtype=float), dt, limits)
     keys[alive] = _key(collided, entered, rho_min, margin_min)
     return keys
+
+
+def _bound_settled(new: np.ndarray, track: Any, enc: np.ndarray, robot: UnicycleState,
+                   plan: Any, params: Any, i: int, dt: float, so_far: tuple[np.ndarray, ...],
+                   upper: np.ndarray, floor: np.ndarray, key: Any) -> None:
+    """Bound the final keys of the elements ``new`` that have just settled (in place).
+
+    ``upper`` gets their upper bounds; ``floor`` rises to the lower bound of each encounter's
+    most promising one (the largest upper bound): a key the encounter's best reaches at least.
+    """
+    idx = np.flatnonzero(new)
+    if not idx.size:
+        return
+    def bound(sel: np.ndarray, lower: bool) -> np.ndarray:
+        state = (robot.x[sel], robot.y[sel], robot.yaw[sel], plan.speed[sel])
+        return key_bounds(track, enc[sel], state, params, i, dt,
+                          tuple(a[sel] for a in so_far), lower=lower, key=key)
+    upper[idx] = bound(idx, False)
+    by_enc = idx[np.lexsort((-upper[idx], enc[idx]))]   # by encounter, best bound first
+    lead = by_enc[np.r_[True, enc[by_enc][1:] != enc[by_enc][:-1]]]
+    lead = lead[upper[lead] >= floor[enc[lead]]]   # else its lower bound cannot raise it
+    if lead.size:
+        np.maximum.at(floor, enc[lead], bound(lead, True))
 
 
 def t_of(i: int, dt: float) -> float:
