@@ -168,49 +168,69 @@ def _first(mask: np.ndarray) -> np.ndarray:
 
 def summarize_flight(spec: BatchSpec, track: Any, flight: dict[str, np.ndarray],
                      rejoin_tolerance: float) -> BatchSummary:
-    """``run_spec``'s metrics of a flight (tracking only: no u_ca, never engaged)."""
+    """``run_spec``'s metrics of a flight (tracking only: no u_ca, never engaged).
+
+    Computed over blocks of steps that fit a cache (the same elementwise operations; minima,
+    maxima and first/last crossings joined across the blocks), so the same numbers.
+    """
     p, dt, steps, n = spec.params, spec.dt, spec.steps, spec.n
-    x, y, yaw, v = flight['x'], flight['y'], flight['yaw'], flight['v']
-    # batch._range_and_rate (robot.velocity_xy, obstacle states as the loop sees them)
-    rvx, rvy = np.multiply(v, np.cos(yaw)), np.multiply(v, np.sin(yaw))
-    dx, dy = track.x - x, track.y - y
-    dvx, dvy = track.vx - rvx, track.vy - rvy
-    rho = np.hypot(dx, dy)
-    with np.errstate(divide='ignore', invalid='ignore'):
-        rho_dot = np.where(rho > 0.0, (dx * dvx + dy * dvy) / rho, np.nan)
     metrics = _Metrics(n, p, dt, steps, rejoin_tolerance)
-    start = spec.robot_start
-    metrics.start(rho[0], rho_dot[0], los_geometry(
-        start.position_xy(), start.velocity_xy(), np.stack([track.x[0], track.y[0]], axis=-1),
-        np.stack([track.vx[0], track.vy[0]], axis=-1)).los, start)
-    # batch._Metrics.update, every step at once
-    with np.errstate(divide='ignore', invalid='ignore'):
-        ttc = np.where(rho_dot < 0.0, rho / -rho_dot, np.inf)
-        loom = np.where(rho > 0.0, np.minimum(rho_dot / rho, 0.0), -np.inf)
-        margin = np.where(np.isfinite(rho_dot),
-                          rho - np.maximum(p.r, -p.tau_safe * rho_dot), -p.r)
-    hit = rho <= p.r
-    inside = hit | (loom <= -1.0 / p.tau_safe)
-    closest = np.argmin(rho, axis=0)   # the first minimum: the loop keeps strict decreases
-    metrics.rho_min = np.minimum(metrics.rho_min, rho.min(axis=0))
+    closest = np.zeros(n, dtype=np.intp)
+    first_in = np.full(n, -1, dtype=np.intp)    # first step inside T (-1: none yet)
+    last_bad = np.full(n, -1, dtype=np.intp)    # last step off the path (-1: none)
+    block = max(1, _BLOCK_ELEMENTS // max(n, 1))
+    for lo in range(0, steps, block):
+        span = slice(lo, min(lo + block, steps))
+        x, y, yaw, v = (flight[k][span] for k in ('x', 'y', 'yaw', 'v'))
+        # batch._range_and_rate (robot.velocity_xy, obstacle states as the loop sees them)
+        rvx, rvy = np.multiply(v, np.cos(yaw)), np.multiply(v, np.sin(yaw))
+        dx, dy = track.x[span] - x, track.y[span] - y
+        dvx, dvy = track.vx[span] - rvx, track.vy[span] - rvy
+        rho = np.hypot(dx, dy)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            rho_dot = np.where(rho > 0.0, (dx * dvx + dy * dvy) / rho, np.nan)
+        if lo == 0:
+            start = spec.robot_start
+            metrics.start(rho[0], rho_dot[0], los_geometry(
+                start.position_xy(), start.velocity_xy(),
+                np.stack([track.x[0], track.y[0]], axis=-1),
+                np.stack([track.vx[0], track.vy[0]], axis=-1)).los, start)
+        # batch._Metrics.update, every step of the block at once
+        with np.errstate(divide='ignore', invalid='ignore'):
+            ttc = np.where(rho_dot < 0.0, rho / -rho_dot, np.inf)
+            loom = np.where(rho > 0.0, np.minimum(rho_dot / rho, 0.0), -np.inf)
+            margin = np.where(np.isfinite(rho_dot),
+                              rho - np.maximum(p.r, -p.tau_safe * rho_dot), -p.r)
+        hit = rho <= p.r
+        inside = hit | (loom <= -1.0 / p.tau_safe)
+        low = rho.min(axis=0)
+        lower = low < metrics.rho_min   # the first minimum: the loop keeps strict decreases
+        closest = np.where(lower, lo + np.argmin(rho, axis=0), closest)
+        metrics.rho_min = np.where(lower, low, metrics.rho_min)
+        np.minimum(metrics.tau_min, ttc.min(axis=0), out=metrics.tau_min)
+        np.minimum(metrics.margin, margin.min(axis=0), out=metrics.margin)
+        metrics.collided |= hit.any(axis=0)
+        now_in = inside.any(axis=0)
+        first_in = np.where((first_in < 0) & now_in, lo + _first(inside), first_in)
+        err = np.hypot(flight['target_x'][span, None] - x, flight['target_y'][span, None] - y)
+        np.maximum(metrics.err_max, err.max(axis=0), out=metrics.err_max)
+        bad = err > metrics.tol
+        last_bad = np.where(bad.any(axis=0), span.stop - 1 - _first(bad[::-1]), last_bad)
+        metrics.err_last = err[-1]
+        np.minimum(metrics.r_vmin, v.min(axis=0), out=metrics.r_vmin)
+        np.maximum(metrics.r_vmax, v.max(axis=0), out=metrics.r_vmax)
     metrics.t_closest = np.where(np.isfinite(metrics.rho_min), closest * dt, 0.0)
-    np.minimum(metrics.tau_min, ttc.min(axis=0), out=metrics.tau_min)
-    np.minimum(metrics.margin, margin.min(axis=0), out=metrics.margin)
-    metrics.collided = hit.any(axis=0)
-    metrics.entered = inside.any(axis=0)
-    metrics.t_enter = np.where(metrics.entered, _first(inside) * dt, np.nan)
-    err = np.hypot(flight['target_x'][:, None] - x, flight['target_y'][:, None] - y)
-    np.maximum(metrics.err_max, err.max(axis=0), out=metrics.err_max)
-    bad = err > metrics.tol
-    last = steps - 1 - _first(bad[::-1])
-    metrics.last_bad = np.where(bad.any(axis=0), last * dt, -np.inf)
-    metrics.err_last = err[-1]
+    metrics.entered = first_in >= 0
+    metrics.t_enter = np.where(metrics.entered, first_in * dt, np.nan)
+    metrics.last_bad = np.where(last_bad >= 0, last_bad * dt, -np.inf)
     for name, field in (('o_speed', 'speed'), ('o_turn', 'turn_rate'), ('o_accel', 'accel')):
         np.maximum(getattr(metrics, name), np.abs(getattr(track, field)).max(axis=0),
                    out=getattr(metrics, name))
-    np.minimum(metrics.r_vmin, v.min(axis=0), out=metrics.r_vmin)
-    np.maximum(metrics.r_vmax, v.max(axis=0), out=metrics.r_vmax)
     return metrics.result()
+
+
+_BLOCK_ELEMENTS = 32768
+"""Steps x encounters of one block of :func:`summarize_flight` (its temporaries fit a cache)."""
 
 
 def run_lean(spec: BatchSpec, track: Any, plan: Any = None, *,
