@@ -42,8 +42,9 @@ from .batch import BatchSpec, BatchSummary, ObstacleTrack, run_spec
 from .errors import ParameterError
 from .obstacles import ObstacleState, take_model, take_state
 from .params import AvoidanceParams
-from .reference_lean import (ENCOUNTERS, chosen_runs, columns_of, rank_open_loop,
-                             rank_recorded, run_lean, split_reference, step_robot, targets_of)
+from .reference_lean import (ENCOUNTERS, StepRecorder, chosen_runs, columns_of,
+                             rank_open_loop, rank_recorded, run_lean, split_reference,
+                             step_robot, targets_of)
 from .tracking import tracking_command
 from .unicycle import RobotLimits, UnicycleState
 
@@ -326,7 +327,7 @@ class _Track:
 def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarray,
           floor: np.ndarray, *, tracking_until: float, turn_and_run: bool,
           targets: np.ndarray | None = None,
-          record: dict[str, np.ndarray] | None = None) -> np.ndarray:
+          record: StepRecorder | None = None) -> np.ndarray:
     """:func:`reference_key` of every element's outcome, ranking metrics only.
 
     ``floor[e]`` is a key some earlier candidate of encounter ``e`` reaches (tracking only's,
@@ -341,8 +342,8 @@ def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarr
     when ``track`` holds them (``enc``: each element's column), the other metrics; and it
     retires a turn-and-run element once nothing can change its key: the robot holds its
     heading and speed, the obstacle moves straight, and the range grows. ``targets``: the
-    virtual target at every step (``reference_lean.targets_of``), if known; ``record``: arrays
-    (steps, n) that get the robot's x, y, yaw and v of every element still running.
+    virtual target at every step (``reference_lean.targets_of``), if known; ``record``: gets the
+    robot's x, y, yaw and v of every element still running, step by step.
     """
     p, dt, limits = spec.params, spec.dt, spec.limits
     n = spec.n
@@ -415,8 +416,7 @@ def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarr
                     obstacle = take_state(obstacle, kept)
                     model = take_model(spec.obstacle, alive, spec.n)
         if record is not None:
-            for name, rows in record.items():
-                rows[i, alive] = getattr(robot, name)
+            record.add(alive, robot)
         if t < tracking_until:
             target = spec.trajectory.position(t) if targets is None else targets[i]
             omega, v = tracking_command(spec.tracking, p, x=robot.x, y=robot.y,
@@ -473,7 +473,8 @@ def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan,
                 rank_multi, tracks=[_Track.of(group, o) for o in group.tracks()],
                 present=np.stack([o.presence(group.n) for o in group.tracks()], axis=1))
         else:
-            rank = functools.partial(_rank, track=track.take(which[rows]) if track else (
+            group_track = track.take(which[rows]) if track else None
+            rank = functools.partial(_rank, track=group_track or (
                 None if getattr(type(group.obstacle), 'reactive', True) else _Track.of(group)),
                 targets=targets_of(group))
         best = floor[rows].copy()
@@ -484,7 +485,7 @@ def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan,
             enc = np.repeat(np.arange(rows.size), block.size)
             if turn_and_run and track is not None:   # metrics by windows (reference_lean)
                 ranked = rank_open_loop(group.take(enc), candidates.take(
-                    np.tile(block, rows.size)), track.take(which[rows]), enc, best,
+                    np.tile(block, rows.size)), group_track, enc, best,
                     tracking_until=until, targets=targets_of(group))
                 open_loop = (block, ranked.reshape(rows.size, block.size))
             elif flights is not None and track is not None and open_loop is not None:

@@ -30,8 +30,9 @@ from .reference_bounds import key_bounds
 from .tracking import tracking_command
 from .unicycle import RobotLimits, UnicycleState, _rate_bounds, robot_step
 
-__all__ = ['ENCOUNTERS', 'chosen_runs', 'columns_of', 'fly', 'rank_open_loop', 'rank_recorded',
-           'run_lean', 'split_reference', 'step_robot', 'summarize_flight', 't_of', 'targets_of']
+__all__ = ['ENCOUNTERS', 'StepRecorder', 'chosen_runs', 'columns_of', 'fly', 'rank_open_loop',
+           'rank_recorded', 'run_lean', 'split_reference', 'step_robot', 'summarize_flight',
+           't_of', 'targets_of']
 
 
 def targets_of(spec: BatchSpec) -> np.ndarray:
@@ -375,8 +376,42 @@ def t_of(i: int, dt: float) -> float:
     return i * dt
 
 
-_RECORD_BYTES = 100e6
+_RECORD_BYTES = 400e6
 """Largest recording of a dodge block's states (else the chosen candidates are flown again)."""
+_STATES = ('x', 'y', 'yaw', 'v')
+
+
+class StepRecorder:
+    """The robot states of the elements still running at each step, within a memory budget.
+
+    Memory follows the elements the search actually steps (dropped candidates cost nothing
+    after they are dropped); past the budget the recording is abandoned (``steps`` None).
+    """
+
+    def __init__(self, budget: float = _RECORD_BYTES) -> None:
+        self.steps: list[tuple[Any, ...]] | None = []
+        self.left = budget
+
+    def add(self, alive: np.ndarray, robot: UnicycleState) -> None:
+        """Record step ``len(steps)``: the states of elements ``alive`` (ascending)."""
+        if self.steps is None:
+            return
+        self.left -= 40.0 * alive.size
+        if self.left < 0.0:
+            self.steps = None
+            return
+        self.steps.append((alive, *(getattr(robot, k) for k in _STATES)))
+
+    def states(self, elements: np.ndarray) -> dict[str, np.ndarray] | None:
+        """Arrays (steps, len(elements)) of elements that ran to the end (None: abandoned)."""
+        if self.steps is None:
+            return None
+        out = {k: np.empty((len(self.steps), elements.size)) for k in _STATES}
+        for i, (alive, *values) in enumerate(self.steps):
+            pos = np.searchsorted(alive, elements)
+            for k, value in zip(_STATES, values):
+                out[k][i] = np.broadcast_to(np.asarray(value, dtype=float), alive.shape)[pos]
+        return out
 
 
 def rank_recorded(rank: Any, group: BatchSpec, candidates: Any, block: np.ndarray,
@@ -411,14 +446,10 @@ def rank_recorded(rank: Any, group: BatchSpec, candidates: Any, block: np.ndarra
     g, steps = group.n, group.steps
     width = block.size + 1
     tnr_block, tnr_keys = open_loop
-    enc = np.repeat(np.arange(g), block.size)
-    if g * width * steps * 32 > _RECORD_BYTES:
-        return rank(group.take(enc), candidates.take(np.tile(block, g)), enc=enc, floor=floor,
-                    tracking_until=math.inf, turn_and_run=False)
     extra = tnr_block[np.argmax(tnr_keys, axis=1)]
     cand = np.concatenate([np.tile(block, (g, 1)), extra[:, None]], axis=1).ravel()
     enc = np.repeat(np.arange(g), width)
-    record = {k: np.zeros((steps, g * width)) for k in ('x', 'y', 'yaw', 'v')}
+    record = StepRecorder()
     keys = rank(group.take(enc), candidates.take(cand), enc=enc, floor=floor,
                 tracking_until=math.inf, turn_and_run=False, record=record).reshape(g, width)
     dodge_keys = keys[:, :-1]
@@ -432,9 +463,11 @@ def rank_recorded(rank: Any, group: BatchSpec, candidates: Any, block: np.ndarra
                    width - 1)
     ok = (chosen > 0) & (is_dodge | (chosen == extra))
     flat = np.arange(g) * width + col
-    for name, states in record.items():
-        flights[name][:, rows[ok]] = states[:, flat[ok]]
-    flights['recorded'][rows[ok]] = True
+    states = record.states(flat[ok]) if len(record.steps or ()) == steps else None
+    if states is not None:
+        for name, values in states.items():
+            flights[name][:, rows[ok]] = values
+        flights['recorded'][rows[ok]] = True
     return dodge_keys.ravel()
 
 
