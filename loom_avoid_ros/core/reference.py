@@ -42,9 +42,9 @@ from .batch import BatchSpec, BatchSummary, ObstacleTrack, run_spec
 from .errors import ParameterError
 from .obstacles import ObstacleState, take_model, take_state
 from .params import AvoidanceParams
-from .reference_lean import (ENCOUNTERS, StepRecorder, chosen_runs, columns_of,
-                             rank_open_loop, rank_recorded, run_lean, split_reference,
-                             step_robot, targets_of)
+from .reference_lean import (ENCOUNTERS, StepRecorder, chosen_runs, rank_open_loop,
+                             rank_recorded, run_lean, split_reference, step_robot, targets_of,
+                             track_columns)
 from .tracking import tracking_command
 from .unicycle import RobotLimits, UnicycleState
 
@@ -306,17 +306,9 @@ class _Track:
     @classmethod
     def of(cls, spec: BatchSpec, obstacle: ObstacleTrack | None = None) -> _Track:
         """Step the batch's (first) obstacle alone (it does not react to the robot)."""
-        rows = []
-        state = spec.obstacle_start if obstacle is None else obstacle.start
-        model = spec.obstacle if obstacle is None else obstacle.model
-        robot_xy = spec.robot_start.position_xy()   # not used by a non-reactive model
-        for i in range(spec.steps):
-            vxy = state.velocity_xy()
-            rows.append((state.x, state.y, state.heading, state.speed, vxy[..., 0],
-                         vxy[..., 1], state.turn_rate, state.accel))
-            state = model.step(state, i * spec.dt, spec.dt, robot_xy)
-        x, y, heading, speed, vx, vy, turn_rate, accel = (columns_of(col, spec.n)
-                                                          for col in zip(*rows))
+        x, y, heading, speed, vx, vy, turn_rate, accel = track_columns(
+            spec, spec.obstacle_start if obstacle is None else obstacle.start,
+            spec.obstacle if obstacle is None else obstacle.model)
         changed = np.vstack([np.ones((1, spec.n), dtype=bool),
                              (heading[1:] != heading[:-1]) | (speed[1:] != speed[:-1])])
         last = spec.steps - 1 - np.argmax(changed[::-1], axis=0)

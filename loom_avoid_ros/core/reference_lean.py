@@ -25,14 +25,14 @@ from .errors import ParameterError
 from .geometry import los_geometry
 from .angles import wrap_angle
 from .arrays import clip
-from .obstacles import ObstacleState
+from .obstacles import ConstantVelocity, ObstacleState
 from .reference_bounds import key_bounds
 from .tracking import tracking_command
 from .unicycle import RobotLimits, UnicycleState, _rate_bounds, robot_step
 
 __all__ = ['ENCOUNTERS', 'StepRecorder', 'chosen_runs', 'columns_of', 'fly', 'rank_open_loop',
            'rank_recorded', 'run_lean', 'split_reference', 'step_robot', 'summarize_flight',
-           't_of', 'targets_of']
+           't_of', 'targets_of', 'track_columns']
 
 
 def targets_of(spec: BatchSpec) -> np.ndarray:
@@ -107,6 +107,54 @@ def columns_of(values: tuple[Any, ...], n: int) -> np.ndarray:
     except ValueError:   # some steps scalar, others arrays
         return np.array([np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in values])
     return out if out.ndim == 2 else np.repeat(out[:, None], n, axis=1)
+
+
+def track_columns(spec: BatchSpec, state: ObstacleState, model: Any) -> list[np.ndarray]:
+    """A non-reactive obstacle's x, y, heading, speed, vx, vy, turn rate and accel, (steps, n).
+
+    Steps ``model`` from ``state``. A :class:`~.obstacles.ConstantVelocity` obstacle that has
+    settled (moving, and heading, speed, turn rate and accel as at the step before) is a fixed
+    point of its step but for the position, which then gains the same increment each step:
+    the rest of its columns are the settled row and the running sums of that increment
+    (``np.add.accumulate`` adds in step order, as the loop does), so the same numbers.
+    """
+    steps, n, dt = spec.steps, spec.n, spec.dt
+    cols = [np.empty((steps, n)) for _ in range(8)]
+    robot_xy = spec.robot_start.position_xy()   # not used by a non-reactive model
+    steady = isinstance(model, ConstantVelocity)
+    start = float(np.max(model.start_time)) if steady else math.inf
+    for i in range(steps):
+        vxy = state.velocity_xy()
+        for col, value in zip(cols, (state.x, state.y, state.heading, state.speed,
+                                     vxy[..., 0], vxy[..., 1], state.turn_rate, state.accel)):
+            col[i] = value
+        if steady and i >= 1 and (i - 1) * dt >= start and i + 1 < steps and all(
+                np.array_equal(c[i], c[i - 1]) for c in cols[2:]):
+            if _settled_rest(cols, i, dt):
+                break
+            steady = False
+        state = model.step(state, i * dt, dt, robot_xy)
+    return cols
+
+
+def _settled_rest(cols: list[np.ndarray], i: int, dt: float) -> bool:
+    """Fill rows i + 1.. of a settled straight track (see :func:`track_columns`) if exact."""
+    heading, speed, rate = cols[2][i], cols[3][i], cols[6][i]
+    # unicycle_step's operations for a turn rate below its series threshold
+    dtheta = rate * dt
+    if not (np.all(np.abs(dtheta) < 1e-9) and np.array_equal(
+            np.asarray(wrap_angle(heading + dtheta)), heading)):
+        return False
+    s_fac, c_fac = 1.0 - dtheta * dtheta / 6.0, dtheta / 2.0
+    dist = speed * dt
+    cos_y, sin_y = np.cos(heading), np.sin(heading)
+    for col, step in ((cols[0], dist * (s_fac * cos_y - c_fac * sin_y)),
+                      (cols[1], dist * (s_fac * sin_y + c_fac * cos_y))):
+        col[i + 1:] = step   # row i stays the first term
+        np.add.accumulate(col[i:], axis=0, out=col[i:])
+    for col in cols[2:]:
+        col[i + 1:] = col[i]
+    return True
 
 
 def fly(spec: BatchSpec, track: Any, plan: Any = None,
