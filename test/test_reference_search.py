@@ -109,3 +109,24 @@ def test_a_batch_split_in_parts_gives_the_same_result(monkeypatch):
         np.testing.assert_array_equal(getattr(parts.summary, key), value, err_msg=key)
     np.testing.assert_array_equal(parts.searched, whole.searched)
     assert whole.searched.any()
+
+
+def test_a_settled_constant_velocity_track_equals_the_stepped_one():
+    # Staggered starts and a finite ramp: each encounter settles at its own step, and the rest
+    # of the track (its fixed point and the running sums) is the stepped model's, bit for bit.
+    from loom_avoid_ros.core.obstacles import ConstantVelocity, ObstacleState
+    from loom_avoid_ros.core.reference_lean import track_columns
+    spec = family_spec('crossing', 6, duration=12.0)
+    model = ConstantVelocity(speed=np.array([0.3, 0.7, 1.1, 0.0, 1.5, 0.9]),
+                             start_time=np.array([0.0, 0.5, 1.3, 0.0, 2.0, 0.02]),
+                             accel=np.array([np.inf, 0.8, 2.0, 1.0, np.inf, 0.5]))
+    start = ObstacleState(np.linspace(-3.0, 4.0, 6), np.linspace(5.0, -2.0, 6),
+                          np.linspace(-3.1, 3.1, 6), np.zeros(6))
+    fast = track_columns(spec, start, model)
+    state, robot_xy = start, spec.robot_start.position_xy()
+    for i in range(spec.steps):
+        vxy = state.velocity_xy()
+        for col, value in zip(fast, (state.x, state.y, state.heading, state.speed, vxy[..., 0],
+                                     vxy[..., 1], state.turn_rate, state.accel)):
+            np.testing.assert_array_equal(col[i], np.broadcast_to(value, (6,)), err_msg=str(i))
+        state = model.step(state, i * spec.dt, spec.dt, robot_xy)
