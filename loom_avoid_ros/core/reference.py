@@ -411,9 +411,18 @@ def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarr
             record.add(alive, robot)
         if t < tracking_until:
             target = spec.trajectory.position(t) if targets is None else targets[i]
-            omega, v = tracking_command(spec.tracking, p, x=robot.x, y=robot.y,
-                                        heading=robot.yaw, target=target, v_prev=v_prev,
-                                        dt=dt)
+            # only where the command may be the tracking one (elementwise: the same numbers)
+            rows = np.flatnonzero((plan.kind == TRACK) | ((plan.kind == DODGE) & ~plan.flee)
+                                  | ((plan.kind == TURN_AND_RUN) & (t < plan.start)))
+            if rows.size == alive.size or np.ndim(robot.x) != 1 or v_prev.ndim != 1:
+                omega, v = tracking_command(spec.tracking, p, x=robot.x, y=robot.y,
+                                            heading=robot.yaw, target=target, v_prev=v_prev,
+                                            dt=dt)
+            else:   # the others steer: overridden below
+                v, omega = v_prev.copy(), v_prev.copy()
+                omega[rows], v[rows] = tracking_command(
+                    spec.tracking, p, x=robot.x[rows], y=robot.y[rows],
+                    heading=robot.yaw[rows], target=target, v_prev=v_prev[rows], dt=dt)
         else:
             v, omega = v_prev, v_prev   # every element steers: overridden below
         if turn_and_run:
