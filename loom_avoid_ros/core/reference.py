@@ -42,9 +42,9 @@ from .batch import BatchSpec, BatchSummary, ObstacleTrack, run_spec
 from .errors import ParameterError
 from .obstacles import ObstacleState, take_model, take_state
 from .params import AvoidanceParams
-from .reference_lean import (ENCOUNTERS, StepRecorder, chosen_runs, rank_open_loop,
-                             rank_recorded, run_lean, split_reference, step_robot, targets_of,
-                             track_columns)
+from .reference_lean import (ENCOUNTERS, StepRecorder, chosen_runs, rank_recorded, run_lean,
+                             split_reference, step_robot, targets_of, track_columns)
+from .reference_open_loop import rank_open_loop
 from .tracking import tracking_command
 from .unicycle import RobotLimits, UnicycleState
 

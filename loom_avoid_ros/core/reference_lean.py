@@ -26,11 +26,10 @@ from .geometry import los_geometry
 from .angles import wrap_angle
 from .arrays import clip
 from .obstacles import ConstantVelocity, ObstacleState
-from .reference_bounds import key_bounds
 from .tracking import tracking_command
 from .unicycle import RobotLimits, UnicycleState, _rate_bounds, robot_step
 
-__all__ = ['ENCOUNTERS', 'StepRecorder', 'chosen_runs', 'columns_of', 'fly', 'rank_open_loop',
+__all__ = ['ENCOUNTERS', 'StepRecorder', 'chosen_runs', 'columns_of', 'fly',
            'rank_recorded', 'run_lean', 'split_reference', 'step_robot', 'summarize_flight',
            't_of', 'targets_of', 'track_columns']
 
@@ -299,124 +298,6 @@ def run_lean(spec: BatchSpec, track: Any, plan: Any = None, *,
                                                             targets),
                                       rejoin_tolerance))
     return parts[0] if len(parts) == 1 else BatchSummary.concatenate(parts)
-
-
-def rank_open_loop(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray, floor: np.ndarray,
-                   *, tracking_until: float, targets: np.ndarray) -> np.ndarray:
-    """``reference._rank`` of turn-and-run elements against a non-reactive obstacle.
-
-    The command of a turn-and-run needs no obstacle geometry, so the ranking metrics are not
-    computed step by step: the robot's states are recorded between two retirement checks
-    (``reference._FINISH_EVERY`` steps) and the metrics of the window computed at once at the
-    check, with the same elementwise operations (minima and any() in place of the running
-    updates), so the same keys, the same retirements and the same result.
-    """
-    from .reference import _FINISH_EVERY, _RECEDING, _SETTLED, _key   # noqa: PLC0415
-    p, dt, limits, steps = spec.params, spec.dt, spec.limits, spec.steps
-    n = spec.n
-    keys = np.zeros(n)
-    alive = np.arange(n)
-    robot = spec.robot_start
-    robot = UnicycleState(*(np.array(getattr(robot, k), dtype=float)
-                            for k in ('x', 'y', 'yaw', 'v', 'w')))
-    v_prev = robot.v.copy()
-    floor = np.array(floor, dtype=float)
-    rho_min, margin_min = np.full(n, np.inf), np.full(n, np.inf)
-    collided, entered = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
-    window = {k: np.empty((_FINISH_EVERY, n)) for k in ('x', 'y', 'yaw', 'v')}
-    first = 0   # step of the window's first row
-    probed = np.zeros(n, dtype=bool)   # settled: the final key bounded (reference_bounds)
-    upper = np.full(n, np.inf)
-    for i in range(steps):
-        row = i - first
-        window['x'][row], window['y'][row] = robot.x, robot.y
-        window['yaw'][row], window['v'][row] = robot.yaw, robot.v
-        if i % _FINISH_EVERY == 0 or i == steps - 1:
-            # batch._range_and_rate and batch._Metrics.update over the window's steps
-            w = {k: a[:row + 1] for k, a in window.items()}
-            span = slice(first, i + 1)
-            rvx = np.multiply(w['v'], np.cos(w['yaw']))
-            rvy = np.multiply(w['v'], np.sin(w['yaw']))
-            dx, dy = track.x[span][:, enc] - w['x'], track.y[span][:, enc] - w['y']
-            dvx, dvy = track.vx[span][:, enc] - rvx, track.vy[span][:, enc] - rvy
-            rho = np.hypot(dx, dy)
-            with np.errstate(divide='ignore', invalid='ignore'):
-                rho_dot = np.where(rho > 0.0, (dx * dvx + dy * dvy) / rho, np.nan)
-                loom = np.where(rho > 0.0, np.minimum(rho_dot / rho, 0.0), -np.inf)
-                margin = np.where(np.isfinite(rho_dot),
-                                  rho - np.maximum(p.r, -p.tau_safe * rho_dot), -p.r)
-            low = np.fmin.reduce(rho, axis=0)   # a nan step leaves rho_min as it was
-            rho_min = np.where(low < rho_min, low, rho_min)
-            np.minimum(margin_min, margin.min(axis=0), out=margin_min)
-            hit = rho <= p.r
-            collided |= hit.any(axis=0)
-            entered |= (hit | (loom <= -1.0 / p.tau_safe)).any(axis=0)
-            first = i + 1
-            if i == steps - 1:
-                break
-            key_now = _key(collided, entered, rho_min, margin_min)
-            finished = np.zeros(alive.size, dtype=bool)
-            if t_of(i, dt) >= tracking_until:
-                error = np.abs(np.asarray(wrap_angle(plan.heading - robot.yaw)))
-                settled = ((error <= _SETTLED) & (np.abs(robot.w) <= _SETTLED)
-                           & (np.abs(robot.v - plan.speed) <= _SETTLED))
-                finished = settled & (rho_dot[-1] > _RECEDING) & (i >= track.straight_from[enc])
-                _bound_settled(settled & ~probed, track, enc, robot, plan, p, i, dt,
-                               (collided, entered, rho_min, margin_min), upper, floor, _key)
-                probed |= settled
-            bound = np.minimum(key_now, upper)   # both bound the final key from above
-            pruned = bound < floor[enc]
-            done = pruned | finished
-            if done.any():
-                keys[alive[done]] = np.where(pruned, bound, key_now)[done]
-                final = done & ~pruned
-                np.maximum.at(floor, enc[final], key_now[final])
-                keep = ~done
-                alive, enc = alive[keep], enc[keep]
-                if not alive.size:
-                    return keys
-                plan = plan.take(np.flatnonzero(keep))
-                robot = UnicycleState(*(getattr(robot, k)[keep]
-                                        for k in ('x', 'y', 'yaw', 'v', 'w')))
-                v_prev, rho_min, margin_min = v_prev[keep], rho_min[keep], margin_min[keep]
-                collided, entered = collided[keep], entered[keep]
-                probed, upper = probed[keep], upper[keep]
-                window = {k: np.empty((_FINISH_EVERY, alive.size)) for k in window}
-        t = t_of(i, dt)
-        if t < tracking_until:
-            omega, v = tracking_command(spec.tracking, p, x=robot.x, y=robot.y,
-                                        heading=robot.yaw, target=targets[i], v_prev=v_prev,
-                                        dt=dt)
-        else:
-            v, omega = v_prev, v_prev   # every element steers: overridden below
-        v, omega = plan.turn_and_run_command(t, robot, v, omega, limits, dt)
-        v_prev = np.asarray(v, dtype=float)
-        robot = step_robot(robot, v_prev, np.asarray(omega, dtype=float), dt, limits)
-    keys[alive] = _key(collided, entered, rho_min, margin_min)
-    return keys
-
-
-def _bound_settled(new: np.ndarray, track: Any, enc: np.ndarray, robot: UnicycleState,
-                   plan: Any, params: Any, i: int, dt: float, so_far: tuple[np.ndarray, ...],
-                   upper: np.ndarray, floor: np.ndarray, key: Any) -> None:
-    """Bound the final keys of the elements ``new`` that have just settled (in place).
-
-    ``upper`` gets their upper bounds; ``floor`` rises to the lower bound of each encounter's
-    most promising one (the largest upper bound): a key the encounter's best reaches at least.
-    """
-    idx = np.flatnonzero(new)
-    if not idx.size:
-        return
-    def bound(sel: np.ndarray, lower: bool) -> np.ndarray:
-        state = (robot.x[sel], robot.y[sel], robot.yaw[sel], plan.speed[sel])
-        return key_bounds(track, enc[sel], state, params, i, dt,
-                          tuple(a[sel] for a in so_far), lower=lower, key=key)
-    upper[idx] = bound(idx, False)
-    by_enc = idx[np.lexsort((-upper[idx], enc[idx]))]   # by encounter, best bound first
-    lead = by_enc[np.r_[True, enc[by_enc][1:] != enc[by_enc][:-1]]]
-    lead = lead[upper[lead] >= floor[enc[lead]]]   # else its lower bound cannot raise it
-    if lead.size:
-        np.maximum.at(floor, enc[lead], bound(lead, True))
 
 
 def t_of(i: int, dt: float) -> float:
