@@ -40,12 +40,12 @@ import numpy as np
 from .angles import wrap_angle
 from .batch import BatchSpec, BatchSummary, ObstacleTrack, run_spec
 from .errors import ParameterError
-from .obstacles import ObstacleState, take_model, take_state
+from .obstacles import ObstacleState
 from .params import AvoidanceParams
-from .reference_lean import (ENCOUNTERS, StepRecorder, chosen_runs, rank_recorded, run_lean,
-                             split_reference, step_robot, targets_of, track_columns)
+from .reference_lean import (ENCOUNTERS, chosen_runs, rank_recorded, run_lean,
+                             split_reference, targets_of, track_columns)
 from .reference_open_loop import rank_open_loop
-from .tracking import tracking_command
+from .reference_rank import _rank
 from .unicycle import RobotLimits, UnicycleState
 
 __all__ = ['TRACK', 'TURN_AND_RUN', 'DODGE', 'EscapeGrid', 'EscapePlan', 'ReferenceResult',
@@ -314,132 +314,6 @@ class _Track:
         last = spec.steps - 1 - np.argmax(changed[::-1], axis=0)
         return cls(x, y, heading, speed, vx, vy, np.cos(heading), np.sin(heading), last,
                    turn_rate, accel)
-
-
-def _rank(spec: BatchSpec, plan: EscapePlan, track: _Track | None, enc: np.ndarray,
-          floor: np.ndarray, *, tracking_until: float, turn_and_run: bool,
-          targets: np.ndarray | None = None,
-          record: StepRecorder | None = None) -> np.ndarray:
-    """:func:`reference_key` of every element's outcome, ranking metrics only.
-
-    ``floor[e]`` is a key some earlier candidate of encounter ``e`` reaches (tracking only's,
-    or the best found so far; earlier candidates win ties); it rises as candidates of this
-    batch finish. A key is exact unless it fell below its encounter's floor, where it is an
-    upper bound (keys only fall as the run goes on) -- such a candidate cannot be chosen.
-
-    Runs what ``run_spec(spec, tracking_only=True, override=plan)`` runs, with the same
-    operations on the same numbers (so the same keys), but skips what the ranking does not
-    read: the tracking command once every element steers for good (``tracking_until`` [s]:
-    fleeing dodges from the start, turn-and-run from its start time), the obstacle's own steps
-    when ``track`` holds them (``enc``: each element's column), the other metrics; and it
-    retires a turn-and-run element once nothing can change its key: the robot holds its
-    heading and speed, the obstacle moves straight, and the range grows. ``targets``: the
-    virtual target at every step (``reference_lean.targets_of``), if known; ``record``: gets the
-    robot's x, y, yaw and v of every element still running, step by step.
-    """
-    p, dt, limits = spec.params, spec.dt, spec.limits
-    n = spec.n
-    keys = np.zeros(n)
-    alive = np.arange(n)
-    robot, obstacle, model = spec.robot_start, spec.obstacle_start, spec.obstacle
-    v_prev = np.asarray(robot.v, dtype=float).copy()
-    floor = np.array(floor, dtype=float)   # own copy: it rises
-    rho_min, margin_min = np.full(n, np.inf), np.full(n, np.inf)
-    collided, entered = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
-    for i in range(spec.steps):
-        t = i * dt
-        rx, ry = np.asarray(robot.x, dtype=float), np.asarray(robot.y, dtype=float)
-        rvx = np.multiply(robot.v, np.cos(robot.yaw))
-        rvy = np.multiply(robot.v, np.sin(robot.yaw))
-        if track is not None:
-            ox, oy, o_heading = track.x[i][enc], track.y[i][enc], track.heading[i][enc]
-            ovx, ovy = track.vx[i][enc], track.vy[i][enc]
-        else:   # ObstacleState.velocity_xy, keeping the cosine and sine for the command
-            ox, oy = np.asarray(obstacle.x, dtype=float), np.asarray(obstacle.y, dtype=float)
-            o_heading = np.asarray(obstacle.heading, dtype=float)
-            cos_h, sin_h = np.cos(obstacle.heading), np.sin(obstacle.heading)
-            ovx, ovy = np.multiply(obstacle.speed, cos_h), np.multiply(obstacle.speed, sin_h)
-        # batch._range_and_rate and batch._Metrics.update, operation for operation
-        dx, dy = ox - rx, oy - ry
-        dvx, dvy = ovx - rvx, ovy - rvy
-        rho = np.hypot(dx, dy)
-        with np.errstate(divide='ignore', invalid='ignore'):
-            rho_dot = np.where(rho > 0.0, (dx * dvx + dy * dvy) / rho, np.nan)
-            loom = np.where(rho > 0.0, np.minimum(rho_dot / rho, 0.0), -np.inf)
-            margin = np.where(np.isfinite(rho_dot),
-                              rho - np.maximum(p.r, -p.tau_safe * rho_dot), -p.r)
-        rho_min = np.where(rho < rho_min, rho, rho_min)
-        np.minimum(margin_min, margin, out=margin_min)
-        hit = rho <= p.r
-        collided |= hit
-        entered |= hit | (loom <= -1.0 / p.tau_safe)
-        if i % _FINISH_EVERY == 0:
-            # The key only falls as the run goes on (rho_min and the margin fall, collided and
-            # entered turn on), so one already below the floor (tracking only's key) never
-            # wins: drop it. The state at t is in the metrics. A turn-and-run robot that
-            # holds its heading and speed keeps them; with the obstacle on a straight course
-            # the range (convex along a straight relative path) only grows: its key is final.
-            key_now = _key(collided, entered, rho_min, margin_min)
-            pruned = key_now < floor[enc]
-            done = pruned
-            if track is not None and turn_and_run and t >= tracking_until:
-                error = np.abs(np.asarray(wrap_angle(plan.heading - robot.yaw)))
-                done = pruned | ((error <= _SETTLED) & (np.abs(robot.w) <= _SETTLED)
-                                 & (np.abs(robot.v - plan.speed) <= _SETTLED)
-                                 & (rho_dot > _RECEDING) & (i >= track.straight_from[enc]))
-            if done.any():
-                keys[alive[done]] = key_now[done]
-                final = done & ~pruned   # exact keys: the encounter's best is at least that
-                np.maximum.at(floor, enc[final], key_now[final])
-                keep = ~done
-                alive, enc = alive[keep], enc[keep]
-                plan = plan.take(np.flatnonzero(keep))
-                robot = UnicycleState(*(np.asarray(getattr(robot, f.name))[keep]
-                                        for f in fields(UnicycleState)))
-                v_prev, rho_min, margin_min = v_prev[keep], rho_min[keep], margin_min[keep]
-                collided, entered = collided[keep], entered[keep]
-                if not alive.size:
-                    return keys
-                kept = np.flatnonzero(keep)   # this step's geometry, for the command
-                dx, dy, rho, rho_dot, o_heading, rx, ry = (
-                    a[kept] for a in (dx, dy, rho, rho_dot, o_heading, rx, ry))
-                if track is None:
-                    cos_h, sin_h = cos_h[kept], sin_h[kept]
-                    obstacle = take_state(obstacle, kept)
-                    model = take_model(spec.obstacle, alive, spec.n)
-        if record is not None:
-            record.add(alive, robot)
-        if t < tracking_until:
-            target = spec.trajectory.position(t) if targets is None else targets[i]
-            # only where the command may be the tracking one (elementwise: the same numbers)
-            rows = np.flatnonzero((plan.kind == TRACK) | ((plan.kind == DODGE) & ~plan.flee)
-                                  | ((plan.kind == TURN_AND_RUN) & (t < plan.start)))
-            if rows.size == alive.size or np.ndim(robot.x) != 1 or v_prev.ndim != 1:
-                omega, v = tracking_command(spec.tracking, p, x=robot.x, y=robot.y,
-                                            heading=robot.yaw, target=target, v_prev=v_prev,
-                                            dt=dt)
-            else:   # the others steer: overridden below
-                v, omega = v_prev.copy(), v_prev.copy()
-                omega[rows], v[rows] = tracking_command(
-                    spec.tracking, p, x=robot.x[rows], y=robot.y[rows],
-                    heading=robot.yaw[rows], target=target, v_prev=v_prev[rows], dt=dt)
-        else:
-            v, omega = v_prev, v_prev   # every element steers: overridden below
-        if turn_and_run:
-            v, omega = plan.turn_and_run_command(t, robot, v, omega, limits, dt)
-        else:   # the geometry computed above is the command's (same bits)
-            if track is not None:
-                cos_h, sin_h = track.cos_h[i][enc], track.sin_h[i][enc]
-            v, omega = plan.steer(t, np.asarray(robot.yaw, dtype=float), dx, dy, rho, rho_dot,
-                                  o_heading, cos_h, sin_h, v, omega, limits, dt)
-        v_prev = np.asarray(v, dtype=float)
-        if track is None:
-            next_obstacle = model.step(obstacle, t, dt, np.stack([rx, ry], axis=-1))
-        robot = step_robot(robot, v_prev, np.asarray(omega, dtype=float), dt, limits)
-        if track is None:
-            obstacle = next_obstacle
-    keys[alive] = _key(collided, entered, rho_min, margin_min)
-    return keys
 
 
 def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan,
