@@ -320,6 +320,7 @@ class StepRecorder:
     def __init__(self, budget: float = _RECORD_BYTES) -> None:
         self.steps: list[tuple[Any, ...]] | None = []
         self.left = budget
+        self.rep_of: np.ndarray | None = None   # who ran for an element not yet stepped
 
     def add(self, alive: np.ndarray, robot: UnicycleState) -> None:
         """Record step ``len(steps)``: the states of elements ``alive`` (ascending)."""
@@ -337,7 +338,10 @@ class StepRecorder:
             return None
         out = {k: np.empty((len(self.steps), elements.size)) for k in _STATES}
         for i, (alive, *values) in enumerate(self.steps):
-            pos = np.searchsorted(alive, elements)
+            pos = np.minimum(np.searchsorted(alive, elements), alive.size - 1)
+            missing = alive[pos] != elements
+            if missing.any() and self.rep_of is not None:   # stood for by another element
+                pos[missing] = np.searchsorted(alive, self.rep_of[elements[missing]])
             for k, value in zip(_STATES, values):
                 out[k][i] = np.broadcast_to(np.asarray(value, dtype=float), alive.shape)[pos]
         return out

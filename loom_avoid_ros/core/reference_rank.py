@@ -56,6 +56,22 @@ def _rank(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray,
     floor = np.array(floor, dtype=float)   # own copy: it rises
     rho_min, margin_min = np.full(n, np.inf), np.full(n, np.inf)
     collided, entered = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+    hidden = np.zeros(0, dtype=np.intp)   # dodges another one stands for (module docstring)
+    if track is not None and not turn_and_run:
+        robot = UnicycleState(*(np.array(np.broadcast_to(np.asarray(
+            getattr(robot, f.name), dtype=float), (n,))) for f in fields(UnicycleState)))
+        v_prev = robot.v.copy()
+        rep_of, wake = _stand_ins(plan, enc, DODGE)
+        hidden = np.flatnonzero(rep_of != np.arange(n))
+        if hidden.size:
+            alive = np.flatnonzero(rep_of == np.arange(n))
+            all_plan, plan, enc, wake = plan, plan.take(alive), enc[alive], wake[alive]
+            robot = UnicycleState(*(getattr(robot, f.name)[alive]
+                                    for f in fields(UnicycleState)))
+            v_prev, rho_min, margin_min = v_prev[alive], rho_min[alive], margin_min[alive]
+            collided, entered = collided[alive], entered[alive]
+            if record is not None:
+                record.rep_of = rep_of
     for i in range(spec.steps):
         t = i * dt
         rx, ry = np.asarray(robot.x, dtype=float), np.asarray(robot.y, dtype=float)
@@ -108,7 +124,11 @@ def _rank(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray,
                                         for f in fields(UnicycleState)))
                 v_prev, rho_min, margin_min = v_prev[keep], rho_min[keep], margin_min[keep]
                 collided, entered = collided[keep], entered[keep]
+                if hidden.size:
+                    wake = wake[keep]
                 if not alive.size:
+                    if hidden.size:
+                        keys[hidden] = keys[rep_of[hidden]]   # never woken: their stand-in's
                     return keys
                 kept = np.flatnonzero(keep)   # this step's geometry, for the command
                 dx, dy, rho, rho_dot, o_heading, rx, ry = (
@@ -117,6 +137,30 @@ def _rank(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray,
                     cos_h, sin_h = cos_h[kept], sin_h[kept]
                     obstacle = take_state(obstacle, kept)
                     model = take_model(spec.obstacle, alive, spec.n)
+        if hidden.size:
+            with np.errstate(invalid='ignore'):
+                woke = (rho <= wake) & (rho_dot < 0.0)   # some dodge of the group dodges now
+            if woke.any():   # its dodges start as copies (this step's geometry included)
+                wake = np.where(woke, -np.inf, wake)
+                pos = np.full(n, -1)
+                pos[alive] = np.arange(alive.size)
+                members = hidden[np.isin(rep_of[hidden], alive[woke])]
+                hidden = hidden[~np.isin(hidden, members)]
+                src = np.concatenate([np.arange(alive.size), pos[rep_of[members]]])
+                order = np.argsort(np.concatenate([alive, members]))   # ascending ids
+                src = src[order]
+                alive = np.concatenate([alive, members])[order]
+                more = all_plan.take(members)
+                plan = type(plan)(*(np.concatenate([getattr(plan, f.name),
+                                                    getattr(more, f.name)])[order]
+                                    for f in fields(plan)))
+                robot = UnicycleState(*(getattr(robot, f.name)[src]
+                                        for f in fields(UnicycleState)))
+                enc, v_prev, rho_min, margin_min, collided, entered, wake = (
+                    a[src] for a in (enc, v_prev, rho_min, margin_min, collided, entered,
+                                     wake))
+                dx, dy, rho, rho_dot, o_heading, rx, ry = (
+                    a[src] for a in (dx, dy, rho, rho_dot, o_heading, rx, ry))
         if record is not None:
             record.add(alive, robot)
         if t < tracking_until:
@@ -149,4 +193,28 @@ def _rank(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray,
         if track is None:
             obstacle = next_obstacle
     keys[alive] = _key(collided, entered, rho_min, margin_min)
+    if hidden.size:
+        keys[hidden] = keys[rep_of[hidden]]   # never woken: their stand-in's run
     return keys
+
+
+def _stand_ins(plan: Any, enc: np.ndarray, dodge: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per element, the element whose run stands for it and the range that wakes its group.
+
+    Dodges of one encounter that flee (or do not) are one group, stood for by its first
+    element until the obstacle is within the group's largest trigger and approaching (the
+    second array, -inf for the others); other elements stand for themselves.
+    """
+    n = enc.size
+    rep_of, wake = np.arange(n), np.full(n, -np.inf)
+    dodges = np.flatnonzero(plan.kind == dodge)
+    if dodges.size:
+        _, first_of, inverse = np.unique(
+            np.stack([plan.flee[dodges].astype(float), enc[dodges]], axis=1), axis=0,
+            return_index=True, return_inverse=True)
+        inverse = np.ravel(inverse)
+        rep_of[dodges] = dodges[first_of][inverse]
+        top = np.full(first_of.size, -np.inf)
+        np.maximum.at(top, inverse, plan.trigger[dodges])
+        wake[dodges[first_of]] = top
+    return rep_of, wake
