@@ -107,7 +107,9 @@ def main():
           f'{total["exhaustive"] / total["fast"]:.2f}x; load now {os.getloadavg()[0]:.2f}')
     if args.main and total['main']:
         print(f'single-obstacle families: {args.main} {total["main"]:.1f} s CPU, this checkout '
-              f'{fast_single:.1f} s CPU, {total["main"] / fast_single:.2f}x faster')
+              f'{fast_single:.1f} s CPU, {total["main"] / fast_single:.2f}x faster '
+              f'(issue 14 target >= 3x the search of the day it was filed, abd58bf: '
+              f'{"met" if total["main"] / fast_single >= 3.0 else "not met"})')
 
 
 if __name__ == '__main__':
