@@ -31,7 +31,7 @@ from .unicycle import RobotLimits, UnicycleState, _rate_bounds, robot_step
 
 __all__ = ['ENCOUNTERS', 'StepRecorder', 'chosen_runs', 'columns_of', 'fly',
            'rank_recorded', 'run_lean', 'split_reference', 'step_robot', 'summarize_flight',
-           't_of', 'targets_of', 'track_columns']
+           't_of', 'targets_of', 'track_columns', 'range_rate_loom_margin']
 
 
 def targets_of(spec: BatchSpec) -> np.ndarray:
@@ -303,6 +303,22 @@ def run_lean(spec: BatchSpec, track: Any, plan: Any = None, *,
 def t_of(i: int, dt: float) -> float:
     """Time of step ``i`` [s], as the batch loop computes it."""
     return i * dt
+
+
+def range_rate_loom_margin(dx: np.ndarray, dy: np.ndarray, dvx: np.ndarray, dvy: np.ndarray,
+                           r: float, tau_safe: float) -> tuple[np.ndarray, ...]:
+    """Range [m], range rate [m/s], loom [1/s] and margin to T [m] of relative states.
+
+    batch._range_and_rate and batch._Metrics.update, operation for operation, so the
+    reference's ranking keys are the batch loop's bit for bit.
+    """
+    rho = np.hypot(dx, dy)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        rho_dot = np.where(rho > 0.0, (dx * dvx + dy * dvy) / rho, np.nan)
+        loom = np.where(rho > 0.0, np.minimum(rho_dot / rho, 0.0), -np.inf)
+        margin = np.where(np.isfinite(rho_dot),
+                          rho - np.maximum(r, -tau_safe * rho_dot), -r)
+    return rho, rho_dot, loom, margin
 
 
 _RECORD_BYTES = 400e6

@@ -18,6 +18,7 @@ import numpy as np
 
 from .angles import wrap_angle
 from .batch import BatchSpec
+from .reference_lean import range_rate_loom_margin
 from .tracking import tracking_command
 from .unicycle import UnicycleState, robot_step
 
@@ -61,12 +62,8 @@ def rank_multi(spec: BatchSpec, plan: Any, tracks: Sequence[Any], present: np.nd
         # batch._range_and_rate and batch._Metrics.update, operation for operation
         dx, dy = ox - rx[:, None], oy - ry[:, None]
         dvx, dvy = ovx - rvx[:, None], ovy - rvy[:, None]
-        rho = np.hypot(dx, dy)
-        with np.errstate(divide='ignore', invalid='ignore'):
-            rho_dot = np.where(rho > 0.0, (dx * dvx + dy * dvy) / rho, np.nan)
-            loom = np.where(rho > 0.0, np.minimum(rho_dot / rho, 0.0), -np.inf)
-            margin = np.where(np.isfinite(rho_dot),
-                              rho - np.maximum(p.r, -p.tau_safe * rho_dot), -p.r)
+        rho, rho_dot, loom, margin = range_rate_loom_margin(dx, dy, dvx, dvy, p.r,
+                                                              p.tau_safe)
         hit = rho <= p.r
         inside = hit | (loom <= -1.0 / p.tau_safe)
         rho_m, margin_m = np.where(absent, np.inf, rho), np.where(absent, np.inf, margin)

@@ -27,7 +27,7 @@ import numpy as np
 
 from .angles import wrap_angle
 from .batch import BatchSpec
-from .reference_lean import step_robot, t_of
+from .reference_lean import range_rate_loom_margin, step_robot, t_of
 from .tracking import tracking_command
 from .unicycle import UnicycleState
 
@@ -162,12 +162,8 @@ def rank_open_loop(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray, floo
             rvy = np.multiply(w['v'], np.sin(w['yaw']))
             dx, dy = track.x[span][:, cols] - w['x'], track.y[span][:, cols] - w['y']
             dvx, dvy = track.vx[span][:, cols] - rvx, track.vy[span][:, cols] - rvy
-            rho = np.hypot(dx, dy)
-            with np.errstate(divide='ignore', invalid='ignore'):
-                rho_dot = np.where(rho > 0.0, (dx * dvx + dy * dvy) / rho, np.nan)
-                loom = np.where(rho > 0.0, np.minimum(rho_dot / rho, 0.0), -np.inf)
-                margin = np.where(np.isfinite(rho_dot),
-                                  rho - np.maximum(p.r, -p.tau_safe * rho_dot), -p.r)
+            rho, rho_dot, loom, margin = range_rate_loom_margin(dx, dy, dvx, dvy, p.r,
+                                                                  p.tau_safe)
             low = np.fmin.reduce(rho, axis=0)   # a nan step leaves rho_min as it was
             el['rho_min'] = np.where(low < el['rho_min'], low, el['rho_min'])
             np.minimum(el['margin_min'], margin.min(axis=0), out=el['margin_min'])

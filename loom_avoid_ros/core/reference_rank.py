@@ -17,7 +17,7 @@ import numpy as np
 from .angles import wrap_angle
 from .batch import BatchSpec
 from .obstacles import take_model, take_state
-from .reference_lean import StepRecorder, step_robot
+from .reference_lean import StepRecorder, range_rate_loom_margin, step_robot
 from .tracking import tracking_command
 from .unicycle import UnicycleState
 
@@ -88,12 +88,8 @@ def _rank(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray,
         # batch._range_and_rate and batch._Metrics.update, operation for operation
         dx, dy = ox - rx, oy - ry
         dvx, dvy = ovx - rvx, ovy - rvy
-        rho = np.hypot(dx, dy)
-        with np.errstate(divide='ignore', invalid='ignore'):
-            rho_dot = np.where(rho > 0.0, (dx * dvx + dy * dvy) / rho, np.nan)
-            loom = np.where(rho > 0.0, np.minimum(rho_dot / rho, 0.0), -np.inf)
-            margin = np.where(np.isfinite(rho_dot),
-                              rho - np.maximum(p.r, -p.tau_safe * rho_dot), -p.r)
+        rho, rho_dot, loom, margin = range_rate_loom_margin(dx, dy, dvx, dvy, p.r,
+                                                              p.tau_safe)
         rho_min = np.where(rho < rho_min, rho, rho_min)
         np.minimum(margin_min, margin, out=margin_min)
         hit = rho <= p.r
