@@ -31,7 +31,8 @@ from .unicycle import RobotLimits, UnicycleState, _rate_bounds, robot_step
 
 __all__ = ['ENCOUNTERS', 'StepRecorder', 'chosen_runs', 'columns_of', 'fly',
            'rank_recorded', 'run_lean', 'split_reference', 'step_robot', 'summarize_flight',
-           't_of', 'targets_of', 'track_columns', 'range_rate_loom_margin']
+           't_of', 'targets_of', 'track_columns', 'range_rate_loom_margin', 'retire',
+           'take_robot']
 
 
 def targets_of(spec: BatchSpec) -> np.ndarray:
@@ -319,6 +320,28 @@ def range_rate_loom_margin(dx: np.ndarray, dy: np.ndarray, dvx: np.ndarray, dvy:
         margin = np.where(np.isfinite(rho_dot),
                           rho - np.maximum(r, -tau_safe * rho_dot), -r)
     return rho, rho_dot, loom, margin
+
+
+def retire(done: np.ndarray, pruned: np.ndarray, key_now: np.ndarray, keys: np.ndarray,
+           floor: np.ndarray, alive: np.ndarray, enc: np.ndarray) -> np.ndarray:
+    """Retire the ``done`` elements of a ranking: write their keys, raise the floors.
+
+    An encounter's floor rises to the keys of its retired elements that were not pruned
+    (exact keys: the encounter's best is at least that).
+
+    Returns:
+        The mask of the elements kept.
+    """
+    keys[alive[done]] = key_now[done]
+    final = done & ~pruned
+    np.maximum.at(floor, enc[final], key_now[final])
+    return ~done
+
+
+def take_robot(robot: UnicycleState, keep: np.ndarray) -> UnicycleState:
+    """The robot states of the kept elements (a mask or indices)."""
+    return UnicycleState(*(np.asarray(getattr(robot, f.name))[keep]
+                           for f in dataclasses.fields(UnicycleState)))
 
 
 _RECORD_BYTES = 400e6

@@ -11,16 +11,15 @@ choices with the exhaustive search).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import fields
 from typing import Any
 
 import numpy as np
 
 from .angles import wrap_angle
 from .batch import BatchSpec
-from .reference_lean import range_rate_loom_margin
+from .reference_lean import range_rate_loom_margin, retire, take_robot
 from .tracking import tracking_command
-from .unicycle import UnicycleState, robot_step
+from .unicycle import robot_step
 
 __all__ = ['rank_multi']
 
@@ -84,14 +83,9 @@ def rank_multi(spec: BatchSpec, plan: Any, tracks: Sequence[Any], present: np.nd
                                  & (np.abs(robot.v - plan.speed) <= _SETTLED)
                                  & receding & (i >= straight_from[enc]))
             if done.any():
-                keys[alive[done]] = key_now[done]
-                final = done & ~pruned
-                np.maximum.at(floor, enc[final], key_now[final])
-                keep = ~done
+                keep = retire(done, pruned, key_now, keys, floor, alive, enc)
                 alive, enc = alive[keep], enc[keep]
-                plan = plan.take(np.flatnonzero(keep))
-                robot = UnicycleState(*(np.asarray(getattr(robot, f.name))[keep]
-                                        for f in fields(UnicycleState)))
+                plan, robot = plan.take(np.flatnonzero(keep)), take_robot(robot, keep)
                 v_prev, rho_min, margin_min = v_prev[keep], rho_min[keep], margin_min[keep]
                 collided, entered = collided[keep], entered[keep]
                 if not alive.size:

@@ -17,7 +17,8 @@ import numpy as np
 from .angles import wrap_angle
 from .batch import BatchSpec
 from .obstacles import take_model, take_state
-from .reference_lean import StepRecorder, range_rate_loom_margin, step_robot
+from .reference_lean import (StepRecorder, range_rate_loom_margin, retire, step_robot,
+                             take_robot)
 from .tracking import tracking_command
 from .unicycle import UnicycleState
 
@@ -110,14 +111,9 @@ def _rank(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray,
                                  & (np.abs(robot.v - plan.speed) <= _SETTLED)
                                  & (rho_dot > _RECEDING) & (i >= track.straight_from[enc]))
             if done.any():
-                keys[alive[done]] = key_now[done]
-                final = done & ~pruned   # exact keys: the encounter's best is at least that
-                np.maximum.at(floor, enc[final], key_now[final])
-                keep = ~done
+                keep = retire(done, pruned, key_now, keys, floor, alive, enc)
                 alive, enc = alive[keep], enc[keep]
-                plan = plan.take(np.flatnonzero(keep))
-                robot = UnicycleState(*(np.asarray(getattr(robot, f.name))[keep]
-                                        for f in fields(UnicycleState)))
+                plan, robot = plan.take(np.flatnonzero(keep)), take_robot(robot, keep)
                 v_prev, rho_min, margin_min = v_prev[keep], rho_min[keep], margin_min[keep]
                 collided, entered = collided[keep], entered[keep]
                 if hidden.size:
