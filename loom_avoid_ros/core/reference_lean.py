@@ -32,7 +32,7 @@ from .unicycle import RobotLimits, UnicycleState, _rate_bounds, robot_step
 __all__ = ['ENCOUNTERS', 'StepRecorder', 'chosen_runs', 'columns_of', 'fly',
            'rank_recorded', 'run_lean', 'split_reference', 'step_robot', 'summarize_flight',
            't_of', 'targets_of', 'track_columns', 'range_rate_loom_margin', 'retire',
-           'take_robot']
+           'settled_runs', 'take_robot']
 
 
 def targets_of(spec: BatchSpec) -> np.ndarray:
@@ -336,6 +336,14 @@ def retire(done: np.ndarray, pruned: np.ndarray, key_now: np.ndarray, keys: np.n
     final = done & ~pruned
     np.maximum.at(floor, enc[final], key_now[final])
     return ~done
+
+
+def settled_runs(plan: Any, robot: UnicycleState, tol: float, receding: np.ndarray,
+                 started: np.ndarray) -> np.ndarray:
+    """Turn-and-run elements on their heading and speed, not turning, their passage over."""
+    error = np.abs(np.asarray(wrap_angle(plan.heading - robot.yaw)))
+    return ((error <= tol) & (np.abs(robot.w) <= tol) & (np.abs(robot.v - plan.speed) <= tol)
+            & receding & started)
 
 
 def take_robot(robot: UnicycleState, keep: np.ndarray) -> UnicycleState:

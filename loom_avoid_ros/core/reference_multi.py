@@ -15,9 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from .angles import wrap_angle
 from .batch import BatchSpec
-from .reference_lean import range_rate_loom_margin, retire, take_robot
+from .reference_lean import range_rate_loom_margin, retire, settled_runs, take_robot
 from .tracking import tracking_command
 from .unicycle import robot_step
 
@@ -77,11 +76,9 @@ def rank_multi(spec: BatchSpec, plan: Any, tracks: Sequence[Any], present: np.nd
             pruned = key_now < floor[enc]
             done = pruned
             if turn_and_run and t >= tracking_until:
-                error = np.abs(np.asarray(wrap_angle(plan.heading - robot.yaw)))
                 receding = np.all((rho_dot > _RECEDING) | absent, axis=1)
-                done = pruned | ((error <= _SETTLED) & (np.abs(robot.w) <= _SETTLED)
-                                 & (np.abs(robot.v - plan.speed) <= _SETTLED)
-                                 & receding & (i >= straight_from[enc]))
+                done = pruned | settled_runs(plan, robot, _SETTLED, receding,
+                                             i >= straight_from[enc])
             if done.any():
                 keep = retire(done, pruned, key_now, keys, floor, alive, enc)
                 alive, enc = alive[keep], enc[keep]

@@ -14,11 +14,10 @@ from typing import Any
 
 import numpy as np
 
-from .angles import wrap_angle
 from .batch import BatchSpec
 from .obstacles import take_model, take_state
-from .reference_lean import (StepRecorder, range_rate_loom_margin, retire, step_robot,
-                             take_robot)
+from .reference_lean import (StepRecorder, range_rate_loom_margin, retire, settled_runs,
+                             step_robot, take_robot)
 from .tracking import tracking_command
 from .unicycle import UnicycleState
 
@@ -106,10 +105,8 @@ def _rank(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray,
             pruned = key_now < floor[enc]
             done = pruned
             if track is not None and turn_and_run and t >= tracking_until:
-                error = np.abs(np.asarray(wrap_angle(plan.heading - robot.yaw)))
-                done = pruned | ((error <= _SETTLED) & (np.abs(robot.w) <= _SETTLED)
-                                 & (np.abs(robot.v - plan.speed) <= _SETTLED)
-                                 & (rho_dot > _RECEDING) & (i >= track.straight_from[enc]))
+                done = pruned | settled_runs(plan, robot, _SETTLED, rho_dot > _RECEDING,
+                                             i >= track.straight_from[enc])
             if done.any():
                 keep = retire(done, pruned, key_now, keys, floor, alive, enc)
                 alive, enc = alive[keep], enc[keep]
