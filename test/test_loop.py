@@ -118,11 +118,14 @@ def test_avoidance_process_subscribes_to_no_obstacle_or_ground_truth_topic(ros, 
 
 
 def start_demo(out):
+    # In real time (20 s of wall clock): the signal the tests send arrives mid-run. In lockstep
+    # the whole run takes 2-4 s, and under load the demo was once already exiting when the
+    # test saw its nodes and sent SIGINT (exit 0, the KeyboardInterrupt in logging's teardown).
     import subprocess
     import sys
     return subprocess.Popen([sys.executable, '-m', 'loom_avoid_ros', 'demo', '--scenario',
-                             'paper_scenario_1', '--out', str(out)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                             'paper_scenario_1', '--realtime', '1', '--out', str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
 def wait_for(condition, timeout):
