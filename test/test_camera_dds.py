@@ -91,8 +91,9 @@ def test_a_noisy_ring_from_the_camera_section_matches_the_core(tmp_path):
 def test_two_converging_obstacles_on_the_camera_path_match_the_core(tmp_path, monkeypatch):
     # several obstacles: sim renders both, camera_perception tracks every blob and publishes
     # perception/multi (track ids), avoidance reads it with the multi-obstacle rule
-    # the first 14 s of 22 (CI time): both closest approaches (left 0.539 m, right 2.23 m) and
-    # every engagement are in it
+    # the first 14 s of 22 (CI time): every engagement (the last ends at 13.3 s), the right
+    # obstacle's closest approach (2.23 m) and the left one's while engaged (0.539 m in these
+    # 14 s; 0.522 m over all 22 s, after the robot is back on its path)
     scenario = load_scenario(SHIPPED['two_converging']).with_changes(duration=14.0)
     path = dump_scenario(scenario, tmp_path / 'two_converging_14s.yaml')
     summary = run_loop(str(path), tmp_path, trace=True, perception='camera', record=True)
@@ -118,9 +119,10 @@ def test_two_converging_obstacles_on_the_camera_path_match_the_core(tmp_path, mo
     result = evaluate_run(RunData(bag), run_parameters(bag))
     assert result.perception == 'camera images'
     gap = result.agreement
-    # the recorder stops when the sim exits: on a loaded machine the last steps' messages may
-    # still be in flight (1092 of 1100 seen once); every recorded step must agree exactly
-    assert gap['compared_steps'] >= 0.9 * scenario.steps and gap['engaged_mismatches'] == 0
+    # a loaded machine's recorder may lose a few steps' messages (RECORDER_LOSS; 1092 of 1100
+    # once over all 22 s); every recorded step must agree exactly
+    assert (gap['compared_steps'] >= (1 - RECORDER_LOSS) * scenario.steps
+            and gap['engaged_mismatches'] == 0)
     for key in ('omega', 'v', 'u_ca', 'u_tr'):
         assert gap[key]['max'] <= 1e-12, (key, gap[key])
     assert [o['rho_min'] for o in result.summary['per_obstacle']] == pytest.approx(

@@ -130,3 +130,22 @@ def test_a_settled_constant_velocity_track_equals_the_stepped_one():
                                      vxy[..., 1], state.turn_rate, state.accel)):
             np.testing.assert_array_equal(col[i], np.broadcast_to(value, (6,)), err_msg=str(i))
         state = model.step(state, i * spec.dt, spec.dt, robot_xy)
+
+
+@pytest.mark.parametrize('budget', [0.0, 2e5])
+def test_the_winners_flown_again_when_the_recording_is_over_budget(monkeypatch, budget):
+    # The dodge block records the robot's states within a memory budget (400 MB); a campaign
+    # chunk of 1,000 encounters can exceed it, and then the chosen candidates are flown again.
+    # No budget at all and one that runs out mid-run give the exhaustive choices too.
+    from loom_avoid_ros.core import reference_lean
+    monkeypatch.setattr(reference_lean, '_RECORD_BYTES', budget)
+    spec = family_spec('crossing', 8)
+    search = np.ones(spec.n, dtype=bool)
+    grid = EscapeGrid(start_times=(0.0, 2.0), headings=6, triggers=(1.0, 2.5))
+    slow = run_reference(spec, grid, search=search, exhaustive=True)
+    fast = run_reference(spec, grid, search=search)
+    for name in PLAN_FIELDS:
+        np.testing.assert_array_equal(getattr(fast.plan, name), getattr(slow.plan, name))
+    for key, value in slow.summary.metrics().items():
+        np.testing.assert_array_equal(getattr(fast.summary, key), value, err_msg=key)
+    assert np.any(fast.plan.kind != 0)

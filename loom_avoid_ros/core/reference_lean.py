@@ -364,9 +364,9 @@ class StepRecorder:
     after they are dropped); past the budget the recording is abandoned (``steps`` None).
     """
 
-    def __init__(self, budget: float = _RECORD_BYTES) -> None:
+    def __init__(self, budget: float | None = None) -> None:
         self.steps: list[tuple[Any, ...]] | None = []
-        self.left = budget
+        self.left = _RECORD_BYTES if budget is None else budget   # read now: tests patch it
         self.rep_of: np.ndarray | None = None   # who ran for an element not yet stepped
 
     def add(self, alive: np.ndarray, robot: UnicycleState) -> None:

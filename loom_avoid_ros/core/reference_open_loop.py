@@ -175,8 +175,11 @@ def rank_open_loop(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray, floo
                 break
             size = el['id'].size
             if check:
+                # a stand-in whose copies start now is judged once they exist: its own heading
+                # settling says nothing of theirs
+                frozen = np.isin(el['id'], rep_of[due]) if due.size else None
                 el, plan = _retire(el, plan, keys, floor, track, i, dt, p, rho_dot[-1],
-                                   t >= tracking_until, _key)
+                                   t >= tracking_until, _key, frozen)
             if due.size:
                 el, plan = _expand(el, plan, all_plan, due, rep_of, keys, n)
                 hidden = hidden[~(t >= all_plan.start[hidden])]
@@ -205,8 +208,11 @@ def rank_open_loop(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray, floo
 
 def _retire(el: dict[str, np.ndarray], plan: Any, keys: np.ndarray, floor: np.ndarray,
             track: Any, i: int, dt: float, p: Any, rho_dot: np.ndarray, steering: bool,
-            key: Any) -> tuple[dict[str, np.ndarray], Any]:
-    """The check at step ``i``: drop, finish and bound elements (``reference._rank``'s rules)."""
+            key: Any, frozen: np.ndarray | None = None) -> tuple[dict[str, np.ndarray], Any]:
+    """The check at step ``i``: drop, finish and bound elements (``reference._rank``'s rules).
+
+    ``frozen`` elements (stand-ins whose copies start at this step) are left as they are.
+    """
     from .reference import _RECEDING, _SETTLED   # noqa: PLC0415
     so_far = (el['collided'], el['entered'], el['rho_min'], el['margin_min'])
     key_now = key(*so_far)
@@ -215,6 +221,8 @@ def _retire(el: dict[str, np.ndarray], plan: Any, keys: np.ndarray, floor: np.nd
         error = np.abs(np.asarray(wrap_angle(plan.heading - el['yaw'])))
         settled = ((error <= _SETTLED) & (np.abs(el['w']) <= _SETTLED)
                    & (np.abs(el['v'] - plan.speed) <= _SETTLED))
+        if frozen is not None:
+            settled &= ~frozen
         finished = settled & (rho_dot > _RECEDING) & (i >= track.straight_from[el['enc']])
         _bound_settled(settled & ~el['probed'], track, el['enc'], _robot(el), plan, p, i, dt,
                        so_far, el['upper'], floor, key)
@@ -222,6 +230,8 @@ def _retire(el: dict[str, np.ndarray], plan: Any, keys: np.ndarray, floor: np.nd
     bound = np.minimum(key_now, el['upper'])   # both bound the final key from above
     pruned = bound < floor[el['enc']]
     done = pruned | finished
+    if frozen is not None:
+        done &= ~frozen
     if not done.any():
         return el, plan
     keys[el['id'][done]] = np.where(pruned, bound, key_now)[done]
