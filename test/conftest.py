@@ -9,7 +9,9 @@ the lowest free domain after a random start in 1-101 is used. The chosen id is w
 host and every setting that could route the traffic elsewhere (static peers, a discovery
 server, a custom RMW or Fast DDS profile) is removed for the session. Under pytest-xdist every
 worker is a session of its own and claims its own domain (the controller's is locked, so a
-worker takes another), so the workers' node processes never see each other's traffic.
+worker takes another), so the workers' node processes never see each other's traffic. Each test
+module then runs on one more claimed domain of its own (``module_domain``), so what an earlier
+module left in the graph cannot reach it.
 """
 
 import fcntl
@@ -127,6 +129,26 @@ def spin_until(executor, condition, timeout, step=0.02):
         if time.monotonic() > deadline:
             pytest.fail(f'condition not met within {timeout} s: {condition}')
         executor.spin_once(timeout_sec=step)
+
+
+@pytest.fixture(scope='module', autouse=True)
+def module_domain():
+    """Each test module on a ROS_DOMAIN_ID of its own, claimed as the session's is.
+
+    What an earlier module left in the graph cannot reach it: a killed node's endpoints stay
+    discoverable until its lease expires, a slow process may still be stopping, and either
+    would count as a subscriber the sim waits for (a bag once missed every sim topic that way
+    and held another run's). autouse and module-scoped, it is set up before the module's own
+    fixtures, so the processes they start and the tests' rclpy contexts share it.
+    """
+    domain, lock = claim_domain(preferred=None)
+    session = os.environ['ROS_DOMAIN_ID']
+    os.environ['ROS_DOMAIN_ID'] = str(domain)
+    try:
+        yield domain
+    finally:
+        os.environ['ROS_DOMAIN_ID'] = session
+        lock.close()
 
 
 @pytest.fixture

@@ -9,8 +9,13 @@ import conftest
 from conftest import claim_domain
 
 
+def test_this_module_runs_on_a_claimed_domain_of_its_own(module_domain):
+    assert os.environ['ROS_DOMAIN_ID'] == str(module_domain) != str(conftest.DOMAIN_ID)
+    module_lock = conftest.LOCK_DIR / f'{module_domain}.lock'
+    assert module_lock.read_text() == f'pid {os.getpid()}\n'
+
+
 def test_this_session_holds_the_lock_of_its_domain():
-    assert os.environ['ROS_DOMAIN_ID'] == str(conftest.DOMAIN_ID)
     assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
     assert 'ROS_STATIC_PEERS' not in os.environ and 'ROS_DISCOVERY_SERVER' not in os.environ
     # another process cannot take the same lock while this session runs
