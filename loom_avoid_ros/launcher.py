@@ -174,17 +174,30 @@ class NodeProcess:
 
 
 class ProcessGroup:
-    """Processes that are stopped together; a context manager, also on SIGTERM."""
+    """Processes that are stopped together; a context manager, also on SIGINT and SIGTERM.
+
+    Inside the ``with`` block SIGINT and SIGTERM only set a flag; :meth:`start`, :meth:`wait`
+    and the block's end raise KeyboardInterrupt for it. An exception raised from the signal
+    handler itself is lost when the signal lands in a fork handler (``subprocess`` starting a
+    node runs logging's): a Ctrl-C while the nodes started was once swallowed that way.
+    """
 
     def __init__(self) -> None:
         self.nodes: dict[str, NodeProcess] = {}
-        self._previous_handler: Any = None
+        self._previous_handlers: dict[int, Any] = {}
+        self._signalled: int | None = None
+
+    def _raise_if_signalled(self) -> None:
+        if self._signalled is not None:
+            self._signalled = None
+            raise KeyboardInterrupt
 
     def start(self, name: str, module: str, args: Sequence[str], log_path: Path,
               env: Mapping[str, str] | None = None) -> NodeProcess:
         """Start a node process under ``name``."""
         node = NodeProcess(module, args, log_path, env)
         self.nodes[name] = node
+        self._raise_if_signalled()
         return node
 
     def wait(self, name: str, timeout: float) -> int:
@@ -196,6 +209,7 @@ class ProcessGroup:
         deadline = time.monotonic() + timeout
         target = self.nodes[name]
         while time.monotonic() < deadline:
+            self._raise_if_signalled()
             code = target.returncode
             if code is not None:
                 return code
@@ -213,12 +227,18 @@ class ProcessGroup:
         return {name: node.stop() for name, node in self.nodes.items()}
 
     def __enter__(self) -> ProcessGroup:
-        def terminate(signum: int, frame: Any) -> None:
-            raise KeyboardInterrupt
+        def note(signum: int, frame: Any) -> None:
+            self._signalled = signum
 
-        self._previous_handler = signal.signal(signal.SIGTERM, terminate)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self._previous_handlers[sig] = signal.signal(sig, note)
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        self.stop_all()
-        signal.signal(signal.SIGTERM, self._previous_handler)
+    def __exit__(self, exc_type: object, *exc: object) -> None:
+        try:
+            self.stop_all()
+        finally:
+            for sig, handler in self._previous_handlers.items():
+                signal.signal(sig, handler)
+        if exc_type is None:
+            self._raise_if_signalled()

@@ -155,6 +155,23 @@ def test_ctrl_c_stops_every_process_the_demo_started(tmp_path):
     wait_for(lambda: not node_pids(tmp_path), 10)
 
 
+def test_a_signal_inside_a_process_group_is_raised_where_it_is_safe():
+    # A KeyboardInterrupt raised by the signal handler itself is lost when the signal lands in
+    # a fork handler (subprocess starting a node): the group only notes the signal and raises
+    # at start(), wait() or the block's end, after stopping its processes.
+    import signal
+    from loom_avoid_ros.launcher import ProcessGroup
+    before = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        reached = False
+        with pytest.raises(KeyboardInterrupt):
+            with ProcessGroup():
+                signal.raise_signal(sig)
+                reached = True   # the signal did not interrupt the block here
+        assert reached
+        assert {s: signal.getsignal(s) for s in before} == before
+
+
 def test_a_node_dying_stops_the_demo_with_one_error_line(tmp_path):
     import os
     import signal

@@ -91,9 +91,9 @@ class SimNode(Node):
         name = p('scenario', 'paper_scenario_1', describe(
             'scenario YAML file or the name of a shipped scenario', read_only=True)).value
         self.scenario = load_scenario(resolve_scenario(name))
-        self._deadline = p('step_deadline', 2.0, describe(
-            'wall-clock time a step waits for its command [s]', low=1e-3, high=3600.0,
-            read_only=True)).value
+        self._deadline = p('step_deadline', 10.0, describe(
+            'wall-clock time a step waits for its command [s] (a dead-node guard)', low=1e-3,
+            high=3600.0, read_only=True)).value
         self._startup_timeout = p('startup_timeout', 30.0, describe(
             'wall-clock time to wait for the other nodes [s]', low=0.1, high=3600.0,
             read_only=True)).value
