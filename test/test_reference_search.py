@@ -18,11 +18,8 @@ def family_spec(family, n, duration=20.0, seed=1):
     return build_spec(family, seeds, settings, load_law_parts(None))
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize('family', ['head-on', 'crossing', 'overtaking', 'zig-zag', 'pursuit',
-                                    'random', 'near-miss'])
-def test_fast_search_makes_the_exhaustive_choices(family):
-    spec = family_spec(family, 8)
+def assert_fast_is_exhaustive(spec):
+    """The fast search's choices and metrics on every encounter are the exhaustive one's."""
     search = np.ones(spec.n, dtype=bool)   # search every encounter, not only the lost ones
     grid = EscapeGrid(start_times=(0.0, 2.0), headings=6, triggers=(1.0, 2.5))
     slow = run_reference(spec, grid, search=search, exhaustive=True)
@@ -31,6 +28,14 @@ def test_fast_search_makes_the_exhaustive_choices(family):
         np.testing.assert_array_equal(getattr(fast.plan, name), getattr(slow.plan, name))
     for key, value in slow.summary.metrics().items():
         np.testing.assert_array_equal(getattr(fast.summary, key), value, err_msg=key)
+    return fast
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('family', ['head-on', 'crossing', 'overtaking', 'zig-zag', 'pursuit',
+                                    'random', 'near-miss'])
+def test_fast_search_makes_the_exhaustive_choices(family):
+    fast = assert_fast_is_exhaustive(family_spec(family, 8))
     assert np.any(fast.plan.kind != 0) or family == 'near-miss'
 
 
@@ -139,13 +144,5 @@ def test_the_winners_flown_again_when_the_recording_is_over_budget(monkeypatch, 
     # No budget at all and one that runs out mid-run give the exhaustive choices too.
     from loom_avoid_ros.core import reference_lean
     monkeypatch.setattr(reference_lean, '_RECORD_BYTES', budget)
-    spec = family_spec('crossing', 8)
-    search = np.ones(spec.n, dtype=bool)
-    grid = EscapeGrid(start_times=(0.0, 2.0), headings=6, triggers=(1.0, 2.5))
-    slow = run_reference(spec, grid, search=search, exhaustive=True)
-    fast = run_reference(spec, grid, search=search)
-    for name in PLAN_FIELDS:
-        np.testing.assert_array_equal(getattr(fast.plan, name), getattr(slow.plan, name))
-    for key, value in slow.summary.metrics().items():
-        np.testing.assert_array_equal(getattr(fast.summary, key), value, err_msg=key)
+    fast = assert_fast_is_exhaustive(family_spec('crossing', 8))
     assert np.any(fast.plan.kind != 0)
