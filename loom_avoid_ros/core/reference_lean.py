@@ -29,7 +29,7 @@ from .obstacles import ConstantVelocity, ObstacleState
 from .tracking import tracking_command
 from .unicycle import RobotLimits, UnicycleState, _rate_bounds, robot_step
 
-__all__ = ['ENCOUNTERS', 'StepRecorder', 'chosen_runs', 'columns_of', 'fly',
+__all__ = ['ENCOUNTERS', 'StepRecorder', 'chosen_runs', 'fly',
            'rank_recorded', 'run_lean', 'split_reference', 'step_robot', 'summarize_flight',
            't_of', 'targets_of', 'track_columns', 'range_rate_loom_margin', 'retire',
            'settled_runs', 'take_robot']
@@ -98,15 +98,6 @@ def split_reference(run: Any, spec: BatchSpec, search: np.ndarray | None) -> Any
                               for f in dataclasses.fields(first.plan)))
     return type(first)(BatchSummary.concatenate([r.summary for r in parts]), plan,
                        np.concatenate([r.searched for r in parts]), first.candidates)
-
-
-def columns_of(values: tuple[Any, ...], n: int) -> np.ndarray:
-    """(steps, n) array of per-step values (arrays (n,), or floats a model left scalar)."""
-    try:
-        out = np.array(values, dtype=float)
-    except ValueError:   # some steps scalar, others arrays
-        return np.array([np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in values])
-    return out if out.ndim == 2 else np.repeat(out[:, None], n, axis=1)
 
 
 def track_columns(spec: BatchSpec, state: ObstacleState, model: Any) -> list[np.ndarray]:
