@@ -118,9 +118,9 @@ def test_avoidance_process_subscribes_to_no_obstacle_or_ground_truth_topic(ros, 
 
 
 def start_demo(out):
-    # In real time (20 s of wall clock): the signal the tests send arrives mid-run. In lockstep
-    # the whole run takes 2-4 s, and under load the demo was once already exiting when the
-    # test saw its nodes and sent SIGINT (exit 0, the KeyboardInterrupt in logging's teardown).
+    # In real time (20 s of wall clock), so the signal the tests send arrives mid-run: in
+    # lockstep the whole run takes 2-4 s and may be over before a loaded test sends it. (The
+    # swallowed Ctrl-C seen under load was the launcher's: ProcessGroup, tested below.)
     import subprocess
     import sys
     return subprocess.Popen([sys.executable, '-m', 'loom_avoid_ros', 'demo', '--scenario',
