@@ -38,6 +38,7 @@ def _loop(context):
     out_dir.mkdir(parents=True, exist_ok=True)
     parameters = node_parameters(load_scenario(scenario_path), scenario_path,
                                  expected_subscribers=2 if record else 1,
+                                 recorder_node='recorder' if record else '',
                                  summary_path=str(out_dir / 'summary.json'))
     params_file = str(write_params_file(out_dir / 'params.yaml', parameters))
 

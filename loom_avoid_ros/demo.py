@@ -86,7 +86,8 @@ def run_loop(scenario_name: str, out_dir: Path, *, record: bool = False,
     summary_path.unlink(missing_ok=True)
     params = node_parameters(scenario, path.resolve(), summary_path=str(summary_path),
                              trace_path=str(out_dir / 'trace.npz') if trace else '',
-                             expected_subscribers=2 if record else 1, executor=executor)
+                             expected_subscribers=2 if record else 1,
+                             recorder_node='recorder' if record else '', executor=executor)
     from .camera_launch import PERCEPTION_NODES, camera_parameters, camera_topics
     from .core.camera_estimation import perception_source
     source = perception_source(scenario, perception)[0]

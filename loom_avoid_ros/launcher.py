@@ -51,10 +51,13 @@ def _mission(scenario: Scenario) -> dict[str, Any]:
 
 
 def node_parameters(scenario: Scenario, scenario_file: str | Path, *,
-                    expected_subscribers: int = 1, summary_path: str = '',
-                    trace_path: str = '', executor: str = 'events'
+                    expected_subscribers: int = 1, recorder_node: str = '',
+                    summary_path: str = '', trace_path: str = '', executor: str = 'events'
                     ) -> dict[str, dict[str, Any]]:
     """ROS parameters of sim, perception_emulator and avoidance for a lockstep run.
+
+    With a recorder, pass ``expected_subscribers=2`` and its node name as ``recorder_node``:
+    the sim's step 0 then waits until it records every loop topic, so the bag has every step.
 
     The lockstep loop is a chain of message hops, so it runs on rclpy's EventsExecutor by
     default (measured about twice the steps per second of the SingleThreadedExecutor on these
@@ -69,7 +72,8 @@ def node_parameters(scenario: Scenario, scenario_file: str | Path, *,
                   for k, v in dataclasses.asdict(scenario.controller).items()}
     params = {
         'sim': {'scenario': str(scenario_file), 'expected_subscribers': expected_subscribers,
-                'summary_path': summary_path, 'trace_path': trace_path, 'executor': executor},
+                'recorder_node': recorder_node, 'summary_path': summary_path,
+                'trace_path': trace_path, 'executor': executor},
         'perception_emulator': {
             'use_sim_time': True, 'lockstep': True, 'pairing': 'exact', 'executor': executor,
             'tracker_qos': 'reliable', 'seed': scenario.seed, 'value_topics': False,

@@ -93,3 +93,33 @@ def test_yaw_of_bad_quaternions_is_nan_as_the_message_path():
     got = _yaws(*q)
     want = np.array([_yaw(*map(float, col)) for col in q.T])
     assert got.tobytes() == want.tobytes()
+
+
+@pytest.mark.parametrize('little_endian', [True, False], ids=['le', 'be'])
+def test_leading_stamp_is_the_stamp_rosbags_decodes(little_endian):
+    from loom_avoid_ros.bag.cdr import leading_stamp_ns
+    from loom_avoid_ros.bag.schema import jazzy_typestore
+
+    store = jazzy_typestore()
+    types = store.types
+    time = types['builtin_interfaces/msg/Time']
+    header = types['std_msgs/msg/Header']
+    stamps = [(0, 0), (7, 999_999_999), (-3, 5), (2**31 - 1, 1)]
+    for sec, nanosec in stamps:
+        stamp = time(sec=sec, nanosec=nanosec)
+        image = types['sensor_msgs/msg/Image'](
+            header=header(stamp=stamp, frame_id='camera'), height=1, width=3,
+            encoding='mono8', is_bigendian=0, step=3, data=np.arange(3, dtype=np.uint8))
+        for msg, msgtype in ((image, 'sensor_msgs/msg/Image'),
+                             (types['rosgraph_msgs/msg/Clock'](clock=stamp),
+                              'rosgraph_msgs/msg/Clock')):
+            data = bytes(store.serialize_cdr(msg, msgtype, little_endian=little_endian))
+            assert leading_stamp_ns(data) == sec * 1_000_000_000 + nanosec, (msgtype, sec)
+
+
+def test_leading_stamp_declines_bytes_that_are_not_plain_cdr():
+    from loom_avoid_ros.bag.cdr import leading_stamp_ns
+
+    assert leading_stamp_ns(b'') is None
+    assert leading_stamp_ns(b'\x00\x01\x00\x00\x01\x00') is None  # too short for a stamp
+    assert leading_stamp_ns(b'\x00\x03\x00\x00' + bytes(8)) is None  # not CDR_LE / CDR_BE

@@ -306,6 +306,36 @@ def test_recorder_node_records_raw_messages_with_offered_qos_and_stamps(ros, tmp
 
 
 @pytest.mark.ros
+def test_unrecorded_topics_names_what_the_recorder_has_not_subscribed_yet(ros):
+    """The sim's step 0 waits on this: a published loop topic the recorder misses."""
+    from geometry_msgs.msg import TwistStamped
+    from rclpy.node import Node
+    from std_msgs.msg import Bool
+
+    from loom_avoid_ros.nodes.common import latched_qos, unrecorded_topics
+
+    context, executor = ros
+    sim = Node('sim', context=context)
+    avoidance = Node('avoidance', context=context)
+    recorder = Node('recorder', context=context)
+    for node in (sim, avoidance, recorder):
+        executor.add_node(node)
+    avoidance.create_publisher(TwistStamped, 'cmd_vel', latched_qos(100))
+    avoidance.create_publisher(Bool, 'avoidance/engaged', latched_qos(100))
+    loop = ['/cmd_vel', '/avoidance/engaged', '/perception']  # /perception: no publisher
+    spin_until(executor, lambda: unrecorded_topics(sim, 'recorder', loop)
+               == ['/avoidance/engaged', '/cmd_vel'], 30)
+    sim.create_subscription(TwistStamped, 'cmd_vel', lambda _: None, latched_qos(100))
+    # a subscription of another node is not the recorder's
+    spin_until(executor, lambda: sim.count_subscribers('cmd_vel') == 1, 30)
+    assert unrecorded_topics(sim, 'recorder', loop) == ['/avoidance/engaged', '/cmd_vel']
+    recorder.create_subscription(TwistStamped, 'cmd_vel', lambda _: None, latched_qos(100))
+    spin_until(executor, lambda: unrecorded_topics(sim, 'recorder', loop)
+               == ['/avoidance/engaged'], 30)
+    recorder.create_subscription(Bool, 'avoidance/engaged', lambda _: None, latched_qos(100))
+    spin_until(executor, lambda: unrecorded_topics(sim, 'recorder', loop) == [], 30)
+
+
 def test_sigterm_also_closes_the_bag(ros, tmp_path):
     from rclpy.node import Node
     from std_msgs.msg import Bool

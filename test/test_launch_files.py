@@ -480,7 +480,7 @@ def test_node_parameters_of_every_shipped_scenario_are_declared(ros):
                 for exe in ('sim', 'perception_emulator', 'avoidance')}
     for scenario_name, path in sorted(builtin_scenarios().items()):
         params = node_parameters(load_scenario(path), path, expected_subscribers=2,
-                                 summary_path='/tmp/summary.json')
+                                 recorder_node='recorder', summary_path='/tmp/summary.json')
         assert set(params) == set(declared), scenario_name
         for exe, values in params.items():
             unknown = set(_flat_keys(values)) - declared[exe]

@@ -33,6 +33,7 @@ def jackal_bag(tmp_path_factory):
                                   'side_fade': 0.3, 'speed_policy': 'max'})
     scenario_file = dump_scenario(short, out / 'short.yaml')
     params = node_parameters(short, scenario_file.resolve(), expected_subscribers=2,
+                             recorder_node='recorder',
                              summary_path=str(out / 'summary.json'))
     params['avoidance']['accel_time_constant'] = TAU
     params_file = write_params_file(out / 'params.yaml', params)

@@ -16,11 +16,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ['FAST_TYPES', 'decode_columns']
+__all__ = ['FAST_TYPES', 'decode_columns', 'leading_stamp_ns']
 
 _LE = b'\x00\x01'  # CDR_LE encapsulation identifier (the first two bytes of every message)
 _HEAD = struct.Struct('<iII')  # stamp.sec, stamp.nanosec, frame_id length (with its NUL)
 _U32 = struct.Struct('<I')
+_STAMP = {b'\x00\x01': struct.Struct('<iI'), b'\x00\x00': struct.Struct('>iI')}
 
 # after the header (and, for Odometry, the child frame): float64 fields read, in order
 _LAYOUTS: dict[str, tuple[str, ...]] = {
@@ -37,6 +38,20 @@ _ODOM_TWIST = struct.Struct('<36d3d3d')
 FAST_TYPES = (*_LAYOUTS, 'geometry_msgs/msg/Twist', 'std_msgs/msg/Float64',
               'std_msgs/msg/Bool', 'std_msgs/msg/Float64MultiArray')
 """Message types :func:`decode_columns` reads."""
+
+
+def leading_stamp_ns(data: bytes) -> int | None:
+    """The stamp [ns] of a message whose first field is a Header or a builtin Time (Clock).
+
+    It is the first thing in the CDR body (int32 sec, uint32 nanosec, either byte order), so
+    the recorder reads it without decoding the rest -- an image costs what a pose does. None
+    if ``data`` is not plain CDR or too short to hold a stamp.
+    """
+    layout = _STAMP.get(bytes(data[:2]))
+    if layout is None or len(data) < 4 + layout.size:
+        return None
+    sec, nanosec = layout.unpack_from(data, 4)
+    return sec * 1_000_000_000 + nanosec
 
 
 def _align(offset: int, n: int) -> int:

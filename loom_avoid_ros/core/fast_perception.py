@@ -13,11 +13,13 @@ to the array path on random frames (``test/test_fast_perception.py``).
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
-__all__ = ['scalar_frame', 'scalar_range']
+from .geometry import los_geometry
+
+__all__ = ['RangeTruth', 'range_truth', 'scalar_frame', 'scalar_range']
 
 _TWO_PI = 2.0 * math.pi
 _INV_TWO_PI = 1.0 / _TWO_PI
@@ -125,3 +127,30 @@ def scalar_range(robot_xy: Any, robot_vxy: Any, obstacle_xy: Any, obstacle_vxy: 
     if not (rho > 0.0 and _isfinite(rho)):
         return None
     return rho, (dx * (ovx - rvx) + dy * (ovy - rvy)) / rho
+
+
+class RangeTruth(NamedTuple):
+    """True range [m] and range rate [m/s] of one step."""
+
+    rho: float
+    rho_dot: float
+
+
+def range_truth(robot: Any, obstacle: Any) -> Any:
+    """The sim's ground truth: true range and range rate (``rho``, ``rho_dot``).
+
+    On floats where it can (:func:`.scalar_range`: the same bits), else :func:`.los_geometry`.
+    """
+    try:
+        v, yaw, s, h = (float(a) for a in (robot.v, robot.yaw, obstacle.speed, obstacle.heading))
+    except (TypeError, ValueError):
+        v = None
+    if v is not None:
+        cos, sin = np.cos, np.sin  # velocity_xy's own ufuncs, on floats
+        out = scalar_range((robot.x, robot.y), (v * float(cos(yaw)), v * float(sin(yaw))),
+                           (obstacle.x, obstacle.y),
+                           (s * float(cos(h)), s * float(sin(h))))
+        if out is not None:
+            return RangeTruth(*out)
+    return los_geometry(robot.position_xy(), robot.velocity_xy(), obstacle.position_xy(),
+                        obstacle.velocity_xy())

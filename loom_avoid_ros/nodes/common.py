@@ -33,7 +33,8 @@ __all__ = ['TrackerSample', 'TRACKER_TYPES', 'tracker_from_msg', 'to_seconds', '
            'to_nanoseconds', 'time_reference', 'require_choice',
            'sensor_qos', 'reliable_qos', 'latched_qos', 'describe', 'build_node', 'run_node',
            'ThrottledCounter', 'spin_interruptibly', 'EXECUTORS', 'declare_executor',
-           'make_executor', 'stop_requested', 'check_stop', 'declare_table']
+           'make_executor', 'stop_requested', 'check_stop', 'declare_table',
+           'unrecorded_topics']
 
 TRACKER_TYPES = {
     'odometry': Odometry,
@@ -233,6 +234,22 @@ def make_executor(node: Node) -> Executor:
 
 
 _STOP = threading.Event()
+
+
+def unrecorded_topics(node: Node, recorder: str, topics: Iterable[str]) -> list[str]:
+    """``topics`` (full names) with a publisher but no subscription of node ``recorder``.
+
+    ``recorder`` is a node name in ``node``'s namespace; the result is sorted.
+
+    A recorder finds topics by polling the graph, so a loop that starts before it has
+    subscribed loses the first messages of a late topic (beyond a latched history).
+    """
+    wanted = set(topics)
+    published = {name for name, _ in node.get_topic_names_and_types()
+                 if name in wanted and node.count_publishers(name) > 0}
+    return sorted(name for name in published if not any(
+        info.node_name == recorder and info.node_namespace == node.get_namespace()
+        for info in node.get_subscriptions_info_by_topic(name)))
 
 
 def stop_requested() -> bool:

@@ -50,6 +50,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ..bag.record import (DEFAULT_CHUNK_SIZE, DEFAULT_FLUSH_PERIOD, LOOP_TOPICS, BagWriter,
                           qos_dict, run_custom_data)
+from ..bag.cdr import leading_stamp_ns
 from ..bag.schema import jazzy_typestore, message_class, message_definition
 from ..core.errors import BagError, LoomAvoidError
 from .common import check_stop, describe, run_node, to_nanoseconds
@@ -87,7 +88,7 @@ def _offered(profile: QoSProfile) -> dict[str, Any]:
 class _Recorded:
     channel: int
     msgtype: str
-    stamp_field: str | None  # 'header' | 'clock' | None
+    stamp_field: str | None  # 'leading' (first field) | 'header' (elsewhere) | None
     count: int = 0
 
 
@@ -185,8 +186,9 @@ class RecorderNode(Node):
             self._skip(topic, str(exc))
             return
         fields = cls.get_fields_and_field_types()
-        stamp_field = ('header' if fields.get('header') == 'std_msgs/Header'
-                       else 'clock' if msgtype == 'rosgraph_msgs/msg/Clock' else None)
+        first = next(iter(fields.values()), None)
+        stamp_field = ('leading' if first in ('std_msgs/Header', 'builtin_interfaces/Time')
+                       else 'header' if fields.get('header') == 'std_msgs/Header' else None)
         reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
         latched = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
         qos = QoSProfile(
@@ -210,12 +212,15 @@ class RecorderNode(Node):
         """The message's own stamp [ns] (header.stamp or Clock.clock), None if it has none."""
         if entry.stamp_field is None:
             return None
-        try:
-            msg = self._store.deserialize_cdr(raw, entry.msgtype)
-        except Exception:  # noqa: BLE001 - rosbags raises many types on malformed bytes
+        if entry.stamp_field == 'leading':  # read in place: a slow recorder loses messages
+            ns = leading_stamp_ns(raw)
+        else:
+            try:
+                ns = to_nanoseconds(self._store.deserialize_cdr(raw, entry.msgtype).header.stamp)
+            except Exception:  # noqa: BLE001 - rosbags raises many types on malformed bytes
+                ns = None
+        if ns is None:
             return None  # recorded as it came, at the node clock
-        stamp = msg.header.stamp if entry.stamp_field == 'header' else msg.clock
-        ns = to_nanoseconds(stamp)
         return ns if ns > 0 or self._sim_time else None  # t = 0 is a real time in simulation
 
     def _receive_ns(self) -> int:

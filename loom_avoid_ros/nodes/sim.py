@@ -50,7 +50,7 @@ import math
 import time
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry, Path as PathMsg
@@ -62,16 +62,17 @@ from sensor_msgs.msg import Range
 from std_msgs.msg import Bool, Float64, Float64MultiArray
 from visualization_msgs.msg import MarkerArray
 
+from ..bag.record import LOOP_TOPICS
 from ..core.angles import quaternion_from_yaw
-from ..core.fast_perception import scalar_range
-from ..core.fast_unicycle import scalar_robot_step
+from ..core.fast_perception import range_truth
 from ..core.geometry import los_geometry
+from ..core.fast_unicycle import scalar_robot_step
 from ..core.metrics import json_safe, saturated_commands, summarize, theorem_assumptions
 from ..core.scenario import load_scenario, resolve_scenario
 from ..core.unicycle import robot_step
 from .common import (TRACKER_TYPES, check_stop, describe, latched_qos, make_executor,
                      reliable_qos, require_choice, run_node, sensor_qos, to_nanoseconds,
-                     to_stamp)
+                     to_stamp, unrecorded_topics)
 from .sim_view import (CMD_TYPES, CommandInput, RealtimeLag, ViewState, path_message, path_points,
                        view_markers)
 from .wire import odometry_bytes, read_message
@@ -101,6 +102,10 @@ class SimNode(Node):
             'subscriptions each state topic needs before step 0 (2 with a recorder; realtime '
             'may take 0: start without waiting for a subscriber)', low=0,
             high=100, integer=True, read_only=True)).value
+        self._recorder = p('recorder_node', '', describe(
+            'lockstep: step 0 also waits until this node (a recorder, in this namespace) '
+            "subscribes to every loop topic (bag.record's LOOP_TOPICS) that has a publisher; "
+            'empty: no recorder to wait for', read_only=True)).value
         self._tracker = p('tracker_type', 'odometry', describe(
             'tracker message type: odometry | pose | pose_with_covariance',
             read_only=True)).value
@@ -274,7 +279,7 @@ class SimNode(Node):
         """
         make = self._tracker_bytes if self._tracker == 'odometry' else self._tracker_msg
         self._publish_poses(stamp, robot, obstacle, make)
-        truth = _range_truth(robot, obstacle)
+        truth = range_truth(robot, obstacle)
         self._pub_clock.publish(Clock(clock=stamp))
         self._publish_truth(stamp, truth.rho)
         if self._camera is not None:
@@ -288,19 +293,32 @@ class SimNode(Node):
         pubs = (self._pub_robot, self._pub_obstacle, self._pub_odom)
         if self._camera is not None:  # the poses are ground truth only; images are perceived
             pubs = (self._pub_odom,)
+        unrecorded: list[str] = []
         while time.monotonic() < deadline:
             if (all(pub.get_subscription_count() >= self._expected for pub in pubs)
                     and (self._camera is None or self._camera.ready())
                     and self.count_publishers('cmd_vel') >= 1):
-                return True
+                unrecorded = self._unrecorded()
+                if not unrecorded:
+                    return True
             executor.spin_once(timeout_sec=0.05)
             check_stop()
         self.get_logger().error(
             f'peers not up after {self._startup_timeout:g} s: robot/pose has '
             f'{self._pub_robot.get_subscription_count()} subscriber(s), odom '
             f'{self._pub_odom.get_subscription_count()}, cmd_vel '
-            f'{self.count_publishers("cmd_vel")} publisher(s)')
+            f'{self.count_publishers("cmd_vel")} publisher(s)'
+            + (f'; {self._recorder} records none of {", ".join(unrecorded)}'
+               if unrecorded else ''))
         return False
+
+    def _unrecorded(self) -> list[str]:
+        """Loop topics with a publisher that the recorder (``recorder_node``) misses."""
+        if not self._recorder:
+            return []
+        # this node's own topics count the recorder among expected_subscribers
+        return unrecorded_topics(self, self._recorder,
+                                 [self.resolve_topic_name(t) for t in LOOP_TOPICS])
 
     def run(self) -> None:
         """Run the scenario to its end (the node's spin)."""
@@ -556,33 +574,6 @@ class SimNode(Node):
             np.savez(self._trace_path, **cols, **{f'debug_{k}': v for k, v in debug.items()})
         if self.missed_deadlines:
             self.exit_status = 3
-
-
-class _Truth(NamedTuple):
-    """True range [m] and range rate [m/s] of one step."""
-
-    rho: float
-    rho_dot: float
-
-
-def _range_truth(robot: Any, obstacle: Any) -> Any:
-    """The true range and range rate (``rho``, ``rho_dot``).
-
-    On floats where it can (:func:`.scalar_range`: the same bits), else :func:`.los_geometry`.
-    """
-    try:
-        v, yaw, s, h = (float(a) for a in (robot.v, robot.yaw, obstacle.speed, obstacle.heading))
-    except (TypeError, ValueError):
-        v = None
-    if v is not None:
-        cos, sin = np.cos, np.sin  # velocity_xy's own ufuncs, on floats
-        out = scalar_range((robot.x, robot.y), (v * float(cos(yaw)), v * float(sin(yaw))),
-                           (obstacle.x, obstacle.y),
-                           (s * float(cos(h)), s * float(sin(h))))
-        if out is not None:
-            return _Truth(*out)
-    return los_geometry(robot.position_xy(), robot.velocity_xy(), obstacle.position_xy(),
-                        obstacle.velocity_xy())
 
 
 def main(args=None) -> int:
