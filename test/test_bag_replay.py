@@ -192,3 +192,31 @@ def test_replay_publishes_the_recorded_bytes_with_the_recorded_qos(tmp_path):
     volatile = _qos(bag.topics['/clock'])
     assert volatile.durability == DurabilityPolicy.VOLATILE
     assert not math.isnan(bag.duration)
+
+
+def test_a_stop_request_ends_the_play_loop_between_messages_not_inside_a_publish():
+    """The player's signal handlers only note the signal; the loop checks it (a KeyboardInterrupt
+    raised inside rclpy once left a player hung after SIGINT)."""
+    from loom_avoid_ros.bag.replay import ReplayOptions, ReplayStats, _play
+
+    class Publisher:
+        def __init__(self):
+            self.sent = []
+
+        def publish(self, data):
+            self.sent.append(data)
+
+    schedule = [(k * 10_000_000, 'a', bytes([k])) for k in range(5)]  # 10 ms apart
+    for loop in (False, True):
+        publisher = Publisher()
+        stats = ReplayStats()
+        ended = _play(schedule, {'a': publisher}, {'a': '/a'}, None,
+                      ReplayOptions(rate=10.0, loop=loop, clock=False), stats, lambda ns: None,
+                      lambda p=publisher: len(p.sent) >= 3)  # a signal after the third message
+        assert ended is True and publisher.sent == [bytes([0]), bytes([1]), bytes([2])]
+        assert stats.published == {'/a': 3}
+    publisher = Publisher()
+    assert _play(schedule, {'a': publisher}, {'a': '/a'}, None,
+                 ReplayOptions(rate=10.0, clock=False), ReplayStats(), lambda ns: None,
+                 lambda: False) is False
+    assert len(publisher.sent) == 5

@@ -183,10 +183,15 @@ def replay(bag: Bag, options: ReplayOptions, *, warn: Callable[[str], None] = pr
     context = rclpy.Context()
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
 
-    def interrupt(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt
+    # The handlers only note the signal; _play stops at its next check. An exception raised
+    # from a handler can land inside rclpy (a publish, a handle's context manager) and leave
+    # the player hung on its way out (a CI run's SIGINT once did).
+    signalled: list[int] = []
 
-    previous = signal.signal(signal.SIGTERM, interrupt)
+    def note(signum: int, frame: Any) -> None:
+        signalled.append(signum)
+
+    previous = {sig: signal.signal(sig, note) for sig in (signal.SIGINT, signal.SIGTERM)}
     stats = ReplayStats()
     node = None
     try:
@@ -197,7 +202,7 @@ def replay(bag: Bag, options: ReplayOptions, *, warn: Callable[[str], None] = pr
         clock = node.create_publisher(Clock, '/clock', 10) if options.clock else None
         if options.wait > 0.0:
             deadline = time.monotonic() + options.wait
-            while time.monotonic() < deadline and not all(
+            while time.monotonic() < deadline and not signalled and not all(
                     p.get_subscription_count() for p in publishers.values()):
                 time.sleep(0.02)
         stats.unmatched = sorted(targets[n] for n, p in publishers.items()
@@ -214,10 +219,8 @@ def replay(bag: Bag, options: ReplayOptions, *, warn: Callable[[str], None] = pr
             stats.clock_ticks += 1
             clock.publish(Clock(clock=Time(sec=ns // NS_PER_S, nanosec=ns % NS_PER_S)))
 
-        try:
-            _play(schedule, publishers, targets, clock, options, stats, tick)
-        except KeyboardInterrupt:
-            stats.interrupted = True
+        stats.interrupted = _play(schedule, publishers, targets, clock, options, stats, tick,
+                                  lambda: bool(signalled))
         stats.wall_time = time.monotonic() - wall_start
         if not stats.interrupted:
             from rclpy.duration import Duration
@@ -226,7 +229,8 @@ def replay(bag: Bag, options: ReplayOptions, *, warn: Callable[[str], None] = pr
                 publisher.wait_for_all_acked(Duration(seconds=2.0))
         return stats
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
         if node is not None:
             node.destroy_node()
         context.try_shutdown()
@@ -234,8 +238,13 @@ def replay(bag: Bag, options: ReplayOptions, *, warn: Callable[[str], None] = pr
 
 def _play(schedule: list[tuple[int, str, bytes]], publishers: dict[str, Any],
           targets: dict[str, str], clock: Any, options: ReplayOptions, stats: ReplayStats,
-          tick: Callable[[int], None]) -> None:
-    """The timed publishing loop: one pass, or passes until interrupted."""
+          tick: Callable[[int], None], stopped: Callable[[], bool]) -> bool:
+    """The timed publishing loop: one pass, or passes until ``stopped()``.
+
+    Returns:
+        True if it ended because ``stopped()`` (checked before every message and every
+        sleep, at least every 1/clock_rate s).
+    """
     period = 1.0 / options.clock_rate
     first = schedule[0][0]
     while True:
@@ -245,6 +254,8 @@ def _play(schedule: list[tuple[int, str, bytes]], publishers: dict[str, Any],
         for t, topic, data in schedule:
             due = wall0 + (t - first) / NS_PER_S / options.rate
             while (remaining := due - time.monotonic()) > 0.0:
+                if stopped():
+                    return True
                 time.sleep(min(remaining, period))
                 if clock is not None and due - time.monotonic() > 0.0:
                     # tick along the bag's time line, never past the next message
@@ -256,8 +267,10 @@ def _play(schedule: list[tuple[int, str, bytes]], publishers: dict[str, Any],
             if clock is not None and t > last_clock:
                 tick(t)
                 last_clock = t
+            if stopped():
+                return True
             publishers[topic].publish(data)
             name = targets[topic]
             stats.published[name] = stats.published.get(name, 0) + 1
         if not options.loop:
-            return
+            return False
