@@ -120,6 +120,7 @@
     engage_hold: 0.0                # [s]
     escape_cone: 0.0                # [rad]
     rear_angle: 0.0                 # [rad] obstacle behind: left this far off straight away
+    side_memory: 5.0                # [s] re-engaged this soon after a release: side kept
     perception_timeout: 0.3         # [s] engaged and no perception -> stop
     odometry_timeout: 0.3           # [s] platform/odom/filtered is 50 Hz
     accel_time_constant: 0.1        # [s] low-pass of d(speed)/dt from wheel odometry (noisy)

@@ -296,3 +296,38 @@ def test_rear_angle_is_validated():
     for bad in (-0.1, 2.0, math.nan, True):
         with pytest.raises(ParameterError):
             CFG.replace(rear_angle=bad)
+
+
+def test_side_memory_keeps_the_side_for_a_re_engagement_soon_after_a_release():
+    # engaged on side +1 (LOS turning clockwise), released, re-engaged with lambda_dot weakly of
+    # the other sign (the robot's own rejoin turn): the side is kept within side_memory, chosen
+    # afresh after it, and re-chosen when the LOS turns against it faster than side_flip_rate
+    from loom_avoid_ros.core.fast_step import from_arrays, scalar_step, to_arrays
+    clear = dict(loom=-0.2, los_rate=-0.3, los=-0.3)     # a clear miss, on the held side
+
+    def release_then_engage(cfg, gap, los_rate):
+        state, _ = step(cfg, t=0.0, stamp=0.0, loom=-0.3, los_rate=-0.05)
+        assert float(state.side) == 1.0
+        state, _ = step(cfg, state, t=0.1, stamp=0.1, **clear)
+        t = 0.1 + cfg.release_hold
+        state, out = step(cfg, state, t=t, stamp=t, **clear)
+        assert not out.engaged and float(state.released_at) == pytest.approx(t)
+        kw = dict(t=t + gap, stamp=t + gap, loom=-0.3, los_rate=los_rate)
+        new, out = step(cfg, state, **kw)
+        fast, fout = scalar_step(cfg, P, from_arrays(state), inputs(**kw))
+        assert fast == from_arrays(new) and fout.engaged and bool(out.engaged)
+        assert to_arrays(fast).released_at == pytest.approx(t)
+        return float(new.side)
+
+    assert CFG.side_memory == 5.0
+    assert release_then_engage(CFG, 2.0, 0.03) == 1.0                  # kept
+    assert release_then_engage(CFG, CFG.side_memory + 0.1, 0.03) == -1.0  # too late: afresh
+    assert release_then_engage(CFG, 2.0, 0.15) == -1.0                 # against it: re-chosen
+    assert release_then_engage(CFG.replace(side_memory=0.0), 2.0, 0.03) == -1.0
+
+
+def test_side_memory_is_validated():
+    for bad in (-1.0, math.inf, math.nan, True):
+        with pytest.raises(ParameterError) as info:
+            ControllerConfig(side_memory=bad)
+        assert info.value.field == 'side_memory'

@@ -125,6 +125,9 @@ class BatchSelector:
                                  angle_threshold=c.side_angle)
             side = np.where(switched & np.asarray(state.engaged, dtype=bool) & decided, chosen,
                             side)
+        changes = {}
+        if state.released_at is not None:   # side_memory: the same obstacle only
+            changes['released_at'] = np.where(switched, -np.inf, state.released_at)
         return dataclasses.replace(
             state, has_measurement=np.where(switched, False, state.has_measurement),
-            side=side.astype(np.asarray(state.side).dtype))
+            side=side.astype(np.asarray(state.side).dtype), **changes)

@@ -132,7 +132,12 @@ class ControllerConfig:
         rear_angle: Escape: an obstacle behind (the robot heading further from the LOS than
             the escape heading) is left at this angle off straight away [rad], and headings
             between the escape heading and that one keep tracking the mission; 0: the robot
-            turns back to the escape heading (an overtaker then pushes it sideways).
+            turns back to the escape heading (an overtaker then pushes it sideways, and a
+            faster obstacle from behind closes at the robot's beam).
+        side_memory: Escape: a re-engagement this soon after a release [s] keeps the side
+            held before it (unless the LOS turns against it faster than side_flip_rate): the
+            robot's own rejoin turn after a release moves lambda_dot and must not pick the
+            other side of the same obstacle; 0: the side is chosen afresh at every engagement.
     """
 
     engagement: Engagement = Engagement.THREAT
@@ -157,6 +162,7 @@ class ControllerConfig:
     engage_hold: float = 0.0
     escape_cone: float = 0.0
     rear_angle: float = 0.0
+    side_memory: float = 5.0
 
     def __post_init__(self) -> None:
         try:
@@ -190,7 +196,8 @@ class ControllerConfig:
         object.__setattr__(self, 'release_margin', float(margin))
         for name, high in (('side_angle', 1.0), ('escape_angle', math.pi / 2),
                            ('threat_filter', 10.0), ('engage_hold', 10.0),
-                           ('escape_cone', math.pi), ('rear_angle', math.pi / 2)):
+                           ('escape_cone', math.pi), ('rear_angle', math.pi / 2),
+                           ('side_memory', 60.0)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
                     0.0 <= value <= high):
@@ -262,6 +269,7 @@ class ControllerState:
         smooth_loom: Threat rule: loom low-passed over threat_filter [1/s] (None: not kept).
         smooth_los_rate: Threat rule: LOS rate low-passed over threat_filter [rad/s].
         threat_since: Threat rule: since when the engage condition has held [s] (inf: not).
+        released_at: When avoidance was last released [s] (-inf: never; None: not kept).
     """
 
     engaged: np.ndarray
@@ -275,6 +283,7 @@ class ControllerState:
     smooth_loom: np.ndarray | None = None
     smooth_los_rate: np.ndarray | None = None
     threat_since: np.ndarray | None = None
+    released_at: np.ndarray | None = None
 
 
 def initial_state(shape: tuple[int, ...] = ()) -> ControllerState:
@@ -285,7 +294,7 @@ def initial_state(shape: tuple[int, ...] = ()) -> ControllerState:
         has_measurement=np.zeros(shape, dtype=bool), stamp=np.full(shape, -np.inf),
         loom=np.zeros(shape), los=np.zeros(shape), los_rate=np.zeros(shape),
         smooth_loom=np.zeros(shape), smooth_los_rate=np.zeros(shape),
-        threat_since=np.full(shape, np.inf))
+        threat_since=np.full(shape, np.inf), released_at=np.full(shape, -np.inf))
 
 
 @dataclass(frozen=True)
@@ -430,6 +439,7 @@ def controller_step(config: ControllerConfig, params: AvoidanceParams, state: Co
     enabled = np.asarray(inputs.enabled, dtype=bool)
 
     escape = config.side_rule is SideRule.ESCAPE
+    released = state.released_at if state.released_at is not None else np.full_like(t, -np.inf)
     geo = None
     smooth_loom, smooth_rate = state.smooth_loom, state.smooth_los_rate
     if config.engagement is Engagement.THREAT:
@@ -456,12 +466,14 @@ def controller_step(config: ControllerConfig, params: AvoidanceParams, state: Co
     starting = engaged & ~state.engaged
     if escape:
         # Chosen at engagement (core.threat.escape_side) and held; re-chosen only when the LOS
-        # turns against it faster than side_flip_rate (the obstacle changed course).
+        # turns against it faster than side_flip_rate (the obstacle changed course). An
+        # engagement within side_memory of a release keeps the side held before it.
         rate = los_rate if smooth_rate is None else smooth_rate
         chosen = escape_side(rate, rel, rate_threshold=config.side_rate,
                              angle_threshold=config.side_angle)
         against = (rate * state.side) > config.side_flip_rate
-        side = np.where(starting | (engaged & against), chosen, state.side)
+        recent = starting & (t - released <= config.side_memory) & ~against
+        side = np.where((starting & ~recent) | (engaged & against), chosen, state.side)
         alpha_0 = side
     elif config.side_rule is SideRule.HOLD:
         # The side is kept through psi = lambda (|rel| small), where the raw sign chatters;
@@ -540,7 +552,8 @@ def controller_step(config: ControllerConfig, params: AvoidanceParams, state: Co
                                 has_measurement=has, stamp=stamp,
                                 loom=loom, los=los, los_rate=los_rate,
                                 smooth_loom=smooth_loom, smooth_los_rate=smooth_rate,
-                                threat_since=threat_since)
+                                threat_since=threat_since,
+                                released_at=np.where(state.engaged & ~engaged, t, released))
     shape = np.broadcast_shapes(np.shape(v), np.shape(omega), np.shape(u_ca), np.shape(u_tr),
                                 np.shape(engaged), np.shape(saturated), np.shape(mode))
     output = ControlOutput(

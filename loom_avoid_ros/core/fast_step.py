@@ -62,6 +62,7 @@ class ScalarState:
         smooth_loom: Threat rule: low-passed loom [1/s].
         smooth_los_rate: Threat rule: low-passed LOS rate [rad/s].
         threat_since: Threat rule: since when the engage condition has held [s].
+        released_at: When avoidance was last released [s] (-inf: never).
     """
 
     engaged: bool = False
@@ -75,6 +76,7 @@ class ScalarState:
     smooth_loom: float = 0.0
     smooth_los_rate: float = 0.0
     threat_since: float = _INF
+    released_at: float = -_INF
 
 
 @dataclass(frozen=True)
@@ -112,7 +114,8 @@ def to_arrays(state: ScalarState) -> ControllerState:
         los=np.asarray(state.los, dtype=float), los_rate=np.asarray(state.los_rate, dtype=float),
         smooth_loom=np.asarray(state.smooth_loom, dtype=float),
         smooth_los_rate=np.asarray(state.smooth_los_rate, dtype=float),
-        threat_since=np.asarray(state.threat_since, dtype=float))
+        threat_since=np.asarray(state.threat_since, dtype=float),
+        released_at=np.asarray(state.released_at, dtype=float))
 
 
 def from_arrays(state: ControllerState) -> ScalarState:
@@ -124,7 +127,8 @@ def from_arrays(state: ControllerState) -> ScalarState:
                        bool(state.has_measurement), float(state.stamp), float(state.loom),
                        float(state.los), float(state.los_rate), f(state.smooth_loom, 0.0),
                        f(state.smooth_los_rate, 0.0),
-                       f(getattr(state, 'threat_since', None), _INF))
+                       f(getattr(state, 'threat_since', None), _INF),
+                       f(getattr(state, 'released_at', None), -_INF))
 
 
 # numpy's elementwise rules on floats -------------------------------------------------------
@@ -297,7 +301,8 @@ def _step(config: ControllerConfig, params: AvoidanceParams, s: ScalarState,
         behind = -1.0 if across > a else (1.0 if across < -a else -1.0)
         chosen = -1.0 if rate > r else (1.0 if rate < -r else behind)
         against = (rate * s.side) > config.side_flip_rate
-        side = chosen if (starting or (engaged and against)) else s.side
+        recent = starting and (t - s.released_at <= config.side_memory) and not against
+        side = chosen if ((starting and not recent) or (engaged and against)) else s.side
         alpha_0 = side
     elif config.side_rule is SideRule.HOLD:
         side = (raw if (starting or (engaged and raw != s.side and abs(rel) >= _HALF_PI))
@@ -360,6 +365,7 @@ def _step(config: ControllerConfig, params: AvoidanceParams, s: ScalarState,
         v = omega = 0.0
     if not math.isfinite(u_ca):
         u_ca = 0.0
+    released_at = t if (s.engaged and not engaged) else s.released_at
     new_state = ScalarState(engaged, side, release_since, has, stamp, loom, los, los_rate,
-                            smooth_loom, smooth_rate, threat_since)
+                            smooth_loom, smooth_rate, threat_since, released_at)
     return new_state, ScalarOutput(v, omega, u_ca, u_tr, engaged, saturated, mode)

@@ -424,14 +424,18 @@ def reset_for_switch(state: Any, side: float | None) -> Any:
     """Controller memory after a switch: filter restarts on the new obstacle, side as given.
 
     ``state`` is a :class:`~.controller.ControllerState` or a fast-path ``ScalarState``;
-    engaged state and timers are kept.
+    engaged state and timers are kept, but not the last release (``side_memory`` keeps the
+    side for a re-engagement on the same obstacle only).
     """
     if isinstance(state.has_measurement, np.ndarray):
         changes: dict[str, Any] = {'has_measurement': np.zeros_like(state.has_measurement)}
+        if getattr(state, 'released_at', None) is not None:
+            changes['released_at'] = np.full_like(np.asarray(state.released_at, dtype=float),
+                                                  -np.inf)
         if side is not None:
             changes['side'] = np.full_like(np.asarray(state.side, dtype=float), side)
     else:
-        changes = {'has_measurement': False}
+        changes = {'has_measurement': False, 'released_at': -np.inf}
         if side is not None:
             changes['side'] = float(side)
     return replace(state, **changes)

@@ -116,6 +116,8 @@ def _law() -> tuple[ParamSpec, ...]:
                         0.0, math.pi),
         'rear_angle': ('escape: an obstacle behind is left at this angle off straight away '
                        '[rad]', 0.0, math.pi / 2),
+        'side_memory': ('escape: a re-engagement this soon after a release keeps the side '
+                        '[s]', 0.0, 60.0),
     }
     out += [ParamSpec(name, float(getattr(c, name)), text, low, high, False)
             for name, (text, low, high) in threat.items()]
