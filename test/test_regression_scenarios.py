@@ -24,7 +24,9 @@ def run(name, **kw):
 
 @pytest.mark.parametrize('name', ['harm_crossing_sideswipe', 'harm_crossing_slow',
                                   'harm_zigzag_late_turn', 'harm_zigzag_close_start',
-                                  'harm_rear_spiral', 'harm_overtaking_rear'])
+                                  'harm_rear_spiral', 'harm_overtaking_rear',
+                                  'harm_overtaking_rejoin', 'harm_random_rear_fast',
+                                  'harm_crossing_rear', 'harm_zigzag_flip_overshoot'])
 def test_without_avoidance_the_harm_encounters_stay_out_of_t(name):
     summary = run(name, avoidance=False).summary
     assert not summary['entered_anti_target'], summary
@@ -58,34 +60,103 @@ def test_slow_crossing_hysteresis_enters_t_and_the_threat_controller_does_not():
 
 
 REAR = ControllerConfig().replace(rear_angle=0.4)
-REAR_HARM = [('harm_rear_spiral', 0.447), ('harm_overtaking_rear', 0.248)]
+NO_MEMORY = ControllerConfig().replace(side_memory=0.0)
 
 
-@pytest.mark.parametrize('name, rho', REAR_HARM)
-def test_an_obstacle_from_behind_is_left_off_its_course_with_rear_angle(name, rho):
+def test_an_obstacle_from_behind_is_left_off_its_course_with_rear_angle():
     # Turned back to the escape heading (rear_angle 0, the default) the robot moves sideways in
     # front of an obstacle coming up from behind and enters T (pinned); with rear_angle 0.4 rad
     # it keeps moving on, off the obstacle's course, and stays out.
-    old = run(name).summary
-    assert old['entered_anti_target'] and old['rho_min'] == pytest.approx(rho, abs=0.005)
-    summary = run(name, controller=REAR).summary
+    old = run('harm_rear_spiral').summary
+    assert old['entered_anti_target'] and old['rho_min'] == pytest.approx(0.447, abs=0.005)
+    summary = run('harm_rear_spiral', controller=REAR).summary
     assert not summary['entered_anti_target'] and summary['rho_min'] > 0.6, summary
 
 
-@pytest.mark.parametrize('name', [n for n, _ in REAR_HARM])
+@pytest.mark.parametrize('name, rho', [('harm_overtaking_rear', 0.248),
+                                       ('harm_overtaking_rejoin', 0.280)])
+def test_a_re_engagement_after_a_release_keeps_the_side(name, rho):
+    # An overtaker: the escape (side chosen from lambda_dot) makes the pass look clear, avoidance
+    # releases, the tracking law turns the robot back toward the path and that turn moves
+    # lambda_dot to the other sign. Chosen afresh (side_memory 0, the default before) the
+    # re-engagement takes the other side and crosses in front of the overtaker (pinned); with
+    # side_memory (default 5 s) it keeps the side and stays out of T.
+    old = run(name, controller=NO_MEMORY).summary
+    assert old['entered_anti_target'] and old['rho_min'] == pytest.approx(rho, abs=0.005)
+    summary = run(name).summary
+    assert not summary['entered_anti_target'] and summary['rho_min'] > 1.0, summary
+    assert run(name, controller=REAR).summary['rho_min'] > 1.0
+
+
 @pytest.mark.xfail(strict=True, raises=KnownLimitError, reason=(
                    'known harm of the default threat controller: an obstacle from behind that no '
-                   'avoidance passes outside T (rho_min 0.83 m / 0.60 m); turned back to the '
-                   'escape heading the robot enters T (0.447 m / 0.248 m). rear_angle 0.4 rad '
-                   'fixes both and the ideal-camera campaign harm (seed 7: overtaking 0.21 -> 0 '
-                   '%), but through the noisy camera it makes overtaking harm 0 -> 4.0 % (seed '
-                   '11, n 300), so it is not the default'))
-def test_the_default_leaves_an_obstacle_from_behind_off_its_course(name):
+                   'avoidance passes outside T (rho_min 0.83 m); turned back to the escape '
+                   'heading the robot enters T (0.447 m). rear_angle 0.4 rad fixes it and the '
+                   'ideal-camera campaign harm (seed 7: overtaking 0.21 -> 0 %), but through the '
+                   'noisy camera it makes overtaking harm 0 -> 4.0 % (seed 11, n 300), so it is '
+                   'not the default'))
+def test_the_default_leaves_an_obstacle_from_behind_off_its_course():
+    summary = run('harm_rear_spiral').summary
+    known_limit(not summary['entered_anti_target'], f'rho_min {summary["rho_min"]:.3f} m')
+
+
+REAR_FAST = [('harm_random_rear_fast', 0.202, 0.964), ('harm_crossing_rear', 0.444, 0.514)]
+
+
+@pytest.mark.parametrize('name, rho, rho_rear', REAR_FAST)
+def test_a_faster_obstacle_from_behind_is_as_measured(name, rho, rho_rear):
+    # the known failure, pinned (update together with the xfail below when it changes)
+    summary = run(name).summary
+    assert summary['entered_anti_target']
+    assert summary['rho_min'] == pytest.approx(rho, abs=0.005)
+    rear = run(name, controller=ControllerConfig().replace(rear_angle=0.8)).summary
+    assert not rear['entered_anti_target']
+    assert rear['rho_min'] == pytest.approx(rho_rear, abs=0.005)
+
+
+@pytest.mark.parametrize('name', [n for n, _, _ in REAR_FAST])
+@pytest.mark.xfail(strict=True, raises=KnownLimitError, reason=(
+                   'known harm of the default threat controller: an obstacle catching up from '
+                   'behind (random: accelerating to 1.37 m/s; crossing: 0.65 m/s from the right '
+                   'quarter) that no avoidance passes outside T (rho_min 1.96 m / 0.53 m); the '
+                   'robot keeps turning back to the escape heading, 107-115 deg off the LOS, its '
+                   'beam to the obstacle, and enters T (0.202 m / 0.444 m). rear_angle 0.8 keeps '
+                   'both out (0.964 m / 0.514 m) and cuts the campaign harm on seed 1 / 21 '
+                   '(random 15 -> 5 of 1200, 32 -> 21 of 3000) but on seed 11 (n 400) raises '
+                   'random harm 3 -> 5 and pair T entry 7.8 -> 11.5 %, so it is not the default'))
+def test_a_faster_obstacle_from_behind_stays_out_of_t(name):
     summary = run(name).summary
     known_limit(not summary['entered_anti_target'], f'{name}: rho_min {summary["rho_min"]:.3f} m')
 
 
 ZIGZAG_HARM = [('harm_zigzag_late_turn', 0.475), ('harm_zigzag_close_start', 0.440)]
+FLIP = 'harm_zigzag_flip_overshoot'
+
+
+def test_zigzag_flip_overshoot_is_as_measured():
+    # the known failure, pinned (update together with the xfail below when it changes): the
+    # side flips when the zig-zag swings (t ~ 3 s) and the turn overshoots toward the LOS
+    result = run(FLIP)
+    assert result.summary['entered_anti_target']
+    assert result.summary['rho_min'] == pytest.approx(0.118, abs=0.005)
+    c = result.columns
+    rel = np.degrees(np.abs(np.angle(np.exp(1j * (c['robot_yaw'] - c['meas_los'])))))
+    late = (c['t'] > 4.6) & (c['t'] < 5.0)
+    assert np.all(c['engaged'][late]) and rel[late].min() < 80.0   # past 107 deg, toward it
+
+
+@pytest.mark.xfail(strict=True, raises=KnownLimitError, reason=(
+                   'known harm of the threat controller: a zig-zagging obstacle at 1.89 m/s '
+                   'that no avoidance passes outside T (rho_min 1.49 m) swings at its half '
+                   'period; the side flips (lambda_dot past side_flip_rate against it) and the '
+                   '146 deg turn overshoots the new escape heading by 40 deg toward the LOS under '
+                   'the 4 rad/s^2 turn acceleration (rho_min 0.118 m). Not fixed by rear_angle '
+                   '(0.105 m); a braking turn sqrt(2 alpha |error|) reduced T entry but raised '
+                   'zig-zag harm (seed 21, n 3000: 16 -> 27), never flipping raised it '
+                   '(seed 1: 3 -> 18 of 1200)'))
+def test_zigzag_flip_overshoot_stays_out_of_t():
+    summary = run(FLIP).summary
+    known_limit(not summary['entered_anti_target'], f'rho_min {summary["rho_min"]:.3f} m')
 
 
 @pytest.mark.parametrize('name, rho', ZIGZAG_HARM)
