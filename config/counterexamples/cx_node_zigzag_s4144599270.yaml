@@ -70,6 +70,7 @@ controller:
   engage_hold: 0.0
   escape_cone: 0.0
   rear_angle: 0.0
+  side_memory: 5.0
 tracking:
   k_heading: 3.0
   k_speed: 1.5
