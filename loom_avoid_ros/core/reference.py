@@ -43,9 +43,10 @@ from .errors import ParameterError
 from .obstacles import ObstacleState
 from .params import AvoidanceParams
 from .reference_lean import (ENCOUNTERS, chosen_runs, rank_recorded, run_lean,
-                             split_reference, targets_of, track_columns)
+                             split_reference, summarize_flight, targets_of, track_columns)
 from .reference_open_loop import rank_open_loop
 from .reference_rank import _rank
+from .reference_shared import SHARE, Paths, fly_paths, rank_paths, start_classes
 from .unicycle import RobotLimits, UnicycleState
 
 __all__ = ['TRACK', 'TURN_AND_RUN', 'DODGE', 'EscapeGrid', 'EscapePlan', 'ReferenceResult',
@@ -318,7 +319,8 @@ class _Track:
 
 def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan,
                  floor: np.ndarray, track: _Track | None = None,
-                 flights: dict[str, np.ndarray] | None = None) -> np.ndarray:
+                 flights: dict[str, np.ndarray] | None = None,
+                 shared: tuple[Paths, np.ndarray] | None = None) -> np.ndarray:
     """Keys (len(which), size - 1) of every escape candidate, by :func:`_rank`.
 
     ``floor``: tracking only's key of each searched encounter; ``track``: the (single,
@@ -326,6 +328,10 @@ def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan,
     candidates that cannot be chosen (below tracking only's or an earlier candidate's) are
     upper bounds, the others exact. ``flights``: arrays (steps, len(which)) that get the
     chosen candidate's robot states where the search recorded them (``recorded``: where).
+    ``shared``: the tracking-only and turn-and-run paths of the encounters' start classes
+    (``reference_shared.fly_paths`` of every turn-and-run, in order) and each encounter's
+    class, if flown: the turn-and-run block is ranked on them and its winners' states taken
+    from them.
     """
     m = len(candidates.kind) - 1
     keys = np.zeros((which.size, m))
@@ -358,14 +364,21 @@ def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan,
             if not block.size:
                 continue
             enc = np.repeat(np.arange(rows.size), block.size)
-            if turn_and_run and track is not None:   # metrics by windows (reference_lean)
+            if turn_and_run and shared is not None:   # on the shared paths
+                paths, cls = shared
+                path = paths.column(cls[which[rows]][enc],
+                                    np.tile(np.arange(1, block.size + 1), rows.size))
+                ranked = rank_paths(group, candidates.take(np.tile(block, rows.size)),
+                                    group_track, enc, path, best, paths, tracking_until=until)
+                open_loop = (block, ranked.reshape(rows.size, block.size))
+            elif turn_and_run and track is not None:   # metrics by windows (reference_lean)
                 ranked = rank_open_loop(group.take(enc), candidates.take(
                     np.tile(block, rows.size)), group_track, enc, best,
                     tracking_until=until, targets=targets_of(group))
                 open_loop = (block, ranked.reshape(rows.size, block.size))
             elif flights is not None and track is not None and open_loop is not None:
                 ranked = rank_recorded(rank, group, candidates, block, open_loop, best,
-                                       floor[rows], flights, rows)
+                                       floor[rows], flights, rows, extra=shared is None)
             else:
                 ranked = rank(group.take(enc), candidates.take(np.tile(block, rows.size)),
                               enc=enc, floor=best, tracking_until=until,
@@ -373,6 +386,17 @@ def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan,
             ranked = ranked.reshape(rows.size, block.size)
             keys[rows[:, None], block[None, :] - 1] = ranked
             best = np.maximum(best, ranked.max(axis=1))   # exact where it rises
+        if shared is not None and flights is not None and tnr.any():
+            # run_reference's choice; a turn-and-run winner's states are its shared path's
+            chosen = np.argmax(np.column_stack([floor[rows], keys[rows]]), axis=1)
+            won = np.flatnonzero(tnr[chosen] & (chosen > 0))
+            if won.size:
+                paths, cls = shared
+                column = np.cumsum(tnr)[chosen[won]]   # the winner's column in its class
+                for name, values in paths.flight(paths.column(cls[which[rows[won]]],
+                                                              column)).items():
+                    flights[name][:, rows[won]] = values
+                flights['recorded'][rows[won]] = True
     return keys
 
 
@@ -414,8 +438,20 @@ def run_reference(spec: BatchSpec, grid: EscapeGrid | None = None, *,
              and not getattr(type(spec.obstacle), 'reactive', True) else None)
 
     targets = targets_of(spec) if track is not None else None
+    candidates = grid.plan(spec.params)
+    shared = None
+    if track is not None:   # encounters that start alike share their open-loop paths
+        first, cls = start_classes(spec)
+        if first.size * SHARE <= max(spec.n, SHARE):
+            shared = (fly_paths(spec, first, candidates.take(np.flatnonzero(
+                candidates.kind == TURN_AND_RUN)), targets), cls)
 
     def full(index: np.ndarray | None, plan: EscapePlan | None) -> BatchSummary:
+        if index is None and plan is None and shared is not None:   # tracking only
+            paths, cls = shared
+            flight = paths.flight(paths.column(cls, 0))
+            flight['target_x'], flight['target_y'] = targets[:, 0], targets[:, 1]
+            return summarize_flight(spec, track, flight, rejoin_tolerance)
         part = spec if index is None else spec.take(index)
         if track is not None:
             return run_lean(part, track if index is None else track.take(index), plan,
@@ -429,7 +465,6 @@ def run_reference(spec: BatchSpec, grid: EscapeGrid | None = None, *,
     search = np.asarray(search, dtype=bool)
     if search.shape != (spec.n,):
         raise ParameterError('search', f'expected a mask of {spec.n} encounters')
-    candidates = grid.plan(spec.params)
     summary = base
     best_all = np.zeros(spec.n, dtype=np.intp)
     which = np.flatnonzero(search)
@@ -446,7 +481,7 @@ def run_reference(spec: BatchSpec, grid: EscapeGrid | None = None, *,
                 'recorded': np.zeros(which.size, dtype=bool),
                 **{k: np.zeros((spec.steps, which.size)) for k in ('x', 'y', 'yaw', 'v')}}
             escape_keys = _search_fast(spec, which, candidates, reference_key(base)[which],
-                                       track, flights)
+                                       track, flights, shared)
         keys = np.concatenate([reference_key(base)[which][:, None], escape_keys], axis=1)
         best = np.argmax(keys, axis=1)         # first maximum: tracking only wins ties
         escaped = best > 0

@@ -388,7 +388,7 @@ class StepRecorder:
 def rank_recorded(rank: Any, group: BatchSpec, candidates: Any, block: np.ndarray,
                   open_loop: tuple[np.ndarray, np.ndarray], floor: np.ndarray,
                   base_keys: np.ndarray, flights: dict[str, np.ndarray],
-                  rows: np.ndarray) -> np.ndarray:
+                  rows: np.ndarray, *, extra: bool = True) -> np.ndarray:
     """Rank the dodges ``block`` of a group, recording the states of the chosen candidates.
 
     Each encounter's best turn-and-run (the first maximum of ``open_loop``'s keys) runs beside
@@ -410,20 +410,23 @@ def rank_recorded(rank: Any, group: BatchSpec, candidates: Any, block: np.ndarra
         base_keys: Per encounter, tracking only's key.
         flights: Arrays (steps, searched) 'x', 'y', 'yaw', 'v' and (searched,) 'recorded'.
         rows: The group's columns of ``flights``.
+        extra: Run each encounter's best turn-and-run beside the dodges (False: the caller
+            has its states, ``reference_shared``; only the dodges are recorded).
 
     Returns:
         The dodges' keys, (g * block.size,), encounter by encounter.
     """
     g, steps = group.n, group.steps
-    width = block.size + 1
+    width = block.size + extra
     tnr_block, tnr_keys = open_loop
-    extra = tnr_block[np.argmax(tnr_keys, axis=1)]
-    cand = np.concatenate([np.tile(block, (g, 1)), extra[:, None]], axis=1).ravel()
+    best_tnr = tnr_block[np.argmax(tnr_keys, axis=1)]
+    cand = np.concatenate([np.tile(block, (g, 1))] + [best_tnr[:, None]] * extra,
+                          axis=1).ravel()
     enc = np.repeat(np.arange(g), width)
     record = StepRecorder()
     keys = rank(group.take(enc), candidates.take(cand), enc=enc, floor=floor,
                 tracking_until=math.inf, turn_and_run=False, record=record).reshape(g, width)
-    dodge_keys = keys[:, :-1]
+    dodge_keys = keys[:, :block.size]
     every = np.full((g, len(candidates.kind)), -np.inf)
     every[:, 0] = base_keys
     every[:, tnr_block] = tnr_keys
@@ -432,7 +435,7 @@ def rank_recorded(rank: Any, group: BatchSpec, candidates: Any, block: np.ndarra
     is_dodge = np.isin(chosen, block)
     col = np.where(is_dodge, np.minimum(np.searchsorted(block, chosen), block.size - 1),
                    width - 1)
-    ok = (chosen > 0) & (is_dodge | (chosen == extra))
+    ok = (chosen > 0) & (is_dodge | (extra & (chosen == best_tnr)))
     flat = np.arange(g) * width + col
     states = record.states(flat[ok]) if len(record.steps or ()) == steps else None
     if states is not None:

@@ -1,0 +1,182 @@
+"""Open-loop runs the encounters of a batch share: fly each robot path once, rank by windows.
+
+Tracking only and a turn-and-run do not look at the obstacle: the robot's command is a function
+of its own state, the mission (one trajectory per batch) and the plan. Encounters whose robots
+start in the same state (bit for bit) therefore fly the same path under the same plan -- a
+campaign's robots all start at the origin, so one path per candidate serves every encounter.
+:func:`start_classes` finds the encounters that start alike, :func:`fly_paths` flies tracking
+only and every turn-and-run once per class (the same functions on the same numbers as
+``reference_lean.fly`` and ``reference_open_loop.rank_open_loop``), and
+:func:`rank_paths` ranks the turn-and-run candidates of each encounter on those paths: what
+``rank_open_loop`` does between its checks, the windowed metrics, the retirements and the key
+bounds, without a step loop (the robot's states are looked up, not stepped), so the same keys.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .batch import BatchSpec
+from .reference_lean import range_rate_loom_margin, step_robot, t_of
+from .reference_open_loop import _expand, _retire
+from .tracking import tracking_command
+from .unicycle import UnicycleState
+
+__all__ = ['SHARE', 'Paths', 'fly_paths', 'rank_paths', 'start_classes']
+
+SHARE = 16
+"""Shared paths pay off when the classes are at most 1/SHARE of the encounters (a path runs
+every step, a per-encounter run retires early: ~1/17 of the steps at 1,000 head-on)."""
+_POSE = ('x', 'y', 'yaw', 'v', 'w')
+
+
+def start_classes(spec: BatchSpec) -> tuple[np.ndarray, np.ndarray]:
+    """Encounters whose robots start in the same state, bit for bit.
+
+    Returns:
+        (first, of): the first encounter of each class, and each encounter's class.
+    """
+    rows = np.stack([np.broadcast_to(np.asarray(getattr(spec.robot_start, k), dtype=float),
+                                     (spec.n,)) for k in _POSE], axis=1)
+    # bits, not values: 0.0 and -0.0 (or two nans) need not fly the same path
+    _, first, of = np.unique(np.ascontiguousarray(rows).view(np.uint64), axis=0,
+                             return_index=True, return_inverse=True)
+    return first, np.ravel(of)
+
+
+class Paths:
+    """Robot states at every step of shared open-loop runs (arrays (steps, m)).
+
+    Attributes:
+        states: 'x', 'y', 'yaw', 'v', 'w' and the velocity 'vx', 'vy' (``v cos yaw``,
+            ``v sin yaw``, as ``batch._range_and_rate`` computes them).
+        width: Paths per class: tracking only (column 0) and one per turn-and-run candidate.
+    """
+
+    def __init__(self, states: dict[str, np.ndarray], width: int) -> None:
+        self.states = states
+        self.width = width
+
+    def column(self, cls: np.ndarray, j: np.ndarray | int) -> np.ndarray:
+        """The path of class ``cls`` and plan column ``j`` (0: tracking only)."""
+        return np.asarray(cls) * self.width + j
+
+    def flight(self, columns: np.ndarray) -> dict[str, np.ndarray]:
+        """The states of ``columns`` as ``reference_lean.fly`` records them."""
+        return {k: self.states[k][:, columns] for k in ('x', 'y', 'yaw', 'v')}
+
+
+def fly_paths(spec: BatchSpec, first: np.ndarray, plan: Any, targets: np.ndarray) -> Paths:
+    """Fly tracking only and each turn-and-run of ``plan`` from each class's start.
+
+    ``plan``: turn-and-run elements (an ``EscapePlan``, possibly empty). Column
+    ``c * (1 + len(plan)) + j`` is class ``c`` under tracking only (j = 0) or plan element
+    j - 1. Each step is ``rank_open_loop``'s (the tracking command on the rows that have not
+    started, the plan's command, ``step_robot``), tracking only a plan that never starts.
+    """
+    p, dt, limits, steps = spec.params, spec.dt, spec.limits, spec.steps
+    width = 1 + len(plan.kind)
+    never = type(plan)(*(np.concatenate([np.array([value], dtype=getattr(plan, f).dtype),
+                                         getattr(plan, f)]) for f, value in (
+        ('kind', 1), ('start', np.inf), ('heading', 0.0), ('speed', 0.0), ('trigger', 0.0),
+        ('side', 0.0), ('flee', False))))
+    every = never.take(np.tile(np.arange(width), first.size))
+    index = np.repeat(first, width)
+    robot = UnicycleState(*(np.asarray(getattr(spec.robot_start, k), dtype=float)[index]
+                            for k in _POSE))
+    v_prev = robot.v.copy()
+    out = {k: np.empty((steps, index.size)) for k in _POSE}
+    for i in range(steps):
+        for k in _POSE:
+            out[k][i] = getattr(robot, k)
+        t = t_of(i, dt)
+        v, omega = v_prev.copy(), v_prev.copy()   # steering: overridden below
+        rows = np.flatnonzero(~(t >= every.start))
+        if rows.size:
+            omega[rows], v[rows] = tracking_command(
+                spec.tracking, p, x=robot.x[rows], y=robot.y[rows], heading=robot.yaw[rows],
+                target=targets[i], v_prev=v_prev[rows], dt=dt)
+        v, omega = every.turn_and_run_command(t, robot, v, omega, limits, dt)
+        v_prev = np.asarray(v, dtype=float)
+        robot = step_robot(robot, v_prev, np.asarray(omega, dtype=float), dt, limits)
+    out['vx'] = np.multiply(out['v'], np.cos(out['yaw']))
+    out['vy'] = np.multiply(out['v'], np.sin(out['yaw']))
+    return Paths(out, width)
+
+
+def rank_paths(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray, path: np.ndarray,
+               floor: np.ndarray, paths: Paths, *, tracking_until: float) -> np.ndarray:
+    """``rank_open_loop``'s keys of turn-and-run elements that fly shared ``paths``.
+
+    Element e is ``plan`` element e against column ``enc[e]`` of ``track``; its robot flies
+    column ``path[e]`` of ``paths``. ``rank_open_loop`` computes the window's metrics at its
+    checks (every ``reference._FINISH_EVERY`` steps, the last step, and where a later start
+    falls due) and retires elements there; between them it only steps the robots. Here the
+    robots' states are the paths', so only those steps run: the same windows, stand-ins,
+    retirements and bounds (its helpers), on the same numbers, give the same keys.
+    """
+    from .reference import _FINISH_EVERY, _key   # noqa: PLC0415
+    p, dt, steps = spec.params, spec.dt, spec.steps
+    n = enc.size
+    keys = np.zeros(n)
+    el = {k: np.zeros(n) for k in _POSE}   # the pose at the last check, for _retire
+    el.update(rho_min=np.full(n, np.inf), margin_min=np.full(n, np.inf),
+              collided=np.zeros(n, dtype=bool), entered=np.zeros(n, dtype=bool),
+              probed=np.zeros(n, dtype=bool), upper=np.full(n, np.inf),
+              enc=np.asarray(enc), id=np.arange(n), path=np.asarray(path))
+    floor = np.array(floor, dtype=float)
+    rep_of = np.arange(n)   # as rank_open_loop: one element per encounter and later start
+    later = np.flatnonzero(plan.start > t_of(0, dt))
+    if later.size:
+        _, first_of, inverse = np.unique(np.stack([plan.start[later], el['enc'][later]], axis=1),
+                                         axis=0, return_index=True, return_inverse=True)
+        rep_of[later] = later[first_of][np.ravel(inverse)]
+    hidden = np.flatnonzero(rep_of != np.arange(n))
+    all_plan = plan
+    shown = np.flatnonzero(rep_of == np.arange(n))
+    el = {k: a[shown] for k, a in el.items()}
+    plan = all_plan.take(shown)
+    times = np.array([t_of(i, dt) for i in range(steps)])
+    events = set(range(0, steps, _FINISH_EVERY)) | {steps - 1}
+    for start in np.unique(all_plan.start[hidden]):   # the first step each start falls due
+        due_at = np.flatnonzero(times >= start)
+        events |= {int(due_at[0])} if due_at.size else set()
+    s = paths.states
+    first = 0   # the window's first step
+    for i in sorted(events):
+        t = times[i]
+        due = hidden[t >= all_plan.start[hidden]]
+        span, cols, own = slice(first, i + 1), el['enc'], el['path']
+        dx, dy = track.x[span][:, cols] - s['x'][span][:, own], \
+            track.y[span][:, cols] - s['y'][span][:, own]
+        dvx, dvy = track.vx[span][:, cols] - s['vx'][span][:, own], \
+            track.vy[span][:, cols] - s['vy'][span][:, own]
+        rho, rho_dot, loom, margin = range_rate_loom_margin(dx, dy, dvx, dvy, p.r, p.tau_safe)
+        low = np.fmin.reduce(rho, axis=0)   # a nan step leaves rho_min as it was
+        el['rho_min'] = np.where(low < el['rho_min'], low, el['rho_min'])
+        np.minimum(el['margin_min'], margin.min(axis=0), out=el['margin_min'])
+        hit = rho <= p.r
+        el['collided'] |= hit.any(axis=0)
+        el['entered'] |= (hit | (loom <= -1.0 / p.tau_safe)).any(axis=0)
+        first = i + 1
+        if i == steps - 1:
+            break
+        if i % _FINISH_EVERY == 0:
+            for k in _POSE:
+                el[k] = s[k][i, own]
+            frozen = np.isin(el['id'], rep_of[due]) if due.size else None
+            el, plan = _retire(el, plan, keys, floor, track, i, dt, p, rho_dot[-1],
+                               t >= tracking_until, _key, frozen)
+        if due.size:
+            size = el['id'].size
+            el, plan = _expand(el, plan, all_plan, due, rep_of, keys, n)
+            el['path'][size:] = path[el['id'][size:]]   # copies fly their own paths on
+            hidden = hidden[~(t >= all_plan.start[hidden])]
+        if not el['id'].size:
+            break
+    if el['id'].size:
+        keys[el['id']] = _key(el['collided'], el['entered'], el['rho_min'], el['margin_min'])
+    keys[hidden] = keys[rep_of[hidden]]   # never started: their representative's run
+    return keys
