@@ -40,12 +40,13 @@ import numpy as np
 from .angles import wrap_angle
 from .batch import BatchSpec, BatchSummary, ObstacleTrack, run_spec
 from .errors import ParameterError
-from .obstacles import ObstacleState
+from .obstacles import BoundedRandomBatch, ObstacleState
 from .params import AvoidanceParams
 from .reference_lean import (ENCOUNTERS, chosen_runs, rank_recorded, run_lean,
                              split_reference, summarize_flight, targets_of, track_columns)
 from .reference_open_loop import rank_open_loop
 from .reference_rank import _rank
+from .reference_track import random_columns
 from .reference_shared import SHARE, Paths, fly_paths, rank_paths, start_classes
 from .unicycle import RobotLimits, UnicycleState
 
@@ -307,14 +308,18 @@ class _Track:
     @classmethod
     def of(cls, spec: BatchSpec, obstacle: ObstacleTrack | None = None) -> _Track:
         """Step the batch's (first) obstacle alone (it does not react to the robot)."""
-        x, y, heading, speed, vx, vy, turn_rate, accel = track_columns(
-            spec, spec.obstacle_start if obstacle is None else obstacle.start,
-            spec.obstacle if obstacle is None else obstacle.model)
+        start = spec.obstacle_start if obstacle is None else obstacle.start
+        model = spec.obstacle if obstacle is None else obstacle.model
+        if isinstance(model, BoundedRandomBatch):   # vectorised over time, the same bits
+            x, y, heading, speed, vx, vy, turn_rate, accel, cos_h, sin_h = random_columns(
+                spec.steps, spec.n, spec.dt, start, model)
+        else:
+            x, y, heading, speed, vx, vy, turn_rate, accel = track_columns(spec, start, model)
+            cos_h, sin_h = np.cos(heading), np.sin(heading)
         changed = np.vstack([np.ones((1, spec.n), dtype=bool),
                              (heading[1:] != heading[:-1]) | (speed[1:] != speed[:-1])])
         last = spec.steps - 1 - np.argmax(changed[::-1], axis=0)
-        return cls(x, y, heading, speed, vx, vy, np.cos(heading), np.sin(heading), last,
-                   turn_rate, accel)
+        return cls(x, y, heading, speed, vx, vy, cos_h, sin_h, last, turn_rate, accel)
 
 
 def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan,

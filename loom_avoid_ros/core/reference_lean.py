@@ -358,7 +358,7 @@ class StepRecorder:
     def __init__(self, budget: float | None = None) -> None:
         self.steps: list[tuple[Any, ...]] | None = []
         self.left = _RECORD_BYTES if budget is None else budget   # read now: tests patch it
-        self.rep_of: np.ndarray | None = None   # who ran for an element not yet stepped
+        self.moves: list[tuple[int, np.ndarray, np.ndarray]] = []   # (step, elements, who)
 
     def add(self, alive: np.ndarray, robot: UnicycleState) -> None:
         """Record step ``len(steps)``: the states of elements ``alive`` (ascending)."""
@@ -370,16 +370,24 @@ class StepRecorder:
             return
         self.steps.append((alive, *(getattr(robot, k) for k in _STATES)))
 
+    def moved(self, step: int, elements: np.ndarray, runs_for: np.ndarray) -> None:
+        """From step ``step`` on, ``runs_for[k]`` runs for ``elements[k]`` (itself: it runs)."""
+        self.moves.append((step, np.array(elements), np.array(runs_for)))
+
     def states(self, elements: np.ndarray) -> dict[str, np.ndarray] | None:
         """Arrays (steps, len(elements)) of elements that ran to the end (None: abandoned)."""
         if self.steps is None:
             return None
-        out = {k: np.empty((len(self.steps), elements.size)) for k in _STATES}
+        steps = len(self.steps)
+        who = np.tile(elements, (steps, 1))   # the element that ran for each, step by step
+        for step, moved, runs_for in self.moves:
+            order = np.argsort(moved)
+            at = np.minimum(np.searchsorted(moved[order], elements), moved.size - 1)
+            hit = moved[order][at] == elements
+            who[step:, hit] = runs_for[order][at[hit]]
+        out = {k: np.empty((steps, elements.size)) for k in _STATES}
         for i, (alive, *values) in enumerate(self.steps):
-            pos = np.minimum(np.searchsorted(alive, elements), alive.size - 1)
-            missing = alive[pos] != elements
-            if missing.any() and self.rep_of is not None:   # stood for by another element
-                pos[missing] = np.searchsorted(alive, self.rep_of[elements[missing]])
+            pos = np.searchsorted(alive, who[i])
             for k, value in zip(_STATES, values):
                 out[k][i] = np.broadcast_to(np.asarray(value, dtype=float), alive.shape)[pos]
         return out

@@ -57,21 +57,23 @@ def _rank(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray,
     rho_min, margin_min = np.full(n, np.inf), np.full(n, np.inf)
     collided, entered = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
     hidden = np.zeros(0, dtype=np.intp)   # dodges another one stands for (module docstring)
+    rep_of = np.arange(n)   # who runs for each element (itself, or the group's stand-in)
     if track is not None and not turn_and_run:
         robot = UnicycleState(*(np.array(np.broadcast_to(np.asarray(
             getattr(robot, f.name), dtype=float), (n,))) for f in fields(UnicycleState)))
         v_prev = robot.v.copy()
-        rep_of, wake = _stand_ins(plan, enc, DODGE)
+        rep_of = _stand_ins(plan, enc, DODGE)
         hidden = np.flatnonzero(rep_of != np.arange(n))
         if hidden.size:
             alive = np.flatnonzero(rep_of == np.arange(n))
-            all_plan, plan, enc, wake = plan, plan.take(alive), enc[alive], wake[alive]
+            all_plan, plan, enc = plan, plan.take(alive), enc[alive]
+            reach = _reach(all_plan, rep_of, hidden, alive, n)
             robot = UnicycleState(*(getattr(robot, f.name)[alive]
                                     for f in fields(UnicycleState)))
             v_prev, rho_min, margin_min = v_prev[alive], rho_min[alive], margin_min[alive]
             collided, entered = collided[alive], entered[alive]
             if record is not None:
-                record.rep_of = rep_of
+                record.moved(0, hidden, rep_of[hidden])
     for i in range(spec.steps):
         t = i * dt
         rx, ry = np.asarray(robot.x, dtype=float), np.asarray(robot.y, dtype=float)
@@ -114,10 +116,12 @@ def _rank(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray,
                 v_prev, rho_min, margin_min = v_prev[keep], rho_min[keep], margin_min[keep]
                 collided, entered = collided[keep], entered[keep]
                 if hidden.size:
-                    wake = wake[keep]
+                    reach = reach[keep]
+                    # the copies of a dropped stand-in are dropped with it (its key is theirs)
+                    hidden = hidden[np.isin(rep_of[hidden], alive)]
                 if not alive.size:
-                    if hidden.size:
-                        keys[hidden] = keys[rep_of[hidden]]   # never woken: their stand-in's
+                    stood = np.flatnonzero(rep_of != np.arange(n))
+                    keys[stood] = keys[rep_of[stood]]   # stood for to the end: its key
                     return keys
                 kept = np.flatnonzero(keep)   # this step's geometry, for the command
                 dx, dy, rho, rho_dot, o_heading, rx, ry = (
@@ -128,28 +132,35 @@ def _rank(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray,
                     model = take_model(spec.obstacle, alive, spec.n)
         if hidden.size:
             with np.errstate(invalid='ignore'):
-                woke = (rho <= wake) & (rho_dot < 0.0)   # some dodge of the group dodges now
-            if woke.any():   # its dodges start as copies (this step's geometry included)
-                wake = np.where(woke, -np.inf, wake)
+                near = (rho <= reach) & (rho_dot < 0.0)   # some element of the group dodges
+            woken = np.zeros(0, dtype=np.intp)
+            if near.any():
+                woken, stand = _split(all_plan, plan, rep_of, hidden, alive, near, rho, rho_dot,
+                                      np.sign(track.cos_h[i][enc] * -dy
+                                              - track.sin_h[i][enc] * -dx), n)
+            if woken.size:   # they start as copies (this step's geometry included)
                 pos = np.full(n, -1)
                 pos[alive] = np.arange(alive.size)
-                members = hidden[np.isin(rep_of[hidden], alive[woke])]
-                hidden = hidden[~np.isin(hidden, members)]
-                src = np.concatenate([np.arange(alive.size), pos[rep_of[members]]])
-                order = np.argsort(np.concatenate([alive, members]))   # ascending ids
+                starts = woken[stand == woken]   # the first of each new group runs for it
+                src = np.concatenate([np.arange(alive.size), pos[rep_of[starts]]])
+                rep_of[woken] = stand
+                hidden = hidden[~np.isin(hidden, starts)]
+                if record is not None:
+                    record.moved(i, woken, stand)
+                order = np.argsort(np.concatenate([alive, starts]))   # ascending ids
                 src = src[order]
-                alive = np.concatenate([alive, members])[order]
-                more = all_plan.take(members)
+                alive = np.concatenate([alive, starts])[order]
+                more = all_plan.take(starts)
                 plan = type(plan)(*(np.concatenate([getattr(plan, f.name),
                                                     getattr(more, f.name)])[order]
                                     for f in fields(plan)))
                 robot = UnicycleState(*(getattr(robot, f.name)[src]
                                         for f in fields(UnicycleState)))
-                enc, v_prev, rho_min, margin_min, collided, entered, wake = (
-                    a[src] for a in (enc, v_prev, rho_min, margin_min, collided, entered,
-                                     wake))
+                enc, v_prev, rho_min, margin_min, collided, entered = (
+                    a[src] for a in (enc, v_prev, rho_min, margin_min, collided, entered))
                 dx, dy, rho, rho_dot, o_heading, rx, ry = (
                     a[src] for a in (dx, dy, rho, rho_dot, o_heading, rx, ry))
+                reach = _reach(all_plan, rep_of, hidden, alive, n)
         if record is not None:
             record.add(alive, robot)
         if t < tracking_until:
@@ -182,28 +193,72 @@ def _rank(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray,
         if track is None:
             obstacle = next_obstacle
     keys[alive] = _key(collided, entered, rho_min, margin_min)
-    if hidden.size:
-        keys[hidden] = keys[rep_of[hidden]]   # never woken: their stand-in's run
+    stood = np.flatnonzero(rep_of != np.arange(n))   # to the end, or dropped with it
+    keys[stood] = keys[rep_of[stood]]   # the stand-in's run is theirs
     return keys
 
 
-def _stand_ins(plan: Any, enc: np.ndarray, dodge: int) -> tuple[np.ndarray, np.ndarray]:
-    """Per element, the element whose run stands for it and the range that wakes its group.
+def _stand_ins(plan: Any, enc: np.ndarray, dodge: int) -> np.ndarray:
+    """Per element, the element whose run stands for it at the start.
 
-    Dodges of one encounter that flee (or do not) are one group, stood for by its first
-    element until the obstacle is within the group's largest trigger and approaching (the
-    second array, -inf for the others); other elements stand for themselves.
+    Dodges of one encounter that flee (or do not), at one speed, are one group stood for by
+    its first element; other elements stand for themselves.
     """
     n = enc.size
-    rep_of, wake = np.arange(n), np.full(n, -np.inf)
+    rep_of = np.arange(n)
     dodges = np.flatnonzero(plan.kind == dodge)
     if dodges.size:
         _, first_of, inverse = np.unique(
-            np.stack([plan.flee[dodges].astype(float), enc[dodges]], axis=1), axis=0,
-            return_index=True, return_inverse=True)
-        inverse = np.ravel(inverse)
-        rep_of[dodges] = dodges[first_of][inverse]
-        top = np.full(first_of.size, -np.inf)
-        np.maximum.at(top, inverse, plan.trigger[dodges])
-        wake[dodges[first_of]] = top
-    return rep_of, wake
+            np.stack([plan.flee[dodges].astype(float), plan.speed[dodges], enc[dodges]],
+                     axis=1), axis=0, return_index=True, return_inverse=True)
+        rep_of[dodges] = dodges[first_of][np.ravel(inverse)]
+    return rep_of
+
+
+def _reach(plan: Any, rep_of: np.ndarray, hidden: np.ndarray, alive: np.ndarray,
+           n: int) -> np.ndarray:
+    """Per running element, the largest trigger of its group (-inf: it stands for none).
+
+    While the obstacle is beyond it or not approaching, no element of the group dodges: all
+    follow the same command.
+    """
+    top = np.full(n, -np.inf)
+    np.maximum.at(top, rep_of[hidden], plan.trigger[hidden])
+    return np.where(top[alive] > -np.inf, np.maximum(top[alive], plan.trigger[alive]), -np.inf)
+
+
+def _split(all_plan: Any, plan: Any, rep_of: np.ndarray, hidden: np.ndarray,
+           alive: np.ndarray, near: np.ndarray, rho: np.ndarray, rho_dot: np.ndarray,
+           lateral: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The stood-for dodges whose command now differs from their stand-in's.
+
+    ``EscapePlan.steer``'s choice on the stand-in's geometry (``rho``, ``rho_dot``, the
+    ``lateral`` side, per running element; ``near``: the groups where some element dodges): a
+    dodge of the group (same flee, same speed) follows the stand-in's command while it dodges
+    when the stand-in does, to the same side. The others start now, grouped by their command:
+    the first of each group runs for the rest.
+
+    Returns:
+        (woken, stand): the dodges that leave their stand-in, and who runs for each from now.
+    """
+    pos = np.full(n, -1)
+    pos[alive] = np.arange(alive.size)
+    r = pos[rep_of[hidden]]
+    members, r = hidden[near[r]], r[near[r]]
+    with np.errstate(invalid='ignore'):
+        theirs_dodging = (rho[r] <= plan.trigger[r]) & (rho_dot[r] < 0.0)
+        dodging = (rho[r] <= all_plan.trigger[members]) & (rho_dot[r] < 0.0)
+    lat = np.where(lateral[r] == 0.0, 1.0, lateral[r])   # steer's side for side 0
+    own = np.where(all_plan.side[members] == 0.0, lat, all_plan.side[members])
+    theirs = np.where(plan.side[r] == 0.0, lat, plan.side[r])
+    differ = (dodging != theirs_dodging) | (dodging & (own != theirs))
+    woken, r, dodging, own = members[differ], r[differ], dodging[differ], own[differ]
+    if not woken.size:
+        return woken, woken
+    # group by (stand-in, dodging, side); lexsort is stable: the first of a group is its lowest
+    order = np.lexsort((np.where(dodging, own, 0.0), dodging, alive[r]))
+    columns = (np.where(dodging, own, 0.0)[order], dodging[order], alive[r][order])
+    new = np.r_[True, np.any([c[1:] != c[:-1] for c in columns], axis=0)]
+    stand = np.empty_like(woken)
+    stand[order] = woken[order[new]][np.cumsum(new) - 1]
+    return woken, stand
