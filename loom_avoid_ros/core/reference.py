@@ -454,9 +454,8 @@ def run_reference(spec: BatchSpec, grid: EscapeGrid | None = None, *,
     def full(index: np.ndarray | None, plan: EscapePlan | None) -> BatchSummary:
         if index is None and plan is None and shared is not None:   # tracking only
             paths, cls = shared
-            flight = paths.flight(paths.column(cls, 0))
-            flight['target_x'], flight['target_y'] = targets[:, 0], targets[:, 1]
-            return summarize_flight(spec, track, flight, rejoin_tolerance)
+            return summarize_flight(spec, track, paths.by_column(paths.column(cls, 0), targets),
+                                    rejoin_tolerance)
         part = spec if index is None else spec.take(index)
         if track is not None:
             return run_lean(part, track if index is None else track.take(index), plan,

@@ -29,7 +29,7 @@ from .obstacles import ConstantVelocity, ObstacleState
 from .tracking import tracking_command
 from .unicycle import RobotLimits, UnicycleState, _rate_bounds, robot_step
 
-__all__ = ['ENCOUNTERS', 'StepRecorder', 'chosen_runs', 'fly',
+__all__ = ['ENCOUNTERS', 'StepRecorder', 'arc', 'chosen_runs', 'fly', 'slew',
            'rank_recorded', 'run_lean', 'split_reference', 'step_robot', 'summarize_flight',
            't_of', 'targets_of', 'track_columns', 'range_rate_loom_margin', 'retire',
            'settled_runs', 'take_robot']
@@ -51,6 +51,14 @@ def step_robot(robot: UnicycleState, v_cmd: np.ndarray, w_cmd: np.ndarray, dt: f
     """
     if limits.preserve_turning_radius:
         return robot_step(robot, v_cmd, w_cmd, dt, limits)
+    v, w = slew(robot, v_cmd, w_cmd, dt, limits)
+    dx, dy, yaw = arc(robot.yaw, v, w, dt)
+    return UnicycleState(robot.x + dx, robot.y + dy, yaw, v, w)
+
+
+def slew(robot: UnicycleState, v_cmd: np.ndarray, w_cmd: np.ndarray, dt: float,
+         limits: RobotLimits) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`step_robot`'s new speed and turn rate (limits that do not keep the radius)."""
     v_old, w_old = robot.v, robot.w
     if limits.legacy or limits.brake_max == limits.a_max:
         v_lo, v_hi = -limits.a_max * dt, limits.a_max * dt
@@ -60,8 +68,12 @@ def step_robot(robot: UnicycleState, v_cmd: np.ndarray, w_cmd: np.ndarray, dt: f
     w_lo, w_hi = -limits.alpha_max * dt, limits.alpha_max * dt
     v = v_old + clip(clip(v_cmd, -limits.v_max, limits.v_max) - v_old, v_lo, v_hi)
     w = w_old + clip(clip(w_cmd, -limits.w_max, limits.w_max) - w_old, w_lo, w_hi)
-    # unicycle_step, operation for operation
-    yaw = robot.yaw
+    return v, w
+
+
+def arc(yaw: np.ndarray, v: np.ndarray, w: np.ndarray,
+        dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``unicycle_step``'s position increments and new heading, operation for operation."""
     dtheta = w * dt
     small = np.abs(dtheta) < 1e-9
     if small.any():
@@ -72,9 +84,8 @@ def step_robot(robot: UnicycleState, v_cmd: np.ndarray, w_cmd: np.ndarray, dt: f
         s_fac, c_fac = np.sin(dtheta) / dtheta, (1.0 - np.cos(dtheta)) / dtheta
     dist = v * dt
     cos_y, sin_y = np.cos(yaw), np.sin(yaw)
-    x = robot.x + dist * (s_fac * cos_y - c_fac * sin_y)
-    y = robot.y + dist * (s_fac * sin_y + c_fac * cos_y)
-    return UnicycleState(x, y, np.asarray(wrap_angle(yaw + dtheta)), v, w)
+    return (dist * (s_fac * cos_y - c_fac * sin_y), dist * (s_fac * sin_y + c_fac * cos_y),
+            np.asarray(wrap_angle(yaw + dtheta)))
 
 _TURN_AND_RUN = 1   # reference.TURN_AND_RUN (that module imports this one)
 _CHUNK = 1024
@@ -210,6 +221,10 @@ def summarize_flight(spec: BatchSpec, track: Any, flight: dict[str, np.ndarray],
                      rejoin_tolerance: float) -> BatchSummary:
     """``run_spec``'s metrics of a flight (tracking only: no u_ca, never engaged).
 
+    ``flight``: the robot's 'x', 'y', 'yaw', 'v' (steps, n) and the target's 'target_x',
+    'target_y' (steps,); or shared paths' states (with 'vx', 'vy') and the encounters'
+    'columns' of them.
+
     Computed over blocks of steps that fit a cache (the same elementwise operations; minima,
     maxima and first/last crossings joined across the blocks), so the same numbers.
     """
@@ -221,9 +236,13 @@ def summarize_flight(spec: BatchSpec, track: Any, flight: dict[str, np.ndarray],
     block = max(1, _BLOCK_ELEMENTS // max(n, 1))
     for lo in range(0, steps, block):
         span = slice(lo, min(lo + block, steps))
-        x, y, yaw, v = (flight[k][span] for k in ('x', 'y', 'yaw', 'v'))
-        # batch._range_and_rate (robot.velocity_xy, obstacle states as the loop sees them)
-        rvx, rvy = np.multiply(v, np.cos(yaw)), np.multiply(v, np.sin(yaw))
+        if 'columns' in flight:   # shared paths (reference_shared.Paths.states), by column
+            cols = flight['columns']
+            x, y, v, rvx, rvy = (flight[k][span][:, cols] for k in ('x', 'y', 'v', 'vx', 'vy'))
+        else:
+            x, y, yaw, v = (flight[k][span] for k in ('x', 'y', 'yaw', 'v'))
+            # batch._range_and_rate (robot.velocity_xy, obstacle states as the loop sees them)
+            rvx, rvy = np.multiply(v, np.cos(yaw)), np.multiply(v, np.sin(yaw))
         dx, dy = track.x[span] - x, track.y[span] - y
         dvx, dvy = track.vx[span] - rvx, track.vy[span] - rvy
         rho = np.hypot(dx, dy)
@@ -389,7 +408,9 @@ class StepRecorder:
         for i, (alive, *values) in enumerate(self.steps):
             pos = np.searchsorted(alive, who[i])
             for k, value in zip(_STATES, values):
-                out[k][i] = np.broadcast_to(np.asarray(value, dtype=float), alive.shape)[pos]
+                if np.shape(value) != alive.shape:   # a state shared by every element
+                    value = np.broadcast_to(np.asarray(value, dtype=float), alive.shape)
+                out[k][i] = value[pos]
         return out
 
 

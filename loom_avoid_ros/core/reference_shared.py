@@ -19,8 +19,10 @@ from typing import Any
 import numpy as np
 
 from .batch import BatchSpec
-from .reference_lean import range_rate_loom_margin, step_robot, t_of
+from .reference_lean import arc, range_rate_loom_margin, slew, step_robot, t_of
 from .reference_open_loop import _expand, _retire
+from .fast_step import scalar_tracking
+from .fast_unicycle import scalar_robot_step
 from .tracking import tracking_command
 from .unicycle import UnicycleState
 
@@ -67,6 +69,11 @@ class Paths:
         """The states of ``columns`` as ``reference_lean.fly`` records them."""
         return {k: self.states[k][:, columns] for k in ('x', 'y', 'yaw', 'v')}
 
+    def by_column(self, columns: np.ndarray, targets: np.ndarray) -> dict[str, Any]:
+        """A flight of ``columns`` for ``reference_lean.summarize_flight``, gathered there."""
+        return {**self.states, 'columns': np.asarray(columns), 'target_x': targets[:, 0],
+                'target_y': targets[:, 1]}
+
 
 def fly_paths(spec: BatchSpec, first: np.ndarray, plan: Any, targets: np.ndarray) -> Paths:
     """Fly tracking only and each turn-and-run of ``plan`` from each class's start.
@@ -88,9 +95,23 @@ def fly_paths(spec: BatchSpec, first: np.ndarray, plan: Any, targets: np.ndarray
                             for k in _POSE))
     v_prev = robot.v.copy()
     out = {k: np.empty((steps, index.size)) for k in _POSE}
+    active = np.arange(index.size)   # the columns still stepped
+    known = _tracking_paths(spec, first, targets)
+    if known is not None:   # tracking only flown on floats (checked): step the others
+        for k in _POSE:
+            out[k][:, ::width] = known[k]
+        active = np.flatnonzero(np.arange(index.size) % width != 0)
+        every, v_prev = every.take(active), v_prev[active]
+        robot = UnicycleState(*(getattr(robot, k)[active] for k in _POSE))
+    opens = bool(np.isfinite(every.start).any())   # some column steers (or will)
     for i in range(steps):
         for k in _POSE:
-            out[k][i] = getattr(robot, k)
+            if active.size == index.size:
+                out[k][i] = getattr(robot, k)
+            else:
+                out[k][i, active] = getattr(robot, k)
+        if i == steps - 1 or not active.size:
+            break
         t = t_of(i, dt)
         v, omega = v_prev.copy(), v_prev.copy()   # steering: overridden below
         rows = np.flatnonzero(~(t >= every.start))
@@ -98,12 +119,97 @@ def fly_paths(spec: BatchSpec, first: np.ndarray, plan: Any, targets: np.ndarray
             omega[rows], v[rows] = tracking_command(
                 spec.tracking, p, x=robot.x[rows], y=robot.y[rows], heading=robot.yaw[rows],
                 target=targets[i], v_prev=v_prev[rows], dt=dt)
-        v, omega = every.turn_and_run_command(t, robot, v, omega, limits, dt)
+        if opens:   # else only tracking only is left: the command is the tracking one
+            v, omega = every.turn_and_run_command(t, robot, v, omega, limits, dt)
         v_prev = np.asarray(v, dtype=float)
-        robot = step_robot(robot, v_prev, np.asarray(omega, dtype=float), dt, limits)
+        if limits.preserve_turning_radius:
+            robot = step_robot(robot, v_prev, np.asarray(omega, dtype=float), dt, limits)
+            continue
+        v_new, w_new = slew(robot, v_prev, np.asarray(omega, dtype=float), dt, limits)
+        dx, dy, yaw = arc(robot.yaw, v_new, w_new, dt)
+        new = UnicycleState(robot.x + dx, robot.y + dy, yaw, v_new, w_new)
+        # A steering turn-and-run's next state is a function of its heading, speed and turn
+        # rate alone: once a step leaves them as they were (bit for bit), they stay so, and
+        # the position gains the same increment every step (running sums, in step order).
+        fixed = (t >= every.start) & _same_bits(robot, new) if opens else None
+        if fixed is not None and fixed.any():
+            cols, tail = active[fixed], slice(i + 1, steps)
+            for k in ('yaw', 'v', 'w'):
+                out[k][tail, cols] = getattr(new, k)[fixed]
+            for k, step in (('x', dx), ('y', dy)):
+                rows_k = np.empty((steps - i - 1, cols.size))
+                rows_k[0], rows_k[1:] = getattr(new, k)[fixed], step[fixed]
+                out[k][tail, cols] = np.add.accumulate(rows_k, axis=0)
+            keep = ~fixed
+            active, every, v_prev = active[keep], every.take(np.flatnonzero(keep)), v_prev[keep]
+            new = UnicycleState(*(getattr(new, k)[keep] for k in _POSE))
+            opens = bool(np.isfinite(every.start).any())
+            if not active.size:
+                break
+        robot = new
     out['vx'] = np.multiply(out['v'], np.cos(out['yaw']))
     out['vy'] = np.multiply(out['v'], np.sin(out['yaw']))
     return Paths(out, width)
+
+
+_FLOATS = 4
+"""Most classes whose tracking-only path is flown on floats (one Python loop each)."""
+
+
+def _tracking_paths(spec: BatchSpec, first: np.ndarray,
+                    targets: np.ndarray) -> dict[str, np.ndarray] | None:
+    """Tracking only from each class's start, (steps, classes), on floats; None: not here.
+
+    A lone path on numpy arrays costs ~50 us a step in call overhead; ``fast_step`` and
+    ``fast_unicycle`` repeat the same operations on floats. Their result is then checked
+    against the array path, every step at once (each step's tracking command and
+    ``step_robot`` on the recorded states, as arrays): equal bit for bit, the path is the
+    array path's by induction from the start; otherwise (or with a limiter those do not
+    cover) None, and the caller steps it on arrays.
+    """
+    if first.size > _FLOATS or not spec.limits.legacy or spec.steps < 2:
+        return None
+    p, dt, steps, limits = spec.params, spec.dt, spec.steps, spec.limits
+    out = {k: np.empty((steps, first.size)) for k in (*_POSE, 'v_prev')}
+    tx, ty = targets[:, 0].tolist(), targets[:, 1].tolist()
+    for c, e in enumerate(first):
+        state = UnicycleState(*(float(np.asarray(getattr(spec.robot_start, k))[e])
+                                for k in _POSE))
+        v_prev = state.v
+        rows = []
+        for i in range(steps):
+            rows.append((state.x, state.y, state.yaw, state.v, state.w, v_prev))
+            if i == steps - 1:
+                break
+            w_cmd, v_prev = scalar_tracking(spec.tracking, p, x=state.x, y=state.y,
+                                            heading=state.yaw, target_x=tx[i],
+                                            target_y=ty[i], v_prev=v_prev, dt=dt)
+            state = scalar_robot_step(state, v_prev, w_cmd, dt, limits)
+            if state is None:
+                return None
+        for k, column in zip((*_POSE, 'v_prev'), zip(*rows)):
+            out[k][:, c] = column
+    # the check: every step's array command and step on the recorded states
+    now = UnicycleState(*(out[k][:-1] for k in _POSE))
+    w_cmd, v_cmd = tracking_command(spec.tracking, p, x=now.x, y=now.y, heading=now.yaw,
+                                    target=targets[:-1, None, :], v_prev=out['v_prev'][:-1],
+                                    dt=dt)
+    after = step_robot(now, np.asarray(v_cmd, dtype=float), np.asarray(w_cmd, dtype=float),
+                       dt, limits)
+    same = _same_bits(UnicycleState(*(out[k][1:] for k in _POSE)), after)
+    for old, new in ((out['x'][1:], after.x), (out['y'][1:], after.y),
+                     (out['v_prev'][1:], v_cmd)):
+        same &= np.asarray(old).view(np.uint64) == np.asarray(new, dtype=float).view(np.uint64)
+    return out if bool(np.all(same)) else None
+
+
+def _same_bits(a: UnicycleState, b: UnicycleState) -> np.ndarray:
+    """Heading, speed and turn rate equal bit for bit (and finite)."""
+    same = np.ones(np.shape(a.yaw), dtype=bool)
+    for k in ('yaw', 'v', 'w'):
+        old, now = np.asarray(getattr(a, k), dtype=float), np.asarray(getattr(b, k), dtype=float)
+        same &= (old.view(np.uint64) == now.view(np.uint64)) & np.isfinite(now)
+    return same
 
 
 def rank_paths(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray, path: np.ndarray,
