@@ -298,8 +298,8 @@ class _Track:
     cos_h: np.ndarray
     sin_h: np.ndarray
     straight_from: np.ndarray   # (g,) first step from which it moves in a straight line
-    turn_rate: np.ndarray
-    accel: np.ndarray
+    turn_rate: np.ndarray   # (g,) the largest |turn rate| and |accel| over the run (all the
+    accel: np.ndarray       # metrics read of them: two (steps, g) arrays fewer to keep)
 
     def take(self, index: np.ndarray) -> _Track:
         """The columns (encounters) at ``index``."""
@@ -319,7 +319,8 @@ class _Track:
         changed = np.vstack([np.ones((1, spec.n), dtype=bool),
                              (heading[1:] != heading[:-1]) | (speed[1:] != speed[:-1])])
         last = spec.steps - 1 - np.argmax(changed[::-1], axis=0)
-        return cls(x, y, heading, speed, vx, vy, cos_h, sin_h, last, turn_rate, accel)
+        return cls(x, y, heading, speed, vx, vy, cos_h, sin_h, last,
+                   np.abs(turn_rate).max(axis=0), np.abs(accel).max(axis=0))
 
 
 def _search_fast(spec: BatchSpec, which: np.ndarray, candidates: EscapePlan,

@@ -283,8 +283,9 @@ def summarize_flight(spec: BatchSpec, track: Any, flight: dict[str, np.ndarray],
     metrics.t_enter = np.where(metrics.entered, first_in * dt, np.nan)
     metrics.last_bad = np.where(last_bad >= 0, last_bad * dt, -np.inf)
     for name, field in (('o_speed', 'speed'), ('o_turn', 'turn_rate'), ('o_accel', 'accel')):
-        np.maximum(getattr(metrics, name), np.abs(getattr(track, field)).max(axis=0),
-                   out=getattr(metrics, name))
+        values = getattr(track, field)   # (steps, n), or its largest magnitudes (n,)
+        np.maximum(getattr(metrics, name), values if values.ndim == 1
+                   else np.abs(values).max(axis=0), out=getattr(metrics, name))
     return metrics.result()
 
 
