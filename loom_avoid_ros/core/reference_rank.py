@@ -1,10 +1,12 @@
 """The search's stepped ranking (``reference._rank``): every candidate kind, any obstacle.
 
 The dodge block runs here (and every block of an obstacle that reacts to the robot). With a
-non-reactive obstacle, the dodges of one encounter that flee (or do not) are one run until the
-obstacle first comes within the largest of their triggers while approaching: until then none
-of them dodges, so each follows the same command on the same state. One of them (the first)
-stands for the others until then; they start as copies of its state.
+non-reactive obstacle, the dodges of one encounter that flee (or do not) start as one run,
+stood for by the first of them: each follows the same command on the same state. A dodge
+leaves its stand-in at the first step where its command would differ (``EscapePlan.steer`` on
+the stand-in's geometry: it dodges and the stand-in does not, or the other way round, or to the
+other side); those that leave together with the same command become one run again, the first
+of them standing for the rest. So each distinct robot state is stepped once.
 """
 
 from __future__ import annotations
