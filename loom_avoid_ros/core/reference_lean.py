@@ -29,7 +29,7 @@ from .obstacles import ConstantVelocity, ObstacleState
 from .tracking import tracking_command
 from .unicycle import RobotLimits, UnicycleState, _rate_bounds, robot_step
 
-__all__ = ['ENCOUNTERS', 'StepRecorder', 'chosen_runs', 'fly',
+__all__ = ['ENCOUNTERS', 'StepRecorder', 'arc', 'chosen_runs', 'fly', 'slew',
            'rank_recorded', 'run_lean', 'split_reference', 'step_robot', 'summarize_flight',
            't_of', 'targets_of', 'track_columns', 'range_rate_loom_margin', 'retire',
            'settled_runs', 'take_robot']
@@ -51,6 +51,14 @@ def step_robot(robot: UnicycleState, v_cmd: np.ndarray, w_cmd: np.ndarray, dt: f
     """
     if limits.preserve_turning_radius:
         return robot_step(robot, v_cmd, w_cmd, dt, limits)
+    v, w = slew(robot, v_cmd, w_cmd, dt, limits)
+    dx, dy, yaw = arc(robot.yaw, v, w, dt)
+    return UnicycleState(robot.x + dx, robot.y + dy, yaw, v, w)
+
+
+def slew(robot: UnicycleState, v_cmd: np.ndarray, w_cmd: np.ndarray, dt: float,
+         limits: RobotLimits) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`step_robot`'s new speed and turn rate (limits that do not keep the radius)."""
     v_old, w_old = robot.v, robot.w
     if limits.legacy or limits.brake_max == limits.a_max:
         v_lo, v_hi = -limits.a_max * dt, limits.a_max * dt
@@ -60,8 +68,12 @@ def step_robot(robot: UnicycleState, v_cmd: np.ndarray, w_cmd: np.ndarray, dt: f
     w_lo, w_hi = -limits.alpha_max * dt, limits.alpha_max * dt
     v = v_old + clip(clip(v_cmd, -limits.v_max, limits.v_max) - v_old, v_lo, v_hi)
     w = w_old + clip(clip(w_cmd, -limits.w_max, limits.w_max) - w_old, w_lo, w_hi)
-    # unicycle_step, operation for operation
-    yaw = robot.yaw
+    return v, w
+
+
+def arc(yaw: np.ndarray, v: np.ndarray, w: np.ndarray,
+        dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``unicycle_step``'s position increments and new heading, operation for operation."""
     dtheta = w * dt
     small = np.abs(dtheta) < 1e-9
     if small.any():
@@ -72,9 +84,8 @@ def step_robot(robot: UnicycleState, v_cmd: np.ndarray, w_cmd: np.ndarray, dt: f
         s_fac, c_fac = np.sin(dtheta) / dtheta, (1.0 - np.cos(dtheta)) / dtheta
     dist = v * dt
     cos_y, sin_y = np.cos(yaw), np.sin(yaw)
-    x = robot.x + dist * (s_fac * cos_y - c_fac * sin_y)
-    y = robot.y + dist * (s_fac * sin_y + c_fac * cos_y)
-    return UnicycleState(x, y, np.asarray(wrap_angle(yaw + dtheta)), v, w)
+    return (dist * (s_fac * cos_y - c_fac * sin_y), dist * (s_fac * sin_y + c_fac * cos_y),
+            np.asarray(wrap_angle(yaw + dtheta)))
 
 _TURN_AND_RUN = 1   # reference.TURN_AND_RUN (that module imports this one)
 _CHUNK = 1024
@@ -210,6 +221,10 @@ def summarize_flight(spec: BatchSpec, track: Any, flight: dict[str, np.ndarray],
                      rejoin_tolerance: float) -> BatchSummary:
     """``run_spec``'s metrics of a flight (tracking only: no u_ca, never engaged).
 
+    ``flight``: the robot's 'x', 'y', 'yaw', 'v' (steps, n) and the target's 'target_x',
+    'target_y' (steps,); or shared paths' states (with 'vx', 'vy') and the encounters'
+    'columns' of them.
+
     Computed over blocks of steps that fit a cache (the same elementwise operations; minima,
     maxima and first/last crossings joined across the blocks), so the same numbers.
     """
@@ -221,9 +236,13 @@ def summarize_flight(spec: BatchSpec, track: Any, flight: dict[str, np.ndarray],
     block = max(1, _BLOCK_ELEMENTS // max(n, 1))
     for lo in range(0, steps, block):
         span = slice(lo, min(lo + block, steps))
-        x, y, yaw, v = (flight[k][span] for k in ('x', 'y', 'yaw', 'v'))
-        # batch._range_and_rate (robot.velocity_xy, obstacle states as the loop sees them)
-        rvx, rvy = np.multiply(v, np.cos(yaw)), np.multiply(v, np.sin(yaw))
+        if 'columns' in flight:   # shared paths (reference_shared.Paths.states), by column
+            cols = flight['columns']
+            x, y, v, rvx, rvy = (flight[k][span][:, cols] for k in ('x', 'y', 'v', 'vx', 'vy'))
+        else:
+            x, y, yaw, v = (flight[k][span] for k in ('x', 'y', 'yaw', 'v'))
+            # batch._range_and_rate (robot.velocity_xy, obstacle states as the loop sees them)
+            rvx, rvy = np.multiply(v, np.cos(yaw)), np.multiply(v, np.sin(yaw))
         dx, dy = track.x[span] - x, track.y[span] - y
         dvx, dvy = track.vx[span] - rvx, track.vy[span] - rvy
         rho = np.hypot(dx, dy)
@@ -264,8 +283,9 @@ def summarize_flight(spec: BatchSpec, track: Any, flight: dict[str, np.ndarray],
     metrics.t_enter = np.where(metrics.entered, first_in * dt, np.nan)
     metrics.last_bad = np.where(last_bad >= 0, last_bad * dt, -np.inf)
     for name, field in (('o_speed', 'speed'), ('o_turn', 'turn_rate'), ('o_accel', 'accel')):
-        np.maximum(getattr(metrics, name), np.abs(getattr(track, field)).max(axis=0),
-                   out=getattr(metrics, name))
+        values = getattr(track, field)   # (steps, n), or its largest magnitudes (n,)
+        np.maximum(getattr(metrics, name), values if values.ndim == 1
+                   else np.abs(values).max(axis=0), out=getattr(metrics, name))
     return metrics.result()
 
 
@@ -358,7 +378,7 @@ class StepRecorder:
     def __init__(self, budget: float | None = None) -> None:
         self.steps: list[tuple[Any, ...]] | None = []
         self.left = _RECORD_BYTES if budget is None else budget   # read now: tests patch it
-        self.rep_of: np.ndarray | None = None   # who ran for an element not yet stepped
+        self.moves: list[tuple[int, np.ndarray, np.ndarray]] = []   # (step, elements, who)
 
     def add(self, alive: np.ndarray, robot: UnicycleState) -> None:
         """Record step ``len(steps)``: the states of elements ``alive`` (ascending)."""
@@ -370,25 +390,35 @@ class StepRecorder:
             return
         self.steps.append((alive, *(getattr(robot, k) for k in _STATES)))
 
+    def moved(self, step: int, elements: np.ndarray, runs_for: np.ndarray) -> None:
+        """From step ``step`` on, ``runs_for[k]`` runs for ``elements[k]`` (itself: it runs)."""
+        self.moves.append((step, np.array(elements), np.array(runs_for)))
+
     def states(self, elements: np.ndarray) -> dict[str, np.ndarray] | None:
         """Arrays (steps, len(elements)) of elements that ran to the end (None: abandoned)."""
         if self.steps is None:
             return None
-        out = {k: np.empty((len(self.steps), elements.size)) for k in _STATES}
+        steps = len(self.steps)
+        who = np.tile(elements, (steps, 1))   # the element that ran for each, step by step
+        for step, moved, runs_for in self.moves:
+            order = np.argsort(moved)
+            at = np.minimum(np.searchsorted(moved[order], elements), moved.size - 1)
+            hit = moved[order][at] == elements
+            who[step:, hit] = runs_for[order][at[hit]]
+        out = {k: np.empty((steps, elements.size)) for k in _STATES}
         for i, (alive, *values) in enumerate(self.steps):
-            pos = np.minimum(np.searchsorted(alive, elements), alive.size - 1)
-            missing = alive[pos] != elements
-            if missing.any() and self.rep_of is not None:   # stood for by another element
-                pos[missing] = np.searchsorted(alive, self.rep_of[elements[missing]])
+            pos = np.searchsorted(alive, who[i])
             for k, value in zip(_STATES, values):
-                out[k][i] = np.broadcast_to(np.asarray(value, dtype=float), alive.shape)[pos]
+                if np.shape(value) != alive.shape:   # a state shared by every element
+                    value = np.broadcast_to(np.asarray(value, dtype=float), alive.shape)
+                out[k][i] = value[pos]
         return out
 
 
 def rank_recorded(rank: Any, group: BatchSpec, candidates: Any, block: np.ndarray,
                   open_loop: tuple[np.ndarray, np.ndarray], floor: np.ndarray,
                   base_keys: np.ndarray, flights: dict[str, np.ndarray],
-                  rows: np.ndarray) -> np.ndarray:
+                  rows: np.ndarray, *, extra: bool = True) -> np.ndarray:
     """Rank the dodges ``block`` of a group, recording the states of the chosen candidates.
 
     Each encounter's best turn-and-run (the first maximum of ``open_loop``'s keys) runs beside
@@ -410,20 +440,23 @@ def rank_recorded(rank: Any, group: BatchSpec, candidates: Any, block: np.ndarra
         base_keys: Per encounter, tracking only's key.
         flights: Arrays (steps, searched) 'x', 'y', 'yaw', 'v' and (searched,) 'recorded'.
         rows: The group's columns of ``flights``.
+        extra: Run each encounter's best turn-and-run beside the dodges (False: the caller
+            has its states, ``reference_shared``; only the dodges are recorded).
 
     Returns:
         The dodges' keys, (g * block.size,), encounter by encounter.
     """
     g, steps = group.n, group.steps
-    width = block.size + 1
+    width = block.size + extra
     tnr_block, tnr_keys = open_loop
-    extra = tnr_block[np.argmax(tnr_keys, axis=1)]
-    cand = np.concatenate([np.tile(block, (g, 1)), extra[:, None]], axis=1).ravel()
+    best_tnr = tnr_block[np.argmax(tnr_keys, axis=1)]
+    cand = np.concatenate([np.tile(block, (g, 1))] + [best_tnr[:, None]] * extra,
+                          axis=1).ravel()
     enc = np.repeat(np.arange(g), width)
     record = StepRecorder()
     keys = rank(group.take(enc), candidates.take(cand), enc=enc, floor=floor,
                 tracking_until=math.inf, turn_and_run=False, record=record).reshape(g, width)
-    dodge_keys = keys[:, :-1]
+    dodge_keys = keys[:, :block.size]
     every = np.full((g, len(candidates.kind)), -np.inf)
     every[:, 0] = base_keys
     every[:, tnr_block] = tnr_keys
@@ -432,7 +465,7 @@ def rank_recorded(rank: Any, group: BatchSpec, candidates: Any, block: np.ndarra
     is_dodge = np.isin(chosen, block)
     col = np.where(is_dodge, np.minimum(np.searchsorted(block, chosen), block.size - 1),
                    width - 1)
-    ok = (chosen > 0) & (is_dodge | (chosen == extra))
+    ok = (chosen > 0) & (is_dodge | (extra & (chosen == best_tnr)))
     flat = np.arange(g) * width + col
     states = record.states(flat[ok]) if len(record.steps or ()) == steps else None
     if states is not None:
