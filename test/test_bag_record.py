@@ -336,6 +336,7 @@ def test_unrecorded_topics_names_what_the_recorder_has_not_subscribed_yet(ros):
     spin_until(executor, lambda: unrecorded_topics(sim, 'recorder', loop) == [], 30)
 
 
+@pytest.mark.ros
 def test_sigterm_also_closes_the_bag(ros, tmp_path):
     from rclpy.node import Node
     from std_msgs.msg import Bool

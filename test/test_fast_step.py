@@ -41,7 +41,9 @@ CONFIGS = [PRESETS['threat'], PRESETS['hysteresis'], PRESETS['paper'],
            PRESETS['threat'].replace(rear_angle=0.6, speed_policy='widen'),
            PRESETS['hysteresis'].replace(speed_policy='widen'),
            PRESETS['threat'].replace(rear_angle=0.0, escape_cone=0.3),
-           PRESETS['threat'].replace(rear_angle=1.5, escape_angle=0.3)]
+           PRESETS['threat'].replace(rear_angle=1.5, escape_angle=0.3),
+           PRESETS['threat'].replace(side_memory=0.0),
+           PRESETS['threat'].replace(side_memory=60.0, side_flip_rate=math.inf)]
 
 
 @st.composite
@@ -53,7 +55,11 @@ def states(draw):
                        draw(st.floats(0.0, 20.0)) if has else -math.inf,
                        draw(st.floats(-3.0, 0.0)), draw(angle), draw(finite),
                        draw(st.floats(-3.0, 0.0)), draw(finite),
-                       draw(st.one_of(st.just(math.inf), st.floats(0.0, 20.0))))
+                       draw(st.one_of(st.just(math.inf), st.floats(0.0, 20.0))),
+                       # the last release: never, any time (side_memory kept, expired, or a
+                       # clock that went back), or not a number
+                       draw(st.one_of(st.just(-math.inf), st.floats(0.0, 25.0),
+                                      st.just(math.nan))))
 
 
 @st.composite

@@ -21,7 +21,8 @@ def family_spec(family, n, duration=20.0, seed=1):
 def assert_fast_is_exhaustive(spec):
     """The fast search's choices and metrics on every encounter are the exhaustive one's."""
     search = np.ones(spec.n, dtype=bool)   # search every encounter, not only the lost ones
-    grid = EscapeGrid(start_times=(0.0, 2.0), headings=6, triggers=(1.0, 2.5))
+    # 1.3 s: a start between the open-loop ranking's checks (every 25 steps), 2 s: on one
+    grid = EscapeGrid(start_times=(0.0, 1.3, 2.0), headings=6, triggers=(1.0, 2.5))
     slow = run_reference(spec, grid, search=search, exhaustive=True)
     fast = run_reference(spec, grid, search=search)
     for name in PLAN_FIELDS:

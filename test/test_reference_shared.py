@@ -67,12 +67,27 @@ def test_fast_is_exhaustive_with_shared_or_own_paths(monkeypatch, yaw):
     # One start class (shared paths), two (shared, several classes) and one per encounter (the
     # per-encounter turn-and-run ranking): the exhaustive choices and metrics.
     from loom_avoid_ros.core import reference
-    monkeypatch.setattr(reference, 'SHARE', 1 if yaw == 'two' else reference.SHARE)
+    monkeypatch.setattr(reference_shared, 'SHARE', 1 if yaw == 'two' else reference_shared.SHARE)
+    ranked = []   # the shared-path ranking must run where it should (else this proves nothing)
+    original = reference.rank_paths
+    monkeypatch.setattr(reference, 'rank_paths',
+                        lambda *a, **k: ranked.append(1) or original(*a, **k))
     spec = family_spec('head-on', 8, duration=15.0, seed=7)
     starts = {'same': np.zeros(8), 'two': np.r_[np.zeros(4), np.full(4, 0.2)],
               'each': np.linspace(-0.3, 0.3, 8)}[yaw]
     fast = assert_fast_is_exhaustive(with_starts(spec, starts))
     assert np.any(fast.plan.kind != 0)
+    assert bool(ranked) == (yaw != 'each'), ranked
+
+
+def test_shared_paths_stay_within_their_memory_budget():
+    from loom_avoid_ros.core.reference_shared import SHARE_BYTES, shared_pays
+
+    assert shared_pays(1, 1000, 49, 1500)            # a campaign batch: one start class
+    assert not shared_pays(64, 1024, 49, 1500)       # 64 classes x 49 paths: 263 MB
+    width_steps = SHARE_BYTES // (7 * 8)
+    assert shared_pays(1, 16, 1, width_steps) and not shared_pays(1, 16, 1, width_steps + 1)
+    assert not shared_pays(2, 16, 1, 10)             # classes must be at most 1/SHARE
 
 
 @pytest.mark.slow

@@ -88,3 +88,32 @@ def test_lockstep_bags_carry_the_debug_values_batched(jackal_bag):
     by_stamp = dict(zip(result.columns['t_ns'].tolist(), result.columns['target_x'].tolist()))
     assert target['x'].size >= steps - 1
     assert [by_stamp[t] for t in target['t_ns'].tolist()[:steps]] == target['x'][:steps].tolist()
+
+
+def test_a_recorder_told_to_record_less_delays_the_start_and_is_named(tmp_path):
+    """recorder_node: step 0 waits for the recorder on every published loop topic; one that
+    never subscribes to some (its own topic list) is named in a warning after startup_timeout
+    and the run goes on (before that wait a late recorder lost the first commands)."""
+    short = load_scenario(resolve_scenario('paper_scenario_1')).with_changes(duration=1.0)
+    scenario_file = dump_scenario(short, tmp_path / 'short.yaml')
+    params = node_parameters(short, scenario_file.resolve(), expected_subscribers=2,
+                             recorder_node='recorder', summary_path=str(tmp_path / 's.json'))
+    params['sim']['startup_timeout'] = 4.0
+    params_file = write_params_file(tmp_path / 'params.yaml', params)
+    ros_args = ['--ros-args', '--params-file', str(params_file)]
+    topics = ['/clock', 'robot/pose', 'obstacle/pose', 'odom', 'ground_truth/range',
+              'ground_truth/collision', 'perception', 'perception/frame']  # no commands
+    with ProcessGroup() as group:
+        group.start('recorder', 'recorder', recorder_arguments(tmp_path / 'bag', topics=topics),
+                    tmp_path / 'recorder.log')
+        for name in ('perception_emulator', 'avoidance', 'sim'):
+            group.start(name, name, ros_args, tmp_path / f'{name}.log')
+        status = group.wait('sim', 90.0)
+        statuses = group.stop_all()
+    assert status == 0 and statuses['recorder'] == 0, statuses
+    log = (tmp_path / 'sim.log').read_text()
+    assert ('recorder does not record /avoidance/debug, /avoidance/state, /cmd_vel; starting '
+            'anyway') in log, log
+    bag = open_bag(tmp_path / 'bag')
+    assert '/cmd_vel' not in bag.topics
+    assert bag.topics['/perception'].count == short.steps  # every frame, from the first

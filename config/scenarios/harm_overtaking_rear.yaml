@@ -1,9 +1,9 @@
 name: harm_overtaking_rear
-description: 'Harm of the threat controller (default rear_angle 0) (tuning campaign
-  seed 11, overtaking encounter seed 770192057): an obstacle overtakes from behind.
-  No avoidance stays out of T (rho_min 0.60 m); turned back to the escape heading
-  (sideways to the LOS) the robot stays in the obstacle''s way (rho_min 0.25 m); with
-  rear_angle 0.4 rad it moves on and off its course.'
+description: 'Harm of the threat controller before side_memory (tuning campaign seed 11,
+  overtaking encounter seed 770192057): an obstacle overtakes from behind. No avoidance
+  stays out of T (rho_min 0.60 m); released and re-engaged, the robot picked the other side
+  and stood in the obstacle''s way (rho_min 0.25 m). With side_memory (default 5 s) it keeps
+  its side: rho_min 1.19 m; rear_angle 0.4 rad also keeps it out.'
 duration: 30.0
 control_rate: 50.0
 seed: 770192057

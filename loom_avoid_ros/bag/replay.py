@@ -225,8 +225,13 @@ def replay(bag: Bag, options: ReplayOptions, *, warn: Callable[[str], None] = pr
         if not stats.interrupted:
             from rclpy.duration import Duration
 
-            for publisher in publishers.values():  # let reliable subscribers take the tail
-                publisher.wait_for_all_acked(Duration(seconds=2.0))
+            # let reliable subscribers take the tail: 2 s in all, a signal cuts it short
+            tail_end = time.monotonic() + 2.0
+            for publisher in publishers.values():
+                left = tail_end - time.monotonic()
+                if signalled or left <= 0.0:
+                    break
+                publisher.wait_for_all_acked(Duration(seconds=left))
         return stats
     finally:
         for sig, handler in previous.items():

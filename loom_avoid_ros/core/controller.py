@@ -472,7 +472,8 @@ def controller_step(config: ControllerConfig, params: AvoidanceParams, state: Co
         chosen = escape_side(rate, rel, rate_threshold=config.side_rate,
                              angle_threshold=config.side_angle)
         against = (rate * state.side) > config.side_flip_rate
-        recent = starting & (t - released <= config.side_memory) & ~against
+        since = t - released   # a clock that went back (a bag replayed in a loop): not recent
+        recent = starting & (since >= 0.0) & (since <= config.side_memory) & ~against
         side = np.where((starting & ~recent) | (engaged & against), chosen, state.side)
         alpha_0 = side
     elif config.side_rule is SideRule.HOLD:

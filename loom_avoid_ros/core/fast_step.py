@@ -301,7 +301,8 @@ def _step(config: ControllerConfig, params: AvoidanceParams, s: ScalarState,
         behind = -1.0 if across > a else (1.0 if across < -a else -1.0)
         chosen = -1.0 if rate > r else (1.0 if rate < -r else behind)
         against = (rate * s.side) > config.side_flip_rate
-        recent = starting and (t - s.released_at <= config.side_memory) and not against
+        since = t - s.released_at
+        recent = starting and 0.0 <= since <= config.side_memory and not against
         side = chosen if ((starting and not recent) or (engaged and against)) else s.side
         alpha_0 = side
     elif config.side_rule is SideRule.HOLD:

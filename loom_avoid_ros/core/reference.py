@@ -46,8 +46,8 @@ from .reference_lean import (ENCOUNTERS, chosen_runs, rank_recorded, run_lean,
                              split_reference, summarize_flight, targets_of, track_columns)
 from .reference_open_loop import rank_open_loop
 from .reference_rank import _rank
+from .reference_shared import Paths, fly_paths, rank_paths, shared_pays, start_classes
 from .reference_track import random_columns
-from .reference_shared import SHARE, Paths, fly_paths, rank_paths, start_classes
 from .unicycle import RobotLimits, UnicycleState
 
 __all__ = ['TRACK', 'TURN_AND_RUN', 'DODGE', 'EscapeGrid', 'EscapePlan', 'ReferenceResult',
@@ -448,9 +448,9 @@ def run_reference(spec: BatchSpec, grid: EscapeGrid | None = None, *,
     shared = None
     if track is not None:   # encounters that start alike share their open-loop paths
         first, cls = start_classes(spec)
-        if first.size * SHARE <= max(spec.n, SHARE):
-            shared = (fly_paths(spec, first, candidates.take(np.flatnonzero(
-                candidates.kind == TURN_AND_RUN)), targets), cls)
+        turns = candidates.take(np.flatnonzero(candidates.kind == TURN_AND_RUN))
+        if shared_pays(first.size, spec.n, 1 + len(turns.kind), spec.steps):
+            shared = (fly_paths(spec, first, turns, targets), cls)
 
     def full(index: np.ndarray | None, plan: EscapePlan | None) -> BatchSummary:
         if index is None and plan is None and shared is not None:   # tracking only

@@ -19,19 +19,37 @@ from typing import Any
 import numpy as np
 
 from .batch import BatchSpec
-from .reference_lean import arc, range_rate_loom_margin, slew, step_robot, t_of
-from .reference_open_loop import _expand, _retire
 from .fast_step import scalar_tracking
 from .fast_unicycle import scalar_robot_step
+from .reference_lean import arc, range_rate_loom_margin, slew, step_robot, t_of
+from .reference_open_loop import _expand, _retire
 from .tracking import tracking_command
 from .unicycle import UnicycleState
 
-__all__ = ['SHARE', 'Paths', 'fly_paths', 'rank_paths', 'start_classes']
+__all__ = ['SHARE', 'SHARE_BYTES', 'Paths', 'fly_paths', 'rank_paths', 'shared_pays',
+           'start_classes']
 
 SHARE = 16
 """Shared paths pay off when the classes are at most 1/SHARE of the encounters (a path runs
 every step, a per-encounter run retires early: ~1/17 of the steps at 1,000 head-on)."""
+SHARE_BYTES = 64 * 2**20
+"""Largest memory the shared paths may take [bytes]: a batch with many start classes runs per
+encounter instead (a campaign's batch has one class: 49 paths x 1,500 steps are 4 MB)."""
 _POSE = ('x', 'y', 'yaw', 'v', 'w')
+
+
+def shared_pays(classes: int, n: int, width: int, steps: int) -> bool:
+    """Whether ``classes`` start classes of ``n`` encounters should share their paths.
+
+    Args:
+        classes: Start classes (:func:`start_classes`).
+        n: Encounters in the batch.
+        width: Paths per class (tracking only and each turn-and-run candidate).
+        steps: Control steps of a path.
+    """
+    # 7 float64 arrays (steps, classes * width): x, y, yaw, v, w, vx, vy
+    return (classes * SHARE <= max(n, SHARE)
+            and classes * width * steps * 7 * 8 <= SHARE_BYTES)
 
 
 def start_classes(spec: BatchSpec) -> tuple[np.ndarray, np.ndarray]:

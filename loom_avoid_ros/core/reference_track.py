@@ -9,7 +9,8 @@ slews toward its target (``old + clip(target - old, -a dt, a dt)``) and the head
 by step and every other operation of the step once over the (steps, n) arrays, the same
 elementwise operations on the same numbers; the positions are the running sums of the step's
 increments (``np.add.accumulate`` adds in step order, as the loop does), so the same bits
-(``test_reference_search`` compares it with the stepped model).
+(``test_reference_shared.py::test_the_vectorised_random_track_is_the_stepped_one`` compares
+it with the stepped model).
 """
 
 from __future__ import annotations

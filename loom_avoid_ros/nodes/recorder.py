@@ -48,9 +48,9 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from ..bag.cdr import leading_stamp_ns
 from ..bag.record import (DEFAULT_CHUNK_SIZE, DEFAULT_FLUSH_PERIOD, LOOP_TOPICS, BagWriter,
                           qos_dict, run_custom_data)
-from ..bag.cdr import leading_stamp_ns
 from ..bag.schema import jazzy_typestore, message_class, message_definition
 from ..core.errors import BagError, LoomAvoidError
 from .common import check_stop, describe, run_node, to_nanoseconds

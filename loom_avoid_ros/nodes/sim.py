@@ -64,9 +64,10 @@ from visualization_msgs.msg import MarkerArray
 
 from ..bag.record import LOOP_TOPICS
 from ..core.angles import quaternion_from_yaw
+from ..core.errors import LoomAvoidError
 from ..core.fast_perception import range_truth
-from ..core.geometry import los_geometry
 from ..core.fast_unicycle import scalar_robot_step
+from ..core.geometry import los_geometry
 from ..core.metrics import json_safe, saturated_commands, summarize, theorem_assumptions
 from ..core.scenario import load_scenario, resolve_scenario
 from ..core.unicycle import robot_step
@@ -103,9 +104,10 @@ class SimNode(Node):
             'may take 0: start without waiting for a subscriber)', low=0,
             high=100, integer=True, read_only=True)).value
         self._recorder = p('recorder_node', '', describe(
-            'lockstep: step 0 also waits until this node (a recorder, in this namespace) '
-            "subscribes to every loop topic (bag.record's LOOP_TOPICS) that has a publisher; "
-            'empty: no recorder to wait for', read_only=True)).value
+            'lockstep: step 0 also waits (up to startup_timeout, then warns and starts) until '
+            "this node (a recorder in this namespace, its name only) subscribes to every loop "
+            "topic (bag.record's LOOP_TOPICS) that has a publisher; empty: no recorder to wait "
+            'for', read_only=True)).value
         self._tracker = p('tracker_type', 'odometry', describe(
             'tracker message type: odometry | pose | pose_with_covariance',
             read_only=True)).value
@@ -143,6 +145,9 @@ class SimNode(Node):
         require_choice('tracker_type', self._tracker, TRACKER_TYPES)
         require_choice('mode', self.mode, MODES)
         require_choice('cmd_vel_type', cmd_type, ('auto', *CMD_TYPES))
+        if '/' in self._recorder or '~' in self._recorder:
+            raise LoomAvoidError(f'parameter recorder_node: {self._recorder!r} is not a node '
+                                 'name (a recorder in this namespace: its name only)')
         perception = p('perception', '', describe(
             'tracker | camera: render camera images (nodes/sim_camera.py); empty: camera if '
             'the scenario has a camera: section', read_only=True)).value
@@ -303,13 +308,17 @@ class SimNode(Node):
                     return True
             executor.spin_once(timeout_sec=0.05)
             check_stop()
+        if unrecorded:  # the loop is up; a recorder told to record less must not stop it
+            self.get_logger().warn(
+                f'after {self._startup_timeout:g} s {self._recorder} does not record '
+                f'{", ".join(unrecorded)}; starting anyway (its bag lacks them, or their first '
+                'messages)')
+            return True
         self.get_logger().error(
             f'peers not up after {self._startup_timeout:g} s: robot/pose has '
             f'{self._pub_robot.get_subscription_count()} subscriber(s), odom '
             f'{self._pub_odom.get_subscription_count()}, cmd_vel '
-            f'{self.count_publishers("cmd_vel")} publisher(s)'
-            + (f'; {self._recorder} records none of {", ".join(unrecorded)}'
-               if unrecorded else ''))
+            f'{self.count_publishers("cmd_vel")} publisher(s)')
         return False
 
     def _unrecorded(self) -> list[str]:
