@@ -18,6 +18,16 @@ def family_spec(family, n, duration=20.0, seed=1):
     return build_spec(family, seeds, settings, load_law_parts(None))
 
 
+def assert_same_reference(fast, slow, label=''):
+    """Two reference results chose the same manoeuvres and measured the same metrics."""
+    for name in PLAN_FIELDS:
+        np.testing.assert_array_equal(getattr(fast.plan, name), getattr(slow.plan, name),
+                                      err_msg=f'{label} {name}')
+    for key, value in slow.summary.metrics().items():
+        np.testing.assert_array_equal(getattr(fast.summary, key), value,
+                                      err_msg=f'{label} {key}')
+
+
 def assert_fast_is_exhaustive(spec):
     """The fast search's choices and metrics on every encounter are the exhaustive one's."""
     search = np.ones(spec.n, dtype=bool)   # search every encounter, not only the lost ones
@@ -25,10 +35,7 @@ def assert_fast_is_exhaustive(spec):
     grid = EscapeGrid(start_times=(0.0, 1.3, 2.0), headings=6, triggers=(1.0, 2.5))
     slow = run_reference(spec, grid, search=search, exhaustive=True)
     fast = run_reference(spec, grid, search=search)
-    for name in PLAN_FIELDS:
-        np.testing.assert_array_equal(getattr(fast.plan, name), getattr(slow.plan, name))
-    for key, value in slow.summary.metrics().items():
-        np.testing.assert_array_equal(getattr(fast.summary, key), value, err_msg=key)
+    assert_same_reference(fast, slow)
     return fast
 
 
@@ -92,12 +99,7 @@ def test_fast_reference_equals_the_exhaustive_one_on_210_encounters():
         search = np.ones(spec.n, dtype=bool)
         slow = run_reference(spec, search=search, exhaustive=True)
         fast = run_reference(spec, search=search)
-        for name in PLAN_FIELDS:
-            np.testing.assert_array_equal(getattr(fast.plan, name), getattr(slow.plan, name),
-                                          err_msg=f'{family} {name}')
-        for key, value in slow.summary.metrics().items():
-            np.testing.assert_array_equal(getattr(fast.summary, key), value,
-                                          err_msg=f'{family} {key}')
+        assert_same_reference(fast, slow, family)
         assert np.any(fast.plan.kind != 0), family
 
 

@@ -16,7 +16,8 @@ from loom_avoid_ros.core.reference_shared import fly_paths, start_classes
 from loom_avoid_ros.core.reference_track import random_columns
 from loom_avoid_ros.core.unicycle import UnicycleState
 
-from test_reference_search import PLAN_FIELDS, assert_fast_is_exhaustive, family_spec
+from test_reference_search import (assert_fast_is_exhaustive,
+                                   assert_same_reference, family_spec)
 
 
 def with_starts(spec, yaw):
@@ -99,11 +100,7 @@ def test_fast_is_exhaustive_on_more_encounters_and_the_whole_grid(family):
     search = np.ones(spec.n, dtype=bool)
     slow = run_reference(spec, search=search, exhaustive=True)
     fast = run_reference(spec, search=search)
-    for name in PLAN_FIELDS:
-        np.testing.assert_array_equal(getattr(fast.plan, name), getattr(slow.plan, name),
-                                      err_msg=name)
-    for key, value in slow.summary.metrics().items():
-        np.testing.assert_array_equal(getattr(fast.summary, key), value, err_msg=key)
+    assert_same_reference(fast, slow, family)
     assert np.any(fast.plan.kind == 2) or family != 'head-on'
 
 

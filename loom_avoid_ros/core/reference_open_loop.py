@@ -31,7 +31,8 @@ from .reference_lean import range_rate_loom_margin, step_robot, t_of
 from .tracking import tracking_command
 from .unicycle import UnicycleState
 
-__all__ = ['EPS_POS', 'EPS_VEL', 'STRIDE', 'key_bounds', 'rank_open_loop']
+__all__ = ['EPS_POS', 'EPS_VEL', 'STRIDE', 'key_bounds', 'rank_open_loop', 'stand_ins',
+           'accumulate_window']
 
 EPS_POS = 1e-5
 """[m] bound on the predicted positions' error (settled within 1e-9: < 1e-6 m over 30 s)."""
@@ -109,6 +110,46 @@ def _robot(el: dict[str, np.ndarray]) -> UnicycleState:
     return UnicycleState(*(el[k] for k in _POSE))
 
 
+def accumulate_window(el: dict[str, np.ndarray], dx: np.ndarray, dy: np.ndarray,
+                      dvx: np.ndarray, dvy: np.ndarray, p: Any) -> np.ndarray:
+    """Fold a window of relative states (steps, elements) into the running metrics of ``el``.
+
+    ``rho_min``, ``margin_min``, ``collided`` and ``entered`` (T: rho <= r or TTC <= tau_safe)
+    are updated in place. Returns the window's range rate rho_dot [m/s].
+    """
+    rho, rho_dot, loom, margin = range_rate_loom_margin(dx, dy, dvx, dvy, p.r, p.tau_safe)
+    low = np.fmin.reduce(rho, axis=0)   # a nan step leaves rho_min as it was
+    el['rho_min'] = np.where(low < el['rho_min'], low, el['rho_min'])
+    np.minimum(el['margin_min'], margin.min(axis=0), out=el['margin_min'])
+    hit = rho <= p.r
+    el['collided'] |= hit.any(axis=0)
+    el['entered'] |= (hit | (loom <= -1.0 / p.tau_safe)).any(axis=0)
+    return rho_dot
+
+
+def stand_ins(plan: Any, enc: np.ndarray, dt: float
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Elements that start later share one run per (start, encounter) until they start.
+
+    Args:
+        plan: The candidates (an ``EscapePlan``), one per element.
+        enc: Each element's encounter.
+        dt: Control period [s].
+
+    Returns:
+        (rep_of, hidden, shown): the element whose run stands for each one until its start,
+        the elements stood in for, and the ones run.
+    """
+    rep_of = np.arange(enc.size)
+    later = np.flatnonzero(plan.start > t_of(0, dt))
+    if later.size:
+        _, first_of, inverse = np.unique(np.stack([plan.start[later], enc[later]], axis=1),
+                                         axis=0, return_index=True, return_inverse=True)
+        rep_of[later] = later[first_of][np.ravel(inverse)]
+    return (rep_of, np.flatnonzero(rep_of != np.arange(enc.size)),
+            np.flatnonzero(rep_of == np.arange(enc.size)))
+
+
 def rank_open_loop(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray, floor: np.ndarray,
                    *, tracking_until: float, targets: np.ndarray) -> np.ndarray:
     """``reference._rank`` of turn-and-run elements against a non-reactive obstacle.
@@ -134,15 +175,8 @@ def rank_open_loop(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray, floo
               probed=np.zeros(n, dtype=bool), upper=np.full(n, np.inf), enc=np.asarray(enc),
               id=np.arange(n))
     floor = np.array(floor, dtype=float)
-    rep_of = np.arange(n)   # the element whose run stands for this one's until its start
-    later = np.flatnonzero(plan.start > t_of(0, dt))
-    if later.size:
-        _, first_of, inverse = np.unique(np.stack([plan.start[later], el['enc'][later]], axis=1),
-                                         axis=0, return_index=True, return_inverse=True)
-        rep_of[later] = later[first_of][np.ravel(inverse)]
-    hidden = np.flatnonzero(rep_of != np.arange(n))
+    rep_of, hidden, shown = stand_ins(plan, el['enc'], dt)
     all_plan = plan
-    shown = np.flatnonzero(rep_of == np.arange(n))
     el = {k: a[shown] for k, a in el.items()}
     plan = all_plan.take(shown)
     window = {k: np.empty((_FINISH_EVERY, shown.size)) for k in ('x', 'y', 'yaw', 'v')}
@@ -162,14 +196,7 @@ def rank_open_loop(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray, floo
             rvy = np.multiply(w['v'], np.sin(w['yaw']))
             dx, dy = track.x[span][:, cols] - w['x'], track.y[span][:, cols] - w['y']
             dvx, dvy = track.vx[span][:, cols] - rvx, track.vy[span][:, cols] - rvy
-            rho, rho_dot, loom, margin = range_rate_loom_margin(dx, dy, dvx, dvy, p.r,
-                                                                  p.tau_safe)
-            low = np.fmin.reduce(rho, axis=0)   # a nan step leaves rho_min as it was
-            el['rho_min'] = np.where(low < el['rho_min'], low, el['rho_min'])
-            np.minimum(el['margin_min'], margin.min(axis=0), out=el['margin_min'])
-            hit = rho <= p.r
-            el['collided'] |= hit.any(axis=0)
-            el['entered'] |= (hit | (loom <= -1.0 / p.tau_safe)).any(axis=0)
+            rho_dot = accumulate_window(el, dx, dy, dvx, dvy, p)
             first = i + 1
             if i == steps - 1:
                 break

@@ -21,8 +21,8 @@ import numpy as np
 from .batch import BatchSpec
 from .fast_step import scalar_tracking
 from .fast_unicycle import scalar_robot_step
-from .reference_lean import arc, range_rate_loom_margin, slew, step_robot, t_of
-from .reference_open_loop import _expand, _retire
+from .reference_lean import arc, slew, step_robot, t_of
+from .reference_open_loop import _expand, _retire, accumulate_window, stand_ins
 from .tracking import tracking_command
 from .unicycle import UnicycleState
 
@@ -251,15 +251,8 @@ def rank_paths(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray, path: np
               probed=np.zeros(n, dtype=bool), upper=np.full(n, np.inf),
               enc=np.asarray(enc), id=np.arange(n), path=np.asarray(path))
     floor = np.array(floor, dtype=float)
-    rep_of = np.arange(n)   # as rank_open_loop: one element per encounter and later start
-    later = np.flatnonzero(plan.start > t_of(0, dt))
-    if later.size:
-        _, first_of, inverse = np.unique(np.stack([plan.start[later], el['enc'][later]], axis=1),
-                                         axis=0, return_index=True, return_inverse=True)
-        rep_of[later] = later[first_of][np.ravel(inverse)]
-    hidden = np.flatnonzero(rep_of != np.arange(n))
+    rep_of, hidden, shown = stand_ins(plan, el['enc'], dt)   # as rank_open_loop
     all_plan = plan
-    shown = np.flatnonzero(rep_of == np.arange(n))
     el = {k: a[shown] for k, a in el.items()}
     plan = all_plan.take(shown)
     times = np.array([t_of(i, dt) for i in range(steps)])
@@ -277,13 +270,7 @@ def rank_paths(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray, path: np
             track.y[span][:, cols] - s['y'][span][:, own]
         dvx, dvy = track.vx[span][:, cols] - s['vx'][span][:, own], \
             track.vy[span][:, cols] - s['vy'][span][:, own]
-        rho, rho_dot, loom, margin = range_rate_loom_margin(dx, dy, dvx, dvy, p.r, p.tau_safe)
-        low = np.fmin.reduce(rho, axis=0)   # a nan step leaves rho_min as it was
-        el['rho_min'] = np.where(low < el['rho_min'], low, el['rho_min'])
-        np.minimum(el['margin_min'], margin.min(axis=0), out=el['margin_min'])
-        hit = rho <= p.r
-        el['collided'] |= hit.any(axis=0)
-        el['entered'] |= (hit | (loom <= -1.0 / p.tau_safe)).any(axis=0)
+        rho_dot = accumulate_window(el, dx, dy, dvx, dvy, p)
         first = i + 1
         if i == steps - 1:
             break
