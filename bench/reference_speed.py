@@ -3,9 +3,10 @@
 Usage: .venv/bin/python bench/reference_speed.py [--n 300] [--families head-on,pursuit]
        [--main REV]
 
-Issue 14's figure: ``--n 100 --families head-on,crossing,overtaking,zig-zag,random,crowd,pair
---main abd58bf`` (the single-obstacle families against abd58bf's search, crowd and pair against
-the exhaustive search).
+Issue 14's figure (README's benchmark table): ``--n 1000 --families head-on,crossing,random
+--main abd58bf``; ``--n 100 --families head-on,crossing,overtaking,zig-zag,random,crowd,pair
+--main abd58bf`` covers every family (the single-obstacle ones against abd58bf's search, crowd
+and pair against the exhaustive search).
 
 For each family: the campaign's encounters (paper's gains, 30 s), ``run_reference`` with
 ``exhaustive=True`` (every candidate run with all its metrics) and by default (ranking metrics
