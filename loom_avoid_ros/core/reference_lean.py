@@ -32,7 +32,7 @@ from .unicycle import RobotLimits, UnicycleState, _rate_bounds, robot_step
 __all__ = ['ENCOUNTERS', 'StepRecorder', 'arc', 'chosen_runs', 'fly', 'slew',
            'rank_recorded', 'run_lean', 'split_reference', 'step_robot', 'summarize_flight',
            't_of', 'targets_of', 'track_columns', 'range_rate_loom_margin', 'retire',
-           'settled_runs', 'take_robot']
+           'settled_runs', 'take_robot', 'keep_rows']
 
 
 def targets_of(spec: BatchSpec) -> np.ndarray:
@@ -361,6 +361,17 @@ def take_robot(robot: UnicycleState, keep: np.ndarray) -> UnicycleState:
     """The robot states of the kept elements (a mask or indices)."""
     return UnicycleState(*(np.asarray(getattr(robot, f.name))[keep]
                            for f in dataclasses.fields(UnicycleState)))
+
+
+def keep_rows(keep: np.ndarray, plan: Any, robot: UnicycleState, *arrays: np.ndarray
+              ) -> tuple[Any, ...]:
+    """What the candidates still running keep after a retirement (``keep``: a mask).
+
+    Returns:
+        ``plan`` and ``robot`` at ``keep``, then each of ``arrays`` at ``keep``, in order.
+    """
+    return (plan.take(np.flatnonzero(keep)), take_robot(robot, keep),
+            *(a[keep] for a in arrays))
 
 
 _RECORD_BYTES = 400e6

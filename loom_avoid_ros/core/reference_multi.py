@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from .batch import BatchSpec
-from .reference_lean import range_rate_loom_margin, retire, settled_runs, take_robot
+from .reference_lean import keep_rows, range_rate_loom_margin, retire, settled_runs
 from .tracking import tracking_command
 from .unicycle import robot_step
 
@@ -81,10 +81,9 @@ def rank_multi(spec: BatchSpec, plan: Any, tracks: Sequence[Any], present: np.nd
                                              i >= straight_from[enc])
             if done.any():
                 keep = retire(done, pruned, key_now, keys, floor, alive, enc)
-                alive, enc = alive[keep], enc[keep]
-                plan, robot = plan.take(np.flatnonzero(keep)), take_robot(robot, keep)
-                v_prev, rho_min, margin_min = v_prev[keep], rho_min[keep], margin_min[keep]
-                collided, entered = collided[keep], entered[keep]
+                (plan, robot, alive, enc, v_prev, rho_min, margin_min, collided,
+                 entered) = keep_rows(keep, plan, robot, alive, enc, v_prev, rho_min,
+                                      margin_min, collided, entered)
                 if not alive.size:
                     return keys
                 dx, dy, rho_m, rho_dot = dx[keep], dy[keep], rho_m[keep], rho_dot[keep]

@@ -18,8 +18,8 @@ import numpy as np
 
 from .batch import BatchSpec
 from .obstacles import take_model, take_state
-from .reference_lean import (StepRecorder, range_rate_loom_margin, retire, settled_runs,
-                             step_robot, take_robot)
+from .reference_lean import (StepRecorder, keep_rows, range_rate_loom_margin, retire,
+                             settled_runs, step_robot)
 from .tracking import tracking_command
 from .unicycle import UnicycleState
 
@@ -113,10 +113,9 @@ def _rank(spec: BatchSpec, plan: Any, track: Any, enc: np.ndarray,
                                              i >= track.straight_from[enc])
             if done.any():
                 keep = retire(done, pruned, key_now, keys, floor, alive, enc)
-                alive, enc = alive[keep], enc[keep]
-                plan, robot = plan.take(np.flatnonzero(keep)), take_robot(robot, keep)
-                v_prev, rho_min, margin_min = v_prev[keep], rho_min[keep], margin_min[keep]
-                collided, entered = collided[keep], entered[keep]
+                (plan, robot, alive, enc, v_prev, rho_min, margin_min, collided,
+                 entered) = keep_rows(keep, plan, robot, alive, enc, v_prev, rho_min,
+                                      margin_min, collided, entered)
                 if hidden.size:
                     reach = reach[keep]
                     # the copies of a dropped stand-in are dropped with it (its key is theirs)
