@@ -186,8 +186,10 @@ class RecorderNode(Node):
             self._skip(topic, str(exc))
             return
         fields = cls.get_fields_and_field_types()
+        # a Header first (the convention) or Clock: the stamp leads the CDR body
         first = next(iter(fields.values()), None)
-        stamp_field = ('leading' if first in ('std_msgs/Header', 'builtin_interfaces/Time')
+        stamp_field = ('leading' if first == 'std_msgs/Header'
+                       or msgtype == 'rosgraph_msgs/msg/Clock'
                        else 'header' if fields.get('header') == 'std_msgs/Header' else None)
         reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
         latched = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
