@@ -227,8 +227,14 @@ class ProcessGroup:
                              f'{target.log_tail()}')
 
     def stop_all(self) -> dict[str, int]:
-        """Stop every process (SIGINT, then SIGKILL); returns their exit statuses."""
-        return {name: node.stop() for name, node in self.nodes.items()}
+        """Stop every process (SIGINT, then SIGKILL), the last started first.
+
+        Returns their exit statuses, in start order. A recorder started first is stopped
+        last: the nodes' exit flush (their readers acknowledge what they published) still
+        reaches it.
+        """
+        statuses = {name: node.stop() for name, node in reversed(self.nodes.items())}
+        return {name: statuses[name] for name in self.nodes}
 
     def __enter__(self) -> ProcessGroup:
         def note(signum: int, frame: Any) -> None:

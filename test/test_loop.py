@@ -172,6 +172,56 @@ def test_a_signal_inside_a_process_group_is_raised_where_it_is_safe():
         assert {s: signal.getsignal(s) for s in before} == before
 
 
+def test_a_process_group_stops_the_last_started_first():
+    # the recorder, started first, is stopped last: the nodes' exit flush still reaches it
+    from loom_avoid_ros.launcher import ProcessGroup
+
+    order = []
+
+    class Fake:
+        def __init__(self, name, code):
+            self.name, self.code = name, code
+
+        def stop(self):
+            order.append(self.name)
+            return self.code
+
+    group = ProcessGroup()
+    for k, name in enumerate(('recorder', 'perception_emulator', 'avoidance', 'sim')):
+        group.nodes[name] = Fake(name, k)
+    statuses = group.stop_all()
+    assert order == ['sim', 'avoidance', 'perception_emulator', 'recorder']
+    assert list(statuses.items()) == [('recorder', 0), ('perception_emulator', 1),
+                                      ('avoidance', 2), ('sim', 3)]
+
+
+@pytest.mark.ros
+def test_the_exit_flush_waits_for_the_readers_acknowledgement(ros):
+    from rclpy.node import Node
+    from std_msgs.msg import Float64
+
+    from loom_avoid_ros.nodes.common import LOCKSTEP_DEPTH, flush_publishers, latched_qos
+    from conftest import spin_until
+
+    context, executor = ros
+    writer = Node('writer', context=context)
+    reader = Node('reader', context=context)
+    received = []
+    pub = writer.create_publisher(Float64, 'flushed', latched_qos(LOCKSTEP_DEPTH))
+    reader.create_subscription(Float64, 'flushed', lambda m: received.append(m.data),
+                               latched_qos(LOCKSTEP_DEPTH))
+    executor.add_node(reader)
+    spin_until(executor, lambda: pub.get_subscription_count() == 1, 30)
+    for k in range(50):
+        pub.publish(Float64(data=float(k)))
+    assert flush_publishers(writer, 10.0)   # the reader's DDS side acknowledged all 50
+    spin_until(executor, lambda: len(received) == 50, 30)
+    assert received == [float(k) for k in range(50)]
+    assert not flush_publishers(writer, 0.0)   # no time left: not known to be acknowledged
+    writer.destroy_node()
+    reader.destroy_node()
+
+
 def test_a_node_dying_stops_the_demo_with_one_error_line(tmp_path):
     import os
     import signal

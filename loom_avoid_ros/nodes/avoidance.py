@@ -72,8 +72,9 @@ from .avoidance_inputs import (after_set_parameters, on_arm, on_enable, on_estop
                                on_multi_perception, on_path, on_set_parameters, resolve_all)
 from .avoidance_lockstep import odometry_bytes_callback
 from .avoidance_outputs import CommandOutputs
-from .common import (ThrottledCounter, declare_table, latched_qos, reliable_qos, run_node,
-                     sensor_qos, to_nanoseconds, to_seconds, tracker_from_msg)
+from .common import (EXIT_FLUSH, LOCKSTEP_DEPTH, ThrottledCounter, declare_table, latched_qos,
+                     reliable_qos, run_node, sensor_qos, to_nanoseconds, to_seconds,
+                     tracker_from_msg)
 from .wire import read_message
 
 __all__ = ['AvoidanceNode', 'main', 'LAW_PARAMETERS']
@@ -143,7 +144,8 @@ class AvoidanceNode(Node):
             # volatile: matches latched and volatile (e.g. Nav2 /plan) publishers alike
             self.create_subscription(Path, 'mission/path', lambda m: on_path(self, m),
                                      reliable_qos(1))
-        out = latched_qos(100) if lock else reliable_qos(10)
+        out = latched_qos(LOCKSTEP_DEPTH) if lock else reliable_qos(10)
+        self.exit_flush = EXIT_FLUSH if lock else 0.0  # run_node: readers ack the tail
         self._batched = p['debug_topics'] == 'batched'
         self._out = CommandOutputs(self, out, stamped=p['cmd_vel_type'] == 'twist_stamped',
                                    frame_id=p['cmd_frame_id'],

@@ -54,8 +54,9 @@ from ..core.camera import (COAST_MODES, CameraConfig, Detection, PixelGeometry, 
                            detection_from_box)
 from ..core.camera_estimation import CameraEstimator, Outcome
 from ..core.errors import LoomAvoidError
-from .common import (ThrottledCounter, describe, latched_qos, reliable_qos, require_choice,
-                     run_node, sensor_qos, to_nanoseconds, to_stamp, tracker_from_msg)
+from .common import (EXIT_FLUSH, LOCKSTEP_DEPTH, ThrottledCounter, describe, latched_qos,
+                     reliable_qos, require_choice, run_node, sensor_qos, to_nanoseconds, to_stamp,
+                     tracker_from_msg)
 from .camera_tracks import PERCEPTION_OUTPUTS, CameraTracks
 from .image_io import image_to_array, intrinsics_from_info
 
@@ -154,7 +155,8 @@ class CameraPerceptionNode(Node):
         self._busy_max = 0.0
 
         qos_in = latched_qos(10) if lockstep else sensor_qos(10)
-        out = latched_qos(100) if lockstep else reliable_qos(100)
+        out = latched_qos(LOCKSTEP_DEPTH) if lockstep else reliable_qos(100)
+        self.exit_flush = EXIT_FLUSH if lockstep else 0.0  # run_node: readers ack the tail
         for k, name in enumerate(names):
             self.create_subscription(CameraInfo, f'{name}/camera_info',
                                      lambda m, k=k: self._on_info(k, m), qos_in)

@@ -34,7 +34,8 @@ __all__ = ['TrackerSample', 'TRACKER_TYPES', 'tracker_from_msg', 'to_seconds', '
            'sensor_qos', 'reliable_qos', 'latched_qos', 'describe', 'build_node', 'run_node',
            'ThrottledCounter', 'spin_interruptibly', 'EXECUTORS', 'declare_executor',
            'make_executor', 'stop_requested', 'check_stop', 'declare_table',
-           'unrecorded_topics']
+           'unrecorded_topics', 'LOCKSTEP_DEPTH', 'EXIT_FLUSH', 'flush_publishers',
+           'stop_requested_twice']
 
 TRACKER_TYPES = {
     'odometry': Odometry,
@@ -100,6 +101,37 @@ def sensor_qos(depth: int = 10) -> QoSProfile:
 def reliable_qos(depth: int = 10) -> QoSProfile:
     """Reliable, volatile, keep-last ``depth``."""
     return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
+
+
+LOCKSTEP_DEPTH = 1000
+"""History of a lockstep node's outputs [messages]: what a reader that fell behind (a recorder
+on a loaded machine, its transport's queue full) can still have re-sent while the loop runs on
+at tens of steps per wall second; 100 lost a CI bag's middle steps."""
+EXIT_FLUSH = 4.0
+"""How long a lockstep node waits at exit for its readers to acknowledge what it published [s]:
+a reliable writer re-sends on its heartbeat (Fast DDS: every 3 s), and a writer destroyed
+before that loses what a slow reader has not taken yet (a bag's last steps)."""
+
+
+def flush_publishers(node: Node, budget: float) -> bool:
+    """Wait up to ``budget`` s in all until every reader acknowledged ``node``'s publications.
+
+    Returns:
+        True if all were acknowledged in time (best-effort publishers count as acknowledged).
+    """
+    from rclpy.duration import Duration
+
+    deadline = time.monotonic() + budget
+    for publisher in list(node.publishers):
+        left = deadline - time.monotonic()
+        if left <= 0.0 or stop_requested_twice():
+            return False
+        try:
+            if not publisher.wait_for_all_acked(Duration(seconds=left)):
+                return False
+        except Exception:  # noqa: BLE001 - a publisher torn down on the way out
+            return False
+    return True
 
 
 def latched_qos(depth: int = 1) -> QoSProfile:
@@ -234,6 +266,7 @@ def make_executor(node: Node) -> Executor:
 
 
 _STOP = threading.Event()
+_SIGNALS = [0]  # how many stop signals arrived
 
 
 def unrecorded_topics(node: Node, recorder: str, topics: Iterable[str]) -> list[str]:
@@ -250,6 +283,11 @@ def unrecorded_topics(node: Node, recorder: str, topics: Iterable[str]) -> list[
     return sorted(name for name in published if not any(
         info.node_name == recorder and info.node_namespace == node.get_namespace()
         for info in node.get_subscriptions_info_by_topic(name)))
+
+
+def stop_requested_twice() -> bool:
+    """Whether a second SIGINT or SIGTERM arrived (it cuts the exit flush short)."""
+    return _SIGNALS[0] >= 2
 
 
 def stop_requested() -> bool:
@@ -323,6 +361,7 @@ def run_node(factory: type[Node], args: Iterable[str] | None = None,
                signal_handler_options=SignalHandlerOptions.NO)
 
     def interrupt(signum: int, frame: Any) -> None:
+        _SIGNALS[0] += 1
         _STOP.set()
 
     signal.signal(signal.SIGINT, interrupt)
@@ -345,6 +384,10 @@ def run_node(factory: type[Node], args: Iterable[str] | None = None,
             if finish is not None and rclpy.ok():
                 finish()
             status = max(status, getattr(node, 'exit_status', 0))
+            budget = getattr(node, 'exit_flush', 0.0)   # lockstep nodes: EXIT_FLUSH
+            if budget > 0.0 and rclpy.ok() and not flush_publishers(node, budget):
+                node.get_logger().warn(f'not every reader acknowledged the last messages '
+                                       f'within {budget:g} s (a recorder may lack them)')
             node.destroy_node()
         rclpy.try_shutdown()
     return status

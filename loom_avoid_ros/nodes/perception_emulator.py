@@ -59,8 +59,9 @@ from ..core.node_params import (CAMERA_PARAMETERS, PERCEPTION_EMULATOR, max_rang
 from ..core.pairing import PosePairer, PoseSample, Rejection
 from ..core.perception import PerceptionConfig, PerceptionModel, Reason
 from .avoidance_diagnostics import hardware_id, status
-from .common import (TRACKER_TYPES, ThrottledCounter, declare_table, latched_qos, reliable_qos,
-                     run_node, sensor_qos, time_reference, to_stamp, tracker_from_msg)
+from .common import (EXIT_FLUSH, LOCKSTEP_DEPTH, TRACKER_TYPES, ThrottledCounter, declare_table,
+                     latched_qos, reliable_qos, run_node, sensor_qos, time_reference, to_stamp,
+                     tracker_from_msg)
 from .wire import (odometry_fields, time_reference_bytes, tracker_from_fields,
                    vector3_stamped_bytes)
 
@@ -102,7 +103,8 @@ class PerceptionEmulator(Node):
         except ParameterError as exc:
             raise LoomAvoidError(f'parameter {exc}') from None
         qos = sensor_qos() if qos_name == 'sensor_data' else reliable_qos(100)
-        out = latched_qos(100) if lockstep else reliable_qos(100)
+        out = latched_qos(LOCKSTEP_DEPTH) if lockstep else reliable_qos(100)
+        self.exit_flush = EXIT_FLUSH if lockstep else 0.0  # run_node: readers ack the tail
         self._multi = None  # several obstacles (perception_output multi): .multi_perception
         if output == 'multi':  # it subscribes every tracker and publishes perception/multi
             from .multi_perception import MultiEmulator

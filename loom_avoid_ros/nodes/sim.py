@@ -71,9 +71,9 @@ from ..core.geometry import los_geometry
 from ..core.metrics import json_safe, saturated_commands, summarize, theorem_assumptions
 from ..core.scenario import load_scenario, resolve_scenario
 from ..core.unicycle import robot_step
-from .common import (TRACKER_TYPES, check_stop, describe, latched_qos, make_executor,
-                     reliable_qos, require_choice, run_node, sensor_qos, to_nanoseconds,
-                     to_stamp, unrecorded_topics)
+from .common import (EXIT_FLUSH, LOCKSTEP_DEPTH, TRACKER_TYPES, check_stop, describe, latched_qos,
+                     make_executor, reliable_qos, require_choice, run_node, sensor_qos,
+                     to_nanoseconds, to_stamp, unrecorded_topics)
 from .sim_view import (CMD_TYPES, CommandInput, RealtimeLag, ViewState, path_message, path_points,
                        view_markers)
 from .wire import odometry_bytes, read_message
@@ -153,8 +153,11 @@ class SimNode(Node):
             'the scenario has a camera: section', read_only=True)).value
         self._camera = self._make_camera(perception, p('camera_compressed', False, describe(
             'also publish PNG CompressedImage (for bags)', read_only=True)).value)
-        qos = latched_qos(100)
-        self._pub_clock = self.create_publisher(Clock, '/clock', 10)
+        lockstep = not realtime
+        qos = latched_qos(LOCKSTEP_DEPTH if lockstep else 100)
+        self._pub_clock = self.create_publisher(Clock, '/clock',
+                                                LOCKSTEP_DEPTH if lockstep else 10)
+        self.exit_flush = EXIT_FLUSH if lockstep else 0.0  # run_node: a recorder acks the tail
         tracker_type = TRACKER_TYPES[self._tracker]
         self._pub_robot = self.create_publisher(tracker_type, 'robot/pose', qos)
         self._multi = None  # several obstacles: nodes/sim_obstacles.py runs the loop
