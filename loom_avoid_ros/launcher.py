@@ -227,14 +227,13 @@ class ProcessGroup:
                              f'{target.log_tail()}')
 
     def stop_all(self) -> dict[str, int]:
-        """Stop every process (SIGINT, then SIGKILL), the last started first.
+        """Stop every process (SIGINT, then SIGKILL), in start order; returns their statuses.
 
-        Returns their exit statuses, in start order. A recorder started first is stopped
-        last: the nodes' exit flush (their readers acknowledge what they published) still
-        reaches it.
+        A recorder started first is stopped first: what the nodes publish on their way out
+        (the avoidance node's final zero command) is not in a lockstep bag, whose steps
+        ``evaluate`` compares one for one.
         """
-        statuses = {name: node.stop() for name, node in reversed(self.nodes.items())}
-        return {name: statuses[name] for name in self.nodes}
+        return {name: node.stop() for name, node in self.nodes.items()}
 
     def __enter__(self) -> ProcessGroup:
         def note(signum: int, frame: Any) -> None:

@@ -172,29 +172,6 @@ def test_a_signal_inside_a_process_group_is_raised_where_it_is_safe():
         assert {s: signal.getsignal(s) for s in before} == before
 
 
-def test_a_process_group_stops_the_last_started_first():
-    # the recorder, started first, is stopped last: the nodes' exit flush still reaches it
-    from loom_avoid_ros.launcher import ProcessGroup
-
-    order = []
-
-    class Fake:
-        def __init__(self, name, code):
-            self.name, self.code = name, code
-
-        def stop(self):
-            order.append(self.name)
-            return self.code
-
-    group = ProcessGroup()
-    for k, name in enumerate(('recorder', 'perception_emulator', 'avoidance', 'sim')):
-        group.nodes[name] = Fake(name, k)
-    statuses = group.stop_all()
-    assert order == ['sim', 'avoidance', 'perception_emulator', 'recorder']
-    assert list(statuses.items()) == [('recorder', 0), ('perception_emulator', 1),
-                                      ('avoidance', 2), ('sim', 3)]
-
-
 @pytest.mark.ros
 def test_the_exit_flush_waits_for_the_readers_acknowledgement(ros):
     from rclpy.node import Node
