@@ -191,10 +191,11 @@ def test_the_exit_flush_waits_for_the_readers_acknowledgement(ros):
     spin_until(executor, lambda: pub.get_subscription_count() == 1, 30)
     for k in range(50):
         pub.publish(Float64(data=float(k)))
-    assert flush_publishers(writer, 10.0)   # the reader's DDS side acknowledged all 50
+    assert flush_publishers(writer.publishers, 10.0)   # the reader acknowledged all 50
     spin_until(executor, lambda: len(received) == 50, 30)
     assert received == [float(k) for k in range(50)]
-    assert not flush_publishers(writer, 0.0)   # no time left: not known to be acknowledged
+    assert not flush_publishers(writer.publishers, 0.0)   # no time left: not known
+    assert not flush_publishers([pub], 10.0, stopped=lambda: True)   # a stop ends it
     writer.destroy_node()
     reader.destroy_node()
 

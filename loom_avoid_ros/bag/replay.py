@@ -223,15 +223,10 @@ def replay(bag: Bag, options: ReplayOptions, *, warn: Callable[[str], None] = pr
                                   lambda: bool(signalled))
         stats.wall_time = time.monotonic() - wall_start
         if not stats.interrupted:
-            from rclpy.duration import Duration
+            from ..nodes.common import flush_publishers
 
             # let reliable subscribers take the tail: 2 s in all, a signal cuts it short
-            tail_end = time.monotonic() + 2.0
-            for publisher in publishers.values():
-                left = tail_end - time.monotonic()
-                if signalled or left <= 0.0:
-                    break
-                publisher.wait_for_all_acked(Duration(seconds=left))
+            flush_publishers(publishers.values(), 2.0, stopped=lambda: bool(signalled))
         return stats
     finally:
         for sig, handler in previous.items():

@@ -113,8 +113,14 @@ a reliable writer re-sends on its heartbeat (Fast DDS: every 3 s), and a writer 
 before that loses what a slow reader has not taken yet (a bag's last steps)."""
 
 
-def flush_publishers(node: Node, budget: float) -> bool:
-    """Wait up to ``budget`` s in all until every reader acknowledged ``node``'s publications.
+def flush_publishers(publishers: Iterable[Any], budget: float,
+                     stopped: Callable[[], bool] = lambda: False) -> bool:
+    """Wait up to ``budget`` s in all until every reader acknowledged what ``publishers`` sent.
+
+    Args:
+        publishers: rclpy publishers (e.g. ``node.publishers``).
+        budget: The whole wait [s].
+        stopped: Checked before each publisher's wait; True ends the wait.
 
     Returns:
         True if all were acknowledged in time (best-effort publishers count as acknowledged).
@@ -122,9 +128,9 @@ def flush_publishers(node: Node, budget: float) -> bool:
     from rclpy.duration import Duration
 
     deadline = time.monotonic() + budget
-    for publisher in list(node.publishers):
+    for publisher in list(publishers):
         left = deadline - time.monotonic()
-        if left <= 0.0 or stop_requested_twice():
+        if left <= 0.0 or stopped():
             return False
         try:
             if not publisher.wait_for_all_acked(Duration(seconds=left)):
@@ -385,7 +391,8 @@ def run_node(factory: type[Node], args: Iterable[str] | None = None,
                 finish()
             status = max(status, getattr(node, 'exit_status', 0))
             budget = getattr(node, 'exit_flush', 0.0)   # lockstep nodes: EXIT_FLUSH
-            if budget > 0.0 and rclpy.ok() and not flush_publishers(node, budget):
+            if budget > 0.0 and rclpy.ok() and not flush_publishers(
+                    node.publishers, budget, stopped=stop_requested_twice):
                 node.get_logger().warn(f'not every reader acknowledged the last messages '
                                        f'within {budget:g} s (a recorder may lack them)')
             node.destroy_node()
