@@ -98,7 +98,9 @@
     # consistent with l, lambda_dot and the robot's own speed misses by < threat_miss, or the
     # pass's smallest TTC 2|lambda_dot|/(l^2 + lambda_dot^2) < threat_ttc), steer to the escape
     # heading that widens the miss / passes behind a crossing obstacle / turns to starboard at
-    # psi = lambda, at V_r,max. The controller used before (loom hysteresis, the law's u_ca):
+    # psi = lambda; V_r,min while still moving across the LOS to the other side, V_r,max once
+    # moving to the escape side (speed_policy: widen); with several obstacles the heading also
+    # respects every other threat. The controller used before (loom hysteresis, the law's u_ca):
     #   engagement: hysteresis, engage_ttc: 8.0, release_ttc: 16.0, release_hold: 1.0,
     #   side_rule: hold, side_fade: 0.3, speed_policy: max
     engagement: threat
@@ -107,7 +109,7 @@
     release_hold: 0.5               # [s]
     side_rule: escape
     side_fade: 0.3                  # [rad] (hold only)
-    speed_policy: max
+    speed_policy: widen
     threat_miss: 0.5                # [m]
     threat_ttc: 2.5                 # [s]
     release_margin: 1.3

@@ -342,11 +342,14 @@ def _run_chunk_multi(spec: BatchSpec, *, avoidance: bool, controller: Controller
             fresh, m, switched = selector.update(t, new, dict(zip(MEASUREMENT_FIELDS, values)),
                                                  robot.yaw, speed)
             state = selector.reset(state, switched, robot.yaw, m)
+            o_los, o_side, o_weight = (selector.others(t, robot.yaw, speed)
+                                       if selector.combines else (None, None, None))
             state, out = controller_step(controller, params, state, ControlInputs(
                 t=t, new_measurement=fresh, stamp=m['stamp'], loom=m['loom'], los=m['los'],
                 los_rate=m['los_rate'], heading=robot.yaw, speed=speed, accel=accel,
                 odometry_age=t - t, u_tr=u_tr, v_tr=v_tr, v_prev=v_prev, dt=dt, estop=False,
-                enabled=avoidance))
+                enabled=avoidance, others_los=o_los, others_side=o_side,
+                others_weight=o_weight))
             v_cmd, w_cmd, u_ca = out.v, out.omega, out.u_ca
             engaged, saturated = out.engaged, out.saturated
         if override is not None:

@@ -21,6 +21,7 @@ import numpy as np
 
 from .angles import wrap_angle
 from .controller import ControllerConfig, ControllerState, SideRule
+from .multi_escape import other_threats
 from .multi_threat import SelectionConfig, SelectionState, initial_selection, select_threat
 from .threat import escape_side
 
@@ -52,6 +53,8 @@ class BatchSelector:
         self.current = np.full(n, -1, dtype=np.int64)   # obstacle acted on (-1: none)
         self.switches = np.zeros(n, dtype=np.int64)
         self._step = 0
+        # combined escape heading (core.multi_escape): only with the escape side rule
+        self.combines = config.combine_escape and controller.side_rule is SideRule.ESCAPE
 
     def update(self, t: float, new: np.ndarray, values: dict[str, np.ndarray],
                heading: np.ndarray, speed: np.ndarray
@@ -109,6 +112,26 @@ class BatchSelector:
         out = {k: np.take_along_axis(v, column, axis=1)[:, 0] for k, v in self.latest.items()}
         fresh = np.take_along_axis(new, column, axis=1)[:, 0]
         return (fresh | switched) & (count >= 1), out, switched
+
+    def others(self, t: float, heading: np.ndarray, speed: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The other threats after :meth:`update` (:func:`~.multi_escape.other_threats`).
+
+        Obstacles in the order each encounter first saw them, as the one-robot selector has
+        them; arrays (n, N).
+        """
+        order = self.order
+
+        def ordered(a: np.ndarray) -> np.ndarray:
+            return np.take_along_axis(a, order, axis=1)
+
+        stamp = ordered(self.latest['stamp'])
+        valid = ordered(self.seen) & (t - stamp <= self.controller.perception_timeout)
+        acted = order == self.current[:, None]
+        return other_threats(self.controller, loom=ordered(self.latest['loom']),
+                             los=ordered(self.latest['los']),
+                             los_rate=ordered(self.latest['los_rate']), valid=valid,
+                             acted=acted, heading=heading, speed=speed)
 
     def reset(self, state: ControllerState, switched: np.ndarray, heading: np.ndarray,
               measured: dict[str, np.ndarray]) -> ControllerState:

@@ -26,6 +26,7 @@ from .controller import ControlInputs, ControllerConfig, ControllerState, Mode, 
     controller_step, initial_state
 from .errors import ParameterError
 from .fast_step import ScalarState, covers, from_arrays, scalar_step, scalar_tracking, to_arrays
+from .multi_escape import other_threats
 from .multi_threat import SelectionConfig, ThreatSelector, reset_for_switch, switch_side
 from .perception import Measurement
 from .tracking import tracking_command
@@ -242,6 +243,27 @@ class ControlLoop:
             self.state = reset_for_switch(self.state, side)
         return sel.measurement
 
+    def _others(self, t: float, heading: float, speed: float
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The other threats (:func:`~.multi_escape.other_threats`), None when none weighs.
+
+        Only the escape side rule uses them; with none the fast path runs (the same numbers:
+        :func:`~.multi_escape.combined_goal` keeps the escape heading bit for bit).
+        """
+        sel = self.selector
+        if (len(sel.ids) < 2 or self.controller.side_rule is not SideRule.ESCAPE
+                or not sel.config.combine_escape):
+            return None
+        loom, los, rate, valid = sel.threats(t)
+        acted = np.array([k == sel.current for k in sel.ids])
+        o_los, o_side, o_weight = other_threats(self.controller, loom=loom, los=los,
+                                                los_rate=rate, valid=valid, acted=acted,
+                                                heading=np.asarray(float(heading)),
+                                                speed=np.asarray(float(speed)))
+        if not np.any(o_weight > 0.0):
+            return None
+        return o_los, o_side, o_weight
+
     @property
     def acting_on(self) -> str | None:
         """The obstacle id the controller acts on (None before any ``measurements``)."""
@@ -271,14 +293,16 @@ class ControlLoop:
         Returns:
             The command as the controller computed it (no non-finite guard here).
         """
+        others = None
         if measurements is not None:
             if measurement is not None:
                 raise ParameterError('measurements', 'give measurement or measurements, '
                                                      'not both')
             measurement = self.select(t, measurements, heading, speed)
+            others = self._others(t, heading, speed)
         if target is None:
             target = self.trajectory.position(t)
-        if self.fast and covers(self.controller):
+        if self.fast and covers(self.controller) and others is None:
             return self._fast_step(t, measurement, x, y, heading, speed, accel,
                                    odometry_stamp, target, estop, enabled)
         if isinstance(self.state, ScalarState):
@@ -294,7 +318,8 @@ class ControlLoop:
             t=t, new_measurement=new, stamp=stamp, loom=loom, los=los, los_rate=los_rate,
             heading=heading, speed=speed, accel=accel, odometry_age=t - odometry_stamp,
             u_tr=u_tr, v_tr=v_tr, v_prev=self.v_prev, dt=self.dt, estop=estop,
-            enabled=enabled))
+            enabled=enabled, **({} if others is None else dict(
+                others_los=others[0], others_side=others[1], others_weight=others[2]))))
         self.v_prev = float(out.v)
         return Command(float(out.v), float(out.omega), float(out.u_ca), float(out.u_tr),
                        float(v_tr), bool(out.engaged), bool(out.saturated), Mode(int(out.mode)),

@@ -27,6 +27,7 @@ from .angles import wrap_angle
 from .arrays import clip, fit
 from .errors import ParameterError
 from .law import magnitude as _magnitude
+from .multi_escape import combined_goal, urgency
 from .params import AvoidanceParams
 from .threat import ThreatGeometry, escape_side, threat_geometry
 
@@ -83,7 +84,9 @@ class ControllerConfig:
     The defaults are the ``threat`` controller (:data:`PRESETS` ``'threat'``): engage only for
     a predicted near pass (:mod:`.threat`, distance-free), steer to an escape heading that
     widens the miss or passes behind the obstacle (starboard where psi = lambda exactly), and
-    choose the speed (V_r,min toward the obstacle, V_r,max away). The controller the nodes ran
+    choose the speed (``widen``: V_r,min while still moving across the LOS to the other side,
+    V_r,max once moving to the escape side). With several obstacles the escape heading also
+    respects every other threat (``ControlInputs.others_*``, :mod:`.multi_escape`). The controller the nodes ran
     before it is :data:`PRESETS` ``'hysteresis'`` (loom hysteresis 8 s / 16 s, held side, the
     law's u_ca, flee at V_r,max); ``ControllerConfig.preset('hysteresis')`` or those field
     values in a params file select it. The law as printed is ``engagement='always'``,
@@ -146,7 +149,7 @@ class ControllerConfig:
     release_hold: float = 0.5
     side_rule: SideRule = SideRule.ESCAPE
     side_fade: float = 0.3
-    speed_policy: SpeedPolicy = SpeedPolicy.MAX
+    speed_policy: SpeedPolicy = SpeedPolicy.WIDEN
     turn_rate_limit: float = 4.0
     perception_timeout: float = 0.3
     odometry_timeout: float = 0.3
@@ -318,6 +321,10 @@ class ControlInputs:
         dt: Control period [s].
         estop: Emergency stop asserted.
         enabled: Avoidance enabled (False: tracking only).
+        others_los: Several obstacles, escape side rule: LOS angle [rad] of every other
+            obstacle, shape (..., M) (None: one obstacle). See :mod:`.multi_escape`.
+        others_side: Their escape sides (+1 / -1), shape (..., M).
+        others_weight: Their urgency [1/s] (0: not a threat), shape (..., M).
     """
 
     t: ArrayLike
@@ -336,6 +343,9 @@ class ControlInputs:
     dt: float = 0.02
     estop: ArrayLike = False
     enabled: ArrayLike = True
+    others_los: ArrayLike | None = None
+    others_side: ArrayLike | None = None
+    others_weight: ArrayLike | None = None
 
 
 @dataclass(frozen=True)
@@ -500,10 +510,22 @@ def controller_step(config: ControllerConfig, params: AvoidanceParams, state: Co
         top = max(hi, np.pi - config.rear_angle) if config.rear_angle > 0.0 else hi
         a = side * rel                                    # heading off the LOS, escape side
         target = clip(a, hi - config.escape_cone, top)
-        turn = config.escape_gain * np.asarray(wrap_angle(los + side * target - heading),
-                                               dtype=float)
+        goal = los + side * target
         band = (config.escape_cone > 0.0) | (config.rear_angle > 0.0)
         inside = (a >= hi - config.escape_cone) & (a <= top) & band
+        if inputs.others_weight is not None:
+            # Other threats: the heading that respects every threat's arc (core.multi_escape).
+            own = (urgency(geo.time_to_cpa) if geo is not None else np.ones_like(los))
+            own = np.where(loom < 0.0, own, 0.0)
+            goal, moved = combined_goal(
+                goal, np.concatenate([np.asarray(los, dtype=float)[..., None],
+                                      np.asarray(inputs.others_los, dtype=float)], axis=-1),
+                np.concatenate([np.asarray(side, dtype=float)[..., None],
+                                np.asarray(inputs.others_side, dtype=float)], axis=-1),
+                np.concatenate([np.asarray(own, dtype=float)[..., None],
+                                np.asarray(inputs.others_weight, dtype=float)], axis=-1), hi)
+            inside = inside & ~moved
+        turn = config.escape_gain * np.asarray(wrap_angle(goal - heading), dtype=float)
         u_ca = np.where(engaged, np.where(inside, 0.0, turn - u_tr), 0.0)
     else:
         magnitude = _magnitude(params, rel, loom, los_rate, inputs.speed, inputs.accel)

@@ -107,12 +107,16 @@ class SelectionConfig:
         switch_dwell: HOLD: the challenger must be clearly more threatening this long [s].
         reselect_side: On a switch, re-choose the escape side when the new obstacle needs
             the other one (False: always keep the held side).
+        combine_escape: Escape side rule: the heading turned to also respects every other
+            obstacle whose engage condition holds (:mod:`.multi_escape`); False: the escape
+            heading of the obstacle acted on alone.
     """
 
     rule: SelectionRule = SelectionRule.HOLD
     switch_margin: float = 0.5
     switch_dwell: float = 0.2
     reselect_side: bool = True
+    combine_escape: bool = True
 
     def __post_init__(self) -> None:
         try:
@@ -125,8 +129,9 @@ class SelectionConfig:
                     0.0 <= value < math.inf):
                 raise ParameterError(name, f'must be finite and >= 0 s, got {value!r}')
             object.__setattr__(self, name, float(value))
-        if not isinstance(self.reselect_side, bool):
-            raise ParameterError('reselect_side', 'must be true or false')
+        for name in ('reselect_side', 'combine_escape'):
+            if not isinstance(getattr(self, name), bool):
+                raise ParameterError(name, 'must be true or false')
 
 
 @dataclass(frozen=True)
@@ -418,6 +423,19 @@ class ThreatSelector:
         if switched:
             return Selection(self.latest[chosen], chosen, True)
         return Selection(new.get(chosen), chosen, False)
+
+
+    def threats(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(loom, los, los_rate, valid) of every obstacle seen, in :attr:`ids` order, (N,).
+
+        The newest measurement of each; valid: younger than the controller's
+        ``perception_timeout`` at ``t`` [s]. What :func:`~.multi_escape.other_threats` takes.
+        """
+        ms = [self.latest[k] for k in self.ids]
+        return (np.array([float(m.loom) for m in ms]), np.array([float(m.los) for m in ms]),
+                np.array([float(m.los_rate) for m in ms]),
+                np.array([t - float(m.stamp) <= self.controller.perception_timeout
+                          for m in ms]))
 
 
 def reset_for_switch(state: Any, side: float | None) -> Any:

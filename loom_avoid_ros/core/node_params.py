@@ -232,6 +232,8 @@ def _selection() -> tuple[ParamSpec, ...]:
                   'the switch [s]', 0.0, 1e6),
         ParamSpec('selection.reselect_side', c.reselect_side, 'on a switch, re-choose the '
                   'escape side when the new obstacle needs the other one'),
+        ParamSpec('selection.combine_escape', c.combine_escape, 'escape side rule: the heading '
+                  'turned to also respects every other obstacle whose engage condition holds'),
     )
 
 
@@ -475,7 +477,8 @@ def selection_parameters(selection: SelectionConfig) -> dict[str, Any]:
     """The nested ``selection`` parameters of a rule (inverse of selection_from_parameters)."""
     return {'rule': selection.rule.value, 'switch_margin': float(selection.switch_margin),
             'switch_dwell': float(selection.switch_dwell),
-            'reselect_side': bool(selection.reselect_side)}
+            'reselect_side': bool(selection.reselect_side),
+            'combine_escape': bool(selection.combine_escape)}
 
 
 def session_from_parameters(values: Mapping[str, Any]) -> AvoidanceSession:

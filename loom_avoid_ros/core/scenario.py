@@ -373,7 +373,7 @@ def scenario_from_mapping(data: Any, source: str = '<mapping>') -> Scenario:
                                  strings=('engagement', 'side_rule', 'speed_policy'))
     tracking = _dataclass_from(top.child('tracking', {}), TrackingGains)
     selection = _dataclass_from(top.child('selection', {}), SelectionConfig, strings=('rule',),
-                                bools=('reselect_side',))
+                                bools=('reselect_side', 'combine_escape'))
     camera_section = top.get('camera', dict, None)
     try:
         camera = None if camera_section is None else camera_config_from_mapping(camera_section)
