@@ -60,7 +60,8 @@ def test_slow_crossing_hysteresis_enters_t_and_the_threat_controller_does_not():
 
 
 REAR = ControllerConfig().replace(rear_angle=0.4)
-NO_MEMORY = ControllerConfig().replace(side_memory=0.0)
+MAX = ControllerConfig().replace(speed_policy='max')   # the default before speed_policy widen
+NO_MEMORY = MAX.replace(side_memory=0.0)
 
 
 def test_an_obstacle_from_behind_is_left_off_its_course_with_rear_angle():
@@ -80,12 +81,14 @@ def test_a_re_engagement_after_a_release_keeps_the_side(name, rho):
     # releases, the tracking law turns the robot back toward the path and that turn moves
     # lambda_dot to the other sign. Chosen afresh (side_memory 0, the default before) the
     # re-engagement takes the other side and crosses in front of the overtaker (pinned); with
-    # side_memory (default 5 s) it keeps the side and stays out of T.
+    # side_memory (default 5 s) it keeps the side and stays out of T. (Found with
+    # speed_policy max; with widen, the default now, side_memory 0 stays out as well.)
     old = run(name, controller=NO_MEMORY).summary
     assert old['entered_anti_target'] and old['rho_min'] == pytest.approx(rho, abs=0.005)
     summary = run(name).summary
     assert not summary['entered_anti_target'] and summary['rho_min'] > 1.0, summary
     assert run(name, controller=REAR).summary['rho_min'] > 1.0
+    assert run(name, controller=MAX.replace(side_memory=5.0)).summary['rho_min'] > 1.0
 
 
 @pytest.mark.xfail(strict=True, raises=KnownLimitError, reason=(
@@ -100,36 +103,43 @@ def test_the_default_leaves_an_obstacle_from_behind_off_its_course():
     known_limit(not summary['entered_anti_target'], f'rho_min {summary["rho_min"]:.3f} m')
 
 
-REAR_FAST = [('harm_random_rear_fast', 0.202, 0.964), ('harm_crossing_rear', 0.444, 0.514)]
+REAR_FAST = 'harm_random_rear_fast'
 
 
-@pytest.mark.parametrize('name, rho, rho_rear', REAR_FAST)
-def test_a_faster_obstacle_from_behind_is_as_measured(name, rho, rho_rear):
+def test_a_faster_obstacle_from_behind_is_as_measured():
     # the known failure, pinned (update together with the xfail below when it changes)
-    summary = run(name).summary
+    summary = run(REAR_FAST).summary
     assert summary['entered_anti_target']
-    assert summary['rho_min'] == pytest.approx(rho, abs=0.005)
-    rear = run(name, controller=ControllerConfig().replace(rear_angle=0.8)).summary
+    assert summary['rho_min'] == pytest.approx(0.328, abs=0.005)
+    assert run(REAR_FAST, controller=MAX).summary['rho_min'] == pytest.approx(0.202, abs=0.005)
+    rear = run(REAR_FAST, controller=ControllerConfig().replace(rear_angle=0.8)).summary
     assert not rear['entered_anti_target']
-    assert rear['rho_min'] == pytest.approx(rho_rear, abs=0.005)
+    assert rear['rho_min'] == pytest.approx(0.569, abs=0.005)
 
 
-@pytest.mark.parametrize('name', [n for n, _, _ in REAR_FAST])
 @pytest.mark.xfail(strict=True, raises=KnownLimitError, reason=(
                    'known harm of the default threat controller: an obstacle catching up from '
-                   'behind (random: accelerating to 1.37 m/s; crossing: 0.65 m/s from the right '
-                   'quarter) that no avoidance passes outside T (rho_min 1.96 m / 0.53 m); the '
-                   'robot keeps turning back to the escape heading, 107-115 deg off the LOS, its '
-                   'beam to the obstacle, and enters T (0.202 m / 0.444 m). rear_angle 0.8 keeps '
-                   'both out (0.964 m / 0.514 m) and cuts the campaign harm on seed 1 / 21 '
-                   '(random 15 -> 5 of 1200, 32 -> 21 of 3000) but on seed 11 (n 400) raises '
-                   'random harm 3 -> 5 and pair T entry 7.8 -> 11.5 %, so it is not the default'))
-def test_a_faster_obstacle_from_behind_stays_out_of_t(name):
-    summary = run(name).summary
-    known_limit(not summary['entered_anti_target'], f'{name}: rho_min {summary["rho_min"]:.3f} m')
+                   'behind (accelerating to 1.37 m/s) that no avoidance passes outside T '
+                   '(rho_min 1.96 m); the robot keeps turning back to the escape heading, '
+                   '107-115 deg off the LOS, its beam to the obstacle, and enters T (0.328 m; '
+                   '0.202 m with speed_policy max). rear_angle 0.8 keeps it out (0.569 m) but '
+                   'raised random harm and pair T entry on seed 11, so it is not the default'))
+def test_a_faster_obstacle_from_behind_stays_out_of_t():
+    summary = run(REAR_FAST).summary
+    known_limit(not summary['entered_anti_target'], f'rho_min {summary["rho_min"]:.3f} m')
 
 
-ZIGZAG_HARM = [('harm_zigzag_late_turn', 0.475), ('harm_zigzag_close_start', 0.440)]
+def test_an_obstacle_from_the_rear_quarter_is_let_pass_with_speed_policy_widen():
+    # 0.65 m/s from the right quarter: fleeing at V_r,max across its course (speed_policy max,
+    # the default before) enters T (pinned); widen slows while the robot still moves across
+    # the LOS toward the obstacle's side, lets it pass, and stays out.
+    old = run('harm_crossing_rear', controller=MAX).summary
+    assert old['entered_anti_target'] and old['rho_min'] == pytest.approx(0.444, abs=0.005)
+    summary = run('harm_crossing_rear').summary
+    assert not summary['entered_anti_target'] and summary['rho_min'] > 1.0, summary
+
+
+ZIGZAG_HARM = [('harm_zigzag_close_start', 0.440)]
 FLIP = 'harm_zigzag_flip_overshoot'
 
 
@@ -138,7 +148,8 @@ def test_zigzag_flip_overshoot_is_as_measured():
     # side flips when the zig-zag swings (t ~ 3 s) and the turn overshoots toward the LOS
     result = run(FLIP)
     assert result.summary['entered_anti_target']
-    assert result.summary['rho_min'] == pytest.approx(0.118, abs=0.005)
+    assert result.summary['rho_min'] == pytest.approx(0.268, abs=0.005)   # max: 0.118 m
+    assert run(FLIP, controller=MAX).summary['rho_min'] == pytest.approx(0.118, abs=0.005)
     c = result.columns
     rel = np.degrees(np.abs(np.angle(np.exp(1j * (c['robot_yaw'] - c['meas_los'])))))
     late = (c['t'] > 4.6) & (c['t'] < 5.0)
@@ -150,7 +161,8 @@ def test_zigzag_flip_overshoot_is_as_measured():
                    'that no avoidance passes outside T (rho_min 1.49 m) swings at its half '
                    'period; the side flips (lambda_dot past side_flip_rate against it) and the '
                    '146 deg turn overshoots the new escape heading by 40 deg toward the LOS under '
-                   'the 4 rad/s^2 turn acceleration (rho_min 0.118 m). Not fixed by rear_angle '
+                   'the 4 rad/s^2 turn acceleration (rho_min 0.268 m; 0.118 m with '
+                   'speed_policy max). Not fixed by rear_angle '
                    '(0.105 m); a braking turn sqrt(2 alpha |error|) reduced T entry but raised '
                    'zig-zag harm (seed 21, n 3000: 16 -> 27), never flipping raised it '
                    '(seed 1: 3 -> 18 of 1200)'))
@@ -171,13 +183,10 @@ def test_zigzag_harm_is_as_measured(name, rho):
 @pytest.mark.parametrize('name', [n for n, _ in ZIGZAG_HARM])
 @pytest.mark.xfail(strict=True, raises=KnownLimitError, reason=(
                    'known harm of the threat controller: a zig-zagging obstacle that no '
-                   'avoidance passes outside T (rho_min 1.84 m / 0.88 m) swings '
-                   'toward the side the robot dodged to; the threat controller enters T '
-                   '(rho_min 0.475 m / 0.440 m, TTC 0.55 s / 0.70 s); with speed_policy widen '
-                   'and rear_angle 0.4 the first stays out (0.638 m) but the '
-                   'pooled campaign harm rises on the tuning seeds (seed 11: 0.34 against '
-                   '0.13 %; seed 13, rear_angle 0.6: 0.86 against 0.53 %); the hysteresis '
-                   'controller stays out (1.71 m / 2.12 m)'))
+                   'avoidance passes outside T (rho_min 0.88 m) swings toward the side the '
+                   'robot dodged to; the threat controller enters T (rho_min 0.440 m, TTC '
+                   '0.70 s), also with rear_angle 0.4 or 0.8 (0.412 m); the hysteresis '
+                   'controller stays out (2.12 m)'))
 def test_zigzag_harm_encounters_stay_out_of_t(name):
     summary = run(name).summary
     known_limit(not summary['entered_anti_target'], f'{name}: rho_min {summary["rho_min"]:.3f} m')
@@ -200,3 +209,11 @@ def test_parked_exactly_on_the_path_passes_to_starboard():
     # the hysteresis controller's side at this exact tie is the raw sign of psi - lambda = 0
     old = run('parked_exactly_on_path', controller=HYSTERESIS).columns
     assert old['robot_y'][int(np.argmin(old['rho']))] > 0.0
+
+
+def test_a_late_zigzag_turn_is_let_pass_with_speed_policy_widen():
+    # harm of the threat controller with speed_policy max (pinned); widen stays out
+    old = run('harm_zigzag_late_turn', controller=MAX).summary
+    assert old['entered_anti_target'] and old['rho_min'] == pytest.approx(0.475, abs=0.005)
+    summary = run('harm_zigzag_late_turn').summary
+    assert not summary['entered_anti_target'] and summary['rho_min'] > 0.55, summary

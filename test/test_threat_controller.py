@@ -30,7 +30,7 @@ def step(config=CFG, state=None, **kw):
 def test_defaults_are_the_threat_preset_and_hysteresis_is_the_old_default():
     assert CFG == PRESETS['threat'] == ControllerConfig.preset('threat')
     assert (CFG.engagement, CFG.side_rule, CFG.speed_policy) == (
-        Engagement.THREAT, SideRule.ESCAPE, SpeedPolicy.MAX)
+        Engagement.THREAT, SideRule.ESCAPE, SpeedPolicy.WIDEN)
     old = ControllerConfig.preset('hysteresis')
     assert (old.engagement, old.engage_ttc, old.release_ttc, old.release_hold, old.side_rule,
             old.side_fade, old.speed_policy, old.turn_rate_limit, old.perception_timeout,

@@ -84,13 +84,14 @@ class ControllerConfig:
     The defaults are the ``threat`` controller (:data:`PRESETS` ``'threat'``): engage only for
     a predicted near pass (:mod:`.threat`, distance-free), steer to an escape heading that
     widens the miss or passes behind the obstacle (starboard where psi = lambda exactly), and
-    choose the speed (``widen``: V_r,min while still moving across the LOS to the other side,
-    V_r,max once moving to the escape side). With several obstacles the escape heading also
-    respects every other threat (``ControlInputs.others_*``, :mod:`.multi_escape`). The controller the nodes ran
-    before it is :data:`PRESETS` ``'hysteresis'`` (loom hysteresis 8 s / 16 s, held side, the
-    law's u_ca, flee at V_r,max); ``ControllerConfig.preset('hysteresis')`` or those field
-    values in a params file select it. The law as printed is ``engagement='always'``,
-    ``side_rule='raw'``, ``side_fade=0``, ``speed_policy='tracking'``, ``release_hold=0``.
+    choose the speed (``widen``: V_r,min while still moving across the LOS to the other
+    side, V_r,max once moving to the escape side). With several obstacles the escape heading
+    also respects every other threat (``ControlInputs.others_*``, :mod:`.multi_escape`).
+    The controller the nodes ran before it is :data:`PRESETS` ``'hysteresis'`` (loom
+    hysteresis 8 s / 16 s, held side, the law's u_ca, flee at V_r,max);
+    ``ControllerConfig.preset('hysteresis')`` or those field values in a params file select
+    it. The law as printed is ``engagement='always'``, ``side_rule='raw'``, ``side_fade=0``,
+    ``speed_policy='tracking'``, ``release_hold=0``.
 
     Attributes:
         engagement: Engagement rule.
