@@ -33,7 +33,8 @@ bag = open_bag(out / 'bag')
 assert bag.closed_cleanly and not bag.problems, bag.problems
 counts = {t.name: t.count for t in bag.topics.values()}
 steps = json.loads((out / 'summary.json').read_text())['steps']
-short = {t: c for t, c in counts.items() if t != '/avoidance/state' and c != steps}
+on_change = ('/avoidance/state', '/ground_truth/collision')   # published when they change
+short = {t: c for t, c in counts.items() if t not in on_change and c != steps}
 assert not short, f'topics without one message per step ({steps}): {short}'
 result = evaluate_run(RunData(bag), run_parameters(bag))
 summary = json.loads((out / 'summary.json').read_text())

@@ -91,15 +91,14 @@ def test_a_noisy_ring_from_the_camera_section_matches_the_core(tmp_path):
 def test_two_converging_obstacles_on_the_camera_path_match_the_core(tmp_path, monkeypatch):
     # several obstacles: sim renders both, camera_perception tracks every blob and publishes
     # perception/multi (track ids), avoidance reads it with the multi-obstacle rule
-    # the first 14 s of 22 (CI time): every engagement (the last ends at 13.3 s), the right
-    # obstacle's closest approach (2.23 m) and the left one's while engaged (0.539 m in these
-    # 14 s; 0.522 m over all 22 s, after the robot is back on its path)
-    scenario = load_scenario(SHIPPED['two_converging']).with_changes(duration=14.0)
-    path = dump_scenario(scenario, tmp_path / 'two_converging_14s.yaml')
+    # the first 17.5 s of 22 (CI time): every engagement (the last ends at 16.9 s) and both
+    # closest approaches (left 2.41 m at 12.0 s, right 1.62 m at 15.3 s); 7 tracks created
+    scenario = load_scenario(SHIPPED['two_converging']).with_changes(duration=17.5)
+    path = dump_scenario(scenario, tmp_path / 'two_converging_17s.yaml')
     summary = run_loop(str(path), tmp_path, trace=True, perception='camera', record=True)
     kind, camera = perception_source(scenario, 'camera')
     core = simulate(scenario, perception=camera)
-    assert kind == 'camera' and camera.tracker.created == 4
+    assert kind == 'camera' and camera.tracker.created == 7
     assert not summary['collided'] and not summary['entered_anti_target'], summary
     assert_same_run(summary, np.load(tmp_path / 'trace.npz'), core)
     per = {o['name']: o['rho_min'] for o in summary['per_obstacle']}

@@ -184,28 +184,29 @@ def test_two_converging_with_the_camera_stays_out_of_the_anti_target():
     camera = Labelled(source.config, seed=scenario.seed)
     s = simulate(scenario, perception=camera).summary
     assert not s['collided'] and not s['entered_anti_target'], s
-    # pinned numbers of the shipped scenario (docs/camera.md); the tracker emulator: 0.92 m
-    assert s['rho_min'] == pytest.approx(0.522, abs=0.005), s['rho_min']
-    assert [round(o['rho_min'], 2) for o in s['per_obstacle']] == [0.52, 2.23]
-    # each obstacle kept one id, no track jumped to the other obstacle
-    assert id_switches(camera.owners) == (0, {0: ['track_1'], 1: ['track_2']})
+    # pinned numbers of the shipped scenario (docs/camera.md). With the combined escape
+    # heading and speed_policy widen (the defaults since 2026-12-21) the robot turns further
+    # off both obstacles: 1.616 m (0.522 m before); the obstacles then leave the view and are
+    # re-acquired under new ids (7 tracks, was 5), but no track jumps to the other obstacle.
+    assert s['rho_min'] == pytest.approx(1.616, abs=0.005), s['rho_min']
+    assert [round(o['rho_min'], 2) for o in s['per_obstacle']] == [2.41, 1.62]
+    switches, owners = id_switches(camera.owners)
+    assert switches == 0 and len(owners[0]) == 3 and len(owners[1]) == 4, owners
     assert max(e for *_, e in camera.owners) < 0.1      # LOS error of every estimate [rad]
-    # 3 more tracks, never published: border-cut blobs of an obstacle leaving the view
-    assert camera.tracker.created == 5
+    assert camera.tracker.created == 7
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, raises=KnownLimitError, reason=(
-    'crowd_crossing with a noisy front camera (noise 3 DN, blur 0.7 px, exposure jitter 3 %) '
-    'collides with the oncoming obstacle: rho_min 0.270 m (noise-free: 1.787 m; tracker '
-    'emulator: 1.869 m) at 18.0 s; 13 tracks created (obstacles lost and re-acquired under new '
-    'ids), no track jumps between obstacles'))
 def test_a_noisy_camera_in_the_crowd_stays_out_of_the_anti_target():
-    # the closest approach is at 18.0 s of 24 s: the run ends at 18.5 s
+    # crowd_crossing with a noisy front camera (noise 3 DN, blur 0.7 px, exposure jitter 3 %)
+    # collided with the oncoming obstacle under speed_policy max and the single escape heading
+    # (rho_min 0.270 m at 18.0 s, a strict xfail until 2026-12-21); with the combined escape
+    # heading and widen it stays out (pinned). Obstacles are lost and re-acquired (9 tracks),
+    # and one track (track_6) passes from one obstacle to another: 3 id switches, measured.
     scenario = load_scenario(SHIPPED['crowd_crossing']).with_changes(duration=18.5)
     camera = Labelled(CameraConfig(noise_std=3.0, blur_sigma=0.7, exposure_jitter=0.03),
                       seed=scenario.seed)
     s = simulate(scenario, perception=camera).summary
-    assert s['rho_min'] == pytest.approx(0.270, abs=0.01), s['rho_min']   # the limit, pinned
-    assert id_switches(camera.owners)[0] == 0 and camera.tracker.created == 13
-    known_limit(not s['entered_anti_target'], s['per_obstacle'])
+    assert not s['entered_anti_target'], s['per_obstacle']
+    assert s['rho_min'] == pytest.approx(1.686, abs=0.01), s['rho_min']
+    assert id_switches(camera.owners)[0] == 3 and camera.tracker.created == 9
