@@ -11,6 +11,9 @@ conflicts overlap. Rules (all on top of the one default ``threat`` controller):
 * ``hold`` -- core.multi_threat's default: most threatening (threat class, then the earliest
   closest approach), switched only when another obstacle is clearly more threatening for a
   dwell time; side re-chosen on a switch only if the new obstacle needs it.
+* ``hold, one escape heading`` -- the same, steering to the escape heading of the obstacle
+  acted on alone (``combine_escape: false``; the default combines every threat's arc,
+  core.multi_escape).
 * ``hold, keep side`` -- the same, never re-choosing the side on a switch.
 * ``hold, dwell 0.5 s``, ``hold, no dwell`` -- the dwell varied.
 * ``greedy`` -- the most threatening obstacle, every step.
@@ -46,6 +49,7 @@ from loom_avoid_ros.core.unicycle import robot_step
 
 RULES: dict[str, Any] = {
     'hold (default)': SelectionConfig(),
+    'hold, one escape heading': SelectionConfig(combine_escape=False),
     'hold, keep side': SelectionConfig(reselect_side=False),
     'hold, dwell 0.5 s': SelectionConfig(switch_dwell=0.5),
     'hold, no dwell': SelectionConfig(switch_dwell=0.0),

@@ -72,6 +72,10 @@ def _configure_demo(p: argparse.ArgumentParser) -> None:
                    help='run the sim in real time, K sim seconds per wall second (default '
                         '1), with its live view on sim/markers (docs/sim.md); default: '
                         'lockstep')
+    p.add_argument('--robot-topics', action='store_true',
+                   help='lockstep: publish (and record) every topic the nodes publish on a '
+                        'robot, not the lighter set of the lockstep loop (same commands; the '
+                        'sample bags are recorded so)')
     _add_perception_argument(p)
 
 
@@ -80,7 +84,8 @@ def _run_demo(args: argparse.Namespace) -> int:
     from .demo import run_loop
 
     summary = run_loop(args.scenario, args.out, record=not args.no_record,
-                       rate_factor=args.realtime, perception=args.perception)
+                       rate_factor=args.realtime, perception=args.perception,
+                       robot_topics=args.robot_topics)
     shown = {k: v for k, v in summary.items()
              if k not in ('exit_status', 'scenario', 'commands', 'mode')}
     how = 'lockstep' if args.realtime is None else f'real time x{args.realtime:g}'

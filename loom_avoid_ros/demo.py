@@ -59,7 +59,7 @@ def run_loop(scenario_name: str, out_dir: Path, *, record: bool = False,
              trace: bool = False, env: dict[str, str] | None = None,
              timeout: float | None = None, executor: str = 'events',
              rate_factor: float | None = None,
-             perception: str | None = None) -> dict[str, Any]:
+             perception: str | None = None, robot_topics: bool = False) -> dict[str, Any]:
     """Run the ROS loop for a scenario; return the summary (also written to ``out_dir``).
 
     Args:
@@ -75,6 +75,11 @@ def run_loop(scenario_name: str, out_dir: Path, *, record: bool = False,
         perception: ``tracker`` (perception_emulator) or ``camera`` (rendered images and
             camera_perception; lockstep only); None: camera if the scenario has a ``camera:``
             section.
+        robot_topics: Lockstep: publish what the nodes publish on a robot (the emulator's
+            perception/los, los_rate, loom; the avoidance node's avoidance/u_ca, u_tr,
+            engaged, target) instead of the lockstep loop's lighter set (one
+            avoidance/debug array per command); the commands are the same. The sample bags
+            are recorded so.
 
     Raises:
         LoomAvoidError: A node failed to start, died, or the run timed out.
@@ -99,6 +104,9 @@ def run_loop(scenario_name: str, out_dir: Path, *, record: bool = False,
         params['sim']['perception'] = 'tracker'  # even if the scenario has a camera: section
     if rate_factor is not None:
         realtime_parameters(params, rate_factor)
+    elif robot_topics:
+        params['perception_emulator'].pop('value_topics', None)
+        params['avoidance'].pop('debug_topics', None)
     params_file = write_params_file(out_dir / 'params.yaml', params)
     violations = scenario.params.violations()
     if violations:

@@ -5,8 +5,9 @@
 #   ./scripts/make_sample_bags.sh            # both scenarios
 #   ./scripts/make_sample_bags.sh paper_scenario_2
 #
-# Each bag is recorded by the demo (`python -m loom_avoid_ros demo`, which runs sim,
-# perception_emulator, avoidance and the recorder as processes over DDS), then checked:
+# Each bag is recorded by the demo (`python -m loom_avoid_ros demo --robot-topics`, which runs
+# sim, perception_emulator, avoidance and the recorder as processes over DDS, the nodes
+# publishing what they publish on a robot), then checked:
 # `evaluate` must reproduce the recorded commands and the run's summary, and the bag must stay
 # under 2 MB.
 set -euo pipefail
@@ -21,7 +22,7 @@ scenarios=("$@")
 [ ${#scenarios[@]} -gt 0 ] || scenarios=(paper_scenario_1 paper_scenario_2)
 for name in "${scenarios[@]}"; do
   echo "== $name" >&2
-  .venv/bin/python -m loom_avoid_ros demo --scenario "$name" --out "$tmp/$name"
+  .venv/bin/python -m loom_avoid_ros demo --scenario "$name" --out "$tmp/$name" --robot-topics
   .venv/bin/python - "$tmp/$name" <<'PY'
 import json, sys
 from pathlib import Path

@@ -113,7 +113,9 @@ def test_two_converging_obstacles_on_the_camera_path_match_the_core(tmp_path, mo
     from loom_avoid_ros.core.errors import BagError
     bag = open_bag(tmp_path / 'bag')
     ids = {name for m in bag.decode('/perception/multi') for name in m.name}
-    assert ids == {'track_1', 'track_2'}
+    # every track the core created published: the obstacles leave the view and come back
+    # under new ids while the robot turns away from both
+    assert ids == {f'track_{k}' for k in range(1, 8)}
     # evaluate re-runs detection and the blob tracker from the PNGs: the recorded commands
     result = evaluate_run(RunData(bag), run_parameters(bag))
     assert result.perception == 'camera images'

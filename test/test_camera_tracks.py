@@ -5,7 +5,6 @@ import math
 import numpy as np
 import pytest
 
-from conftest import KnownLimitError, known_limit
 from loom_avoid_ros.core import load_scenario, simulate
 from loom_avoid_ros.core.camera import CameraConfig, CameraRig, detect
 from loom_avoid_ros.core.camera_estimation import perception_source

@@ -5,52 +5,8 @@ rosbag2_bagfile_information:
     nanoseconds: 19980000000
   starting_time:
     nanoseconds_since_epoch: 0
-  message_count: 9017
+  message_count: 15016
   topics_with_message_count:
-  - topic_metadata:
-      name: /avoidance/debug
-      type: std_msgs/msg/Float64MultiArray
-      serialization_format: cdr
-      offered_qos_profiles:
-      - history: unknown
-        depth: 0
-        reliability: reliable
-        durability: transient_local
-        deadline:
-          sec: 9223372036
-          nsec: 854775807
-        lifespan:
-          sec: 9223372036
-          nsec: 854775807
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 9223372036
-          nsec: 854775807
-        avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f
-    message_count: 1000
-  - topic_metadata:
-      name: /avoidance/state
-      type: std_msgs/msg/String
-      serialization_format: cdr
-      offered_qos_profiles:
-      - history: unknown
-        depth: 0
-        reliability: reliable
-        durability: transient_local
-        deadline:
-          sec: 9223372036
-          nsec: 854775807
-        lifespan:
-          sec: 9223372036
-          nsec: 854775807
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 9223372036
-          nsec: 854775807
-        avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
-    message_count: 16
   - topic_metadata:
       name: /clock
       type: rosgraph_msgs/msg/Clock
@@ -72,28 +28,6 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564
-    message_count: 1000
-  - topic_metadata:
-      name: /cmd_vel
-      type: geometry_msgs/msg/TwistStamped
-      serialization_format: cdr
-      offered_qos_profiles:
-      - history: unknown
-        depth: 0
-        reliability: reliable
-        durability: transient_local
-        deadline:
-          sec: 9223372036
-          nsec: 854775807
-        lifespan:
-          sec: 9223372036
-          nsec: 854775807
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 9223372036
-          nsec: 854775807
-        avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_5f0fcd4f81d5d06ad9b4c4c63e3ea51b82d6ae4d0558f1d475229b1121db6f64
     message_count: 1000
   - topic_metadata:
       name: /ground_truth/collision
@@ -228,6 +162,72 @@ rosbag2_bagfile_information:
       type_description_hash: RIHS01_dd66e84cf40bbb5d5a40472e6ecf2675a031334d4c426abdb2ad41801a8efc99
     message_count: 1000
   - topic_metadata:
+      name: /perception/loom
+      type: std_msgs/msg/Float64
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: unknown
+        depth: 0
+        reliability: reliable
+        durability: transient_local
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
+    message_count: 1000
+  - topic_metadata:
+      name: /perception/los
+      type: std_msgs/msg/Float64
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: unknown
+        depth: 0
+        reliability: reliable
+        durability: transient_local
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
+    message_count: 1000
+  - topic_metadata:
+      name: /perception/los_rate
+      type: std_msgs/msg/Float64
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: unknown
+        depth: 0
+        reliability: reliable
+        durability: transient_local
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
+    message_count: 1000
+  - topic_metadata:
       name: /robot/pose
       type: nav_msgs/msg/Odometry
       serialization_format: cdr
@@ -249,6 +249,138 @@ rosbag2_bagfile_information:
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0
     message_count: 1000
+  - topic_metadata:
+      name: /avoidance/engaged
+      type: std_msgs/msg/Bool
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: unknown
+        depth: 0
+        reliability: reliable
+        durability: transient_local
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_feb91e995ff9ebd09c0cb3d2aed18b11077585839fb5db80193b62d74528f6c9
+    message_count: 1000
+  - topic_metadata:
+      name: /avoidance/state
+      type: std_msgs/msg/String
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: unknown
+        depth: 0
+        reliability: reliable
+        durability: transient_local
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
+    message_count: 15
+  - topic_metadata:
+      name: /avoidance/target
+      type: geometry_msgs/msg/PointStamped
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: unknown
+        depth: 0
+        reliability: reliable
+        durability: transient_local
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_4c0296af86e01e562e9e0405d138a01537247580076c58ea38d7923ac1045897
+    message_count: 1000
+  - topic_metadata:
+      name: /avoidance/u_ca
+      type: std_msgs/msg/Float64
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: unknown
+        depth: 0
+        reliability: reliable
+        durability: transient_local
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
+    message_count: 1000
+  - topic_metadata:
+      name: /avoidance/u_tr
+      type: std_msgs/msg/Float64
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: unknown
+        depth: 0
+        reliability: reliable
+        durability: transient_local
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
+    message_count: 1000
+  - topic_metadata:
+      name: /cmd_vel
+      type: geometry_msgs/msg/TwistStamped
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: unknown
+        depth: 0
+        reliability: reliable
+        durability: transient_local
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_5f0fcd4f81d5d06ad9b4c4c63e3ea51b82d6ae4d0558f1d475229b1121db6f64
+    message_count: 1000
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -259,33 +391,32 @@ rosbag2_bagfile_information:
       nanoseconds_since_epoch: 0
     duration:
       nanoseconds: 19980000000
-    message_count: 9017
+    message_count: 15016
   custom_data:
     loom_avoid_ros.version: 0.1.0
     loom_avoid_ros.params: "sim:\n  ros__parameters:\n    scenario: /work/main/config/scenarios/paper_scenario_1.yaml\n\
       \    expected_subscribers: 2\n    recorder_node: recorder\n    summary_path:\
-      \ /tmp/tmp.mUuuwW1IEB/paper_scenario_1/summary.json\n    trace_path: ''\n  \
+      \ /tmp/tmp.rGwEqDIg6s/paper_scenario_1/summary.json\n    trace_path: ''\n  \
       \  executor: events\n    perception: tracker\nperception_emulator:\n  ros__parameters:\n\
       \    use_sim_time: true\n    lockstep: true\n    pairing: exact\n    executor:\
-      \ events\n    tracker_qos: reliable\n    seed: 1\n    value_topics: false\n\
-      \    los_noise_std: 0.0\n    los_rate_noise_std: 0.0\n    loom_noise_std: 0.0\n\
-      \    delay: 0.0\n    dropout: 0.0\n    max_range: 0.0\n    fov: 6.283185307179586\n\
-      \    camera_yaw: 0.0\navoidance:\n  ros__parameters:\n    use_sim_time: true\n\
-      \    lockstep: true\n    control_rate: 50.0\n    executor: events\n    start_armed:\
-      \ true\n    marker_rate: 0.0\n    debug_topics: batched\n    allow_unproven_gains:\
-      \ false\n    r: 0.5\n    tau_safe: 0.5\n    beta: 6.3\n    omega: 1.75\n   \
-      \ k: 1.0\n    v_r_min: 0.2\n    v_r_max: 0.5\n    v_o_max: 2.0\n    psi_dot_o_max:\
-      \ 0.5\n    a_r_max: 3.5\n    a_o_max: 0.0\n    u_tr_max: 1.0\n    engagement:\
-      \ threat\n    engage_ttc: 5.0\n    release_ttc: 10.0\n    release_hold: 0.5\n\
-      \    side_rule: escape\n    side_fade: 0.3\n    speed_policy: widen\n    turn_rate_limit:\
-      \ 4.0\n    perception_timeout: 0.3\n    odometry_timeout: 0.3\n    threat_miss:\
-      \ 0.5\n    threat_ttc: 2.5\n    release_margin: 1.3\n    side_rate: 0.01\n \
-      \   side_angle: 0.1\n    side_flip_rate: 0.1\n    escape_angle: 0.3\n    escape_gain:\
-      \ 4.0\n    threat_filter: 0.0\n    engage_hold: 0.0\n    escape_cone: 0.0\n\
-      \    rear_angle: 0.0\n    side_memory: 5.0\n    k_heading: 3.0\n    k_speed:\
-      \ 1.5\n    trajectory:\n      type: polynomial\n      cx:\n      - -3.0\n  \
-      \    - 0.3\n      cy:\n      - -0.8\n      - 0.2\n      - -0.01\n      t_end:\
-      \ 20.0\n"
+      \ events\n    tracker_qos: reliable\n    seed: 1\n    los_noise_std: 0.0\n \
+      \   los_rate_noise_std: 0.0\n    loom_noise_std: 0.0\n    delay: 0.0\n    dropout:\
+      \ 0.0\n    max_range: 0.0\n    fov: 6.283185307179586\n    camera_yaw: 0.0\n\
+      avoidance:\n  ros__parameters:\n    use_sim_time: true\n    lockstep: true\n\
+      \    control_rate: 50.0\n    executor: events\n    start_armed: true\n    marker_rate:\
+      \ 0.0\n    allow_unproven_gains: false\n    r: 0.5\n    tau_safe: 0.5\n    beta:\
+      \ 6.3\n    omega: 1.75\n    k: 1.0\n    v_r_min: 0.2\n    v_r_max: 0.5\n   \
+      \ v_o_max: 2.0\n    psi_dot_o_max: 0.5\n    a_r_max: 3.5\n    a_o_max: 0.0\n\
+      \    u_tr_max: 1.0\n    engagement: threat\n    engage_ttc: 5.0\n    release_ttc:\
+      \ 10.0\n    release_hold: 0.5\n    side_rule: escape\n    side_fade: 0.3\n \
+      \   speed_policy: widen\n    turn_rate_limit: 4.0\n    perception_timeout: 0.3\n\
+      \    odometry_timeout: 0.3\n    threat_miss: 0.5\n    threat_ttc: 2.5\n    release_margin:\
+      \ 1.3\n    side_rate: 0.01\n    side_angle: 0.1\n    side_flip_rate: 0.1\n \
+      \   escape_angle: 0.3\n    escape_gain: 4.0\n    threat_filter: 0.0\n    engage_hold:\
+      \ 0.0\n    escape_cone: 0.0\n    rear_angle: 0.0\n    side_memory: 5.0\n   \
+      \ k_heading: 3.0\n    k_speed: 1.5\n    trajectory:\n      type: polynomial\n\
+      \      cx:\n      - -3.0\n      - 0.3\n      cy:\n      - -0.8\n      - 0.2\n\
+      \      - -0.01\n      t_end: 20.0\n"
     loom_avoid_ros.scenario: "# The theorem does NOT cover this scenario (summary.json:\
       \ theorem_applies false, with the\n# reasons in theorem_violations). Its assumptions\
       \ fail twice: the obstacle speeds up at\n# 1 m/s^2 (obstacle.accel) while a_o,max\
