@@ -50,7 +50,7 @@ controller:
   release_hold: 0.5
   side_rule: escape
   side_fade: 0.3
-  speed_policy: max
+  speed_policy: widen
   turn_rate_limit: 4.0
   perception_timeout: 0.3
   odometry_timeout: 0.3

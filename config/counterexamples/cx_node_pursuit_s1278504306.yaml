@@ -2,7 +2,7 @@ name: cx_node_pursuit_s1278504306
 description: 'Counterexample (controller the nodes run): pursuit obstacle at 0.47 m/s from -7 deg, aimed
   -0.39 m off, conflict at 22.5 s. The theorem''s assumptions hold (starts outside A, obstacle within
   V_o,max / psi_dot_o,max / a_o,max, robot speed in [V_r,min, V_r,max]), yet the robot enters T at t
-  = 13.02 s (rho_min 0.291 m). Class: avoidable, and the law still enters T with ideal actuators (500
+  = 13.02 s (rho_min 0.289 m). Class: avoidable, and the law still enters T with ideal actuators (500
   Hz, no limits). Found by campaign seed 1 (encounter seed 1278504306).'
 duration: 30.0
 control_rate: 50.0
@@ -51,7 +51,7 @@ controller:
   release_hold: 0.5
   side_rule: escape
   side_fade: 0.3
-  speed_policy: max
+  speed_policy: widen
   turn_rate_limit: 4.0
   perception_timeout: 0.3
   odometry_timeout: 0.3

@@ -2,7 +2,7 @@ name: cx_node_zigzag_s4144599270
 description: 'Counterexample (controller the nodes run): zig-zag obstacle at 1.89 m/s from -179 deg,
   aimed +0.76 m off, conflict at 4.5 s. The theorem''s assumptions hold (starts outside A, obstacle within
   V_o,max / psi_dot_o,max / a_o,max, robot speed in [V_r,min, V_r,max]), yet the robot enters T at t
-  = 5.52 s (rho_min 0.118 m). Class: avoidable; with ideal actuators the law stays out of T. Found by
+  = 5.42 s (rho_min 0.268 m). Class: avoidable; with ideal actuators the law stays out of T. Found by
   campaign seed 1 (encounter seed 4144599270).'
 duration: 30.0
 control_rate: 50.0
@@ -54,7 +54,7 @@ controller:
   release_hold: 0.5
   side_rule: escape
   side_fade: 0.3
-  speed_policy: max
+  speed_policy: widen
   turn_rate_limit: 4.0
   perception_timeout: 0.3
   odometry_timeout: 0.3

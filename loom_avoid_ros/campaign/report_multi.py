@@ -36,17 +36,20 @@ def multi_obstacle_section(result: CampaignResult, doc: dict[str, Any]) -> list[
     a_lo, a_hi = PAIR_ANGLES
     out = ['## Several obstacles at once\n',
            f'`crowd`: {lo} to {hi} constant-velocity obstacles per encounter, each from a '
-           'random direction at a random speed up to V_o,max, aimed within the miss range '
-           'at its own conflict time; `pair`: two simultaneous threats, one from the left '
+           'random direction at a random speed up to V_o,max, aimed within the miss range at'
+           ' its own conflict time; `pair`: two simultaneous threats, one from the left '
            f'({a_lo:g} to {a_hi:g} deg) and one from the right, conflict times at most '
-           f'{PAIR_SPREAD:g} s apart. The controller still acts on one obstacle at a time, '
-           "chosen by the multi-obstacle selection rule (the scenarios' `selection:` "
-           'default); the full-information reference searches its escape manoeuvres against '
-           'every obstacle (a dodge runs from the nearest). T entry, collision and harm are '
-           'over all obstacles: an encounter enters T if the robot enters it with respect to '
-           'any obstacle, and harm means no avoidance stays outside T with respect to every '
-           "obstacle while the controller enters it. The paper's theorem covers one obstacle, "
-           'so it applies to none of these encounters.\n']
+           f'{PAIR_SPREAD:g} s apart. The controller acts on one obstacle at a time, chosen '
+           "by the multi-obstacle selection rule (the scenarios' `selection:` default), and "
+           'with the escape side rule the heading it turns to also respects every other '
+           'obstacle whose engage condition holds (`selection.combine_escape`, '
+           '`core/multi_escape.py`); the full-information reference searches its escape '
+           'manoeuvres against every obstacle (a dodge runs from the nearest). T entry, '
+           'collision and harm are over all obstacles: an encounter enters T if the robot '
+           'enters it with respect to any obstacle, and harm means no avoidance stays '
+           'outside T with respect to every obstacle while the controller enters it. The '
+           "paper's theorem covers one obstacle, so it applies to none of these "
+           'encounters.\n']
     for family in families:
         counts = _counts(result, family)
         out.append(f'*{family}: ' + ', '.join(f'{counts[k]} encounters with {k} obstacles'

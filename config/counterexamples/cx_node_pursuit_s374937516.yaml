@@ -1,12 +1,12 @@
-name: cx_node_pursuit_s3334418664
-description: 'Counterexample (controller the nodes run): pursuit obstacle at 2.00 m/s from -173 deg,
-  aimed +0.23 m off, conflict at 8.9 s. The theorem''s assumptions hold (starts outside A, obstacle within
+name: cx_node_pursuit_s374937516
+description: 'Counterexample (controller the nodes run): pursuit obstacle at 1.99 m/s from -174 deg,
+  aimed +0.45 m off, conflict at 3.1 s. The theorem''s assumptions hold (starts outside A, obstacle within
   V_o,max / psi_dot_o,max / a_o,max, robot speed in [V_r,min, V_r,max]), yet the robot enters T at t
-  = 9.88 s (rho_min 0.126 m). Class: the full-information reference also enters T. Found by campaign
-  seed 1 (encounter seed 3334418664).'
+  = 3.36 s (rho_min 0.126 m). Class: the full-information reference also enters T. Found by campaign
+  seed 1 (encounter seed 374937516).'
 duration: 30.0
 control_rate: 50.0
-seed: 3334418664
+seed: 374937516
 robot:
   start:
     x: 0.0
@@ -24,13 +24,13 @@ trajectory:
   speed: 0.4
 obstacle:
   model: pursuit
-  speed: 1.9992444735674089
+  speed: 1.9893336706839926
   turn_rate: 0.5
   start:
-    x: 21.326861817315493
-    y: -2.0432764225672626
-    heading: 3.013938081350885
-    speed: 1.9992444735674089
+    x: 7.332899683959933
+    y: -0.19306360567944603
+    heading: 3.036673119315901
+    speed: 1.9893336706839926
 params:
   r: 0.5
   tau_safe: 0.5
@@ -51,7 +51,7 @@ controller:
   release_hold: 0.5
   side_rule: escape
   side_fade: 0.3
-  speed_policy: max
+  speed_policy: widen
   turn_rate_limit: 4.0
   perception_timeout: 0.3
   odometry_timeout: 0.3
