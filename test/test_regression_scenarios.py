@@ -22,6 +22,12 @@ def run(name, **kw):
     return simulate(load_scenario(SHIPPED[name]), **kw)
 
 
+def known_limit_stays_out(name):
+    """The default controller on ``name``: KnownLimitError (with rho_min) if it enters T."""
+    summary = run(name).summary
+    known_limit(not summary['entered_anti_target'], f'{name}: rho_min {summary["rho_min"]:.3f} m')
+
+
 @pytest.mark.parametrize('name', ['harm_crossing_sideswipe', 'harm_crossing_slow',
                                   'harm_zigzag_late_turn', 'harm_zigzag_close_start',
                                   'harm_rear_spiral', 'harm_overtaking_rear',
@@ -99,8 +105,7 @@ def test_a_re_engagement_after_a_release_keeps_the_side(name, rho):
                    'noisy camera it makes overtaking harm 0 -> 4.0 % (seed 11, n 300), so it is '
                    'not the default'))
 def test_the_default_leaves_an_obstacle_from_behind_off_its_course():
-    summary = run('harm_rear_spiral').summary
-    known_limit(not summary['entered_anti_target'], f'rho_min {summary["rho_min"]:.3f} m')
+    known_limit_stays_out('harm_rear_spiral')
 
 
 REAR_FAST = 'harm_random_rear_fast'
@@ -125,8 +130,7 @@ def test_a_faster_obstacle_from_behind_is_as_measured():
                    '0.202 m with speed_policy max). rear_angle 0.8 keeps it out (0.569 m) but '
                    'raised random harm and pair T entry on seed 11, so it is not the default'))
 def test_a_faster_obstacle_from_behind_stays_out_of_t():
-    summary = run(REAR_FAST).summary
-    known_limit(not summary['entered_anti_target'], f'rho_min {summary["rho_min"]:.3f} m')
+    known_limit_stays_out(REAR_FAST)
 
 
 def test_an_obstacle_from_the_rear_quarter_is_let_pass_with_speed_policy_widen():
@@ -167,8 +171,7 @@ def test_zigzag_flip_overshoot_is_as_measured():
                    'zig-zag harm (seed 21, n 3000: 16 -> 27), never flipping raised it '
                    '(seed 1: 3 -> 18 of 1200)'))
 def test_zigzag_flip_overshoot_stays_out_of_t():
-    summary = run(FLIP).summary
-    known_limit(not summary['entered_anti_target'], f'rho_min {summary["rho_min"]:.3f} m')
+    known_limit_stays_out(FLIP)
 
 
 @pytest.mark.parametrize('name, rho', ZIGZAG_HARM)
@@ -188,8 +191,7 @@ def test_zigzag_harm_is_as_measured(name, rho):
                    '0.70 s), also with rear_angle 0.4 or 0.8 (0.412 m); the hysteresis '
                    'controller stays out (2.12 m)'))
 def test_zigzag_harm_encounters_stay_out_of_t(name):
-    summary = run(name).summary
-    known_limit(not summary['entered_anti_target'], f'{name}: rho_min {summary["rho_min"]:.3f} m')
+    known_limit_stays_out(name)
 
 
 def test_a_near_miss_needs_no_big_manoeuvre():
