@@ -25,6 +25,8 @@ LINE = {'trajectory.type': 'line', 'trajectory.points': [0.0, 0.0, 20.0, 0.0],
         'trajectory.speed': 0.4}
 ALLOWED = {'/perception', '/odom', '/estop', '/clock', '/parameter_events',
            '/perception/frame', '/mission/path'}
+DEADLINE = 30.0
+"""Deadline [s] of a wait for the node (a condition; a loaded CI machine took > 5 s once)."""
 
 
 class Rig:
@@ -71,19 +73,19 @@ class Rig:
         # let the inputs land (accepted or rejected) before the clock moves
         spin_until(self.executor, lambda: self.node.received['odom'] >= seen['odom'] + odom
                    and self.node.received['perception'] >= seen['perception']
-                   + (perception is not None), 5)
+                   + (perception is not None), DEADLINE)
         count = len(self.cmd)
         self.clock.publish(Clock(clock=to_stamp(self.t)))
-        spin_until(self.executor, lambda: len(self.cmd) > count, 5)
+        spin_until(self.executor, lambda: len(self.cmd) > count, DEADLINE)
         # the debug topics of the same period (published before cmd_vel, other topics)
         spin_until(self.executor, lambda: len(self.engaged) == len(self.u_ca) == len(self.cmd),
-                   5)
+                   DEADLINE)
         return self.cmd.last
 
 
 def wait_state(rig, prefix):
     spin_until(rig.executor, lambda: len(rig.state) and rig.state.last.data.startswith(prefix),
-               5)
+               DEADLINE)
 
 
 def twist(msg):
@@ -250,23 +252,23 @@ def test_estop_enable_service_and_shutdown_zero(ros):
     rig = Rig(ros)
     rig.tick()
     rig.estop.publish(Bool(data=True))
-    spin_until(rig.executor, lambda: rig.node._estop, 5)
+    spin_until(rig.executor, lambda: rig.node._estop, DEADLINE)
     assert twist(rig.tick(perception=(0.0, 0.0, -0.5))) == (0.0, 0.0)
     wait_state(rig, 'STOP: e-stop asserted')
     rig.estop.publish(Bool(data=False))
-    spin_until(rig.executor, lambda: not rig.node._estop, 5)
+    spin_until(rig.executor, lambda: not rig.node._estop, DEADLINE)
     assert twist(rig.tick(perception=(0.0, 0.0, -0.5)))[0] > 0.0
     client = rig.test.create_client(SetBool, 'avoidance/enable')
     assert client.wait_for_service(timeout_sec=5.0)
     future = client.call_async(SetBool.Request(data=False))
-    spin_until(rig.executor, future.done, 5)
+    spin_until(rig.executor, future.done, DEADLINE)
     assert future.result().success
     rig.tick(perception=(0.0, 0.0, -0.9))
     assert rig.engaged.last.data is False
     wait_state(rig, 'tracking only: avoidance disabled')
     count = len(rig.cmd)
     rig.node.on_shutdown()
-    spin_until(rig.executor, lambda: len(rig.cmd) > count, 5)
+    spin_until(rig.executor, lambda: len(rig.cmd) > count, DEADLINE)
     assert twist(rig.cmd.last) == (0.0, 0.0)
 
 
