@@ -21,7 +21,7 @@ import numpy as np
 
 from .angles import wrap_angle
 from .controller import ControllerConfig, ControllerState, SideRule
-from .multi_escape import other_threats
+from .multi_escape import combines, other_threats
 from .multi_threat import SelectionConfig, SelectionState, initial_selection, select_threat
 from .threat import escape_side
 
@@ -53,8 +53,7 @@ class BatchSelector:
         self.current = np.full(n, -1, dtype=np.int64)   # obstacle acted on (-1: none)
         self.switches = np.zeros(n, dtype=np.int64)
         self._step = 0
-        # combined escape heading (core.multi_escape): only with the escape side rule
-        self.combines = config.combine_escape and controller.side_rule is SideRule.ESCAPE
+        self.combines = combines(config, controller)   # core.multi_escape's heading
 
     def update(self, t: float, new: np.ndarray, values: dict[str, np.ndarray],
                heading: np.ndarray, speed: np.ndarray
@@ -90,13 +89,8 @@ class BatchSelector:
         switched = np.zeros(self.n, dtype=bool)
         multi = count >= 2
         if multi.any():
-            order = self.order
-
-            def ordered(a: np.ndarray) -> np.ndarray:
-                return np.take_along_axis(a, order, axis=1)
-
-            stamp = ordered(self.latest['stamp'])
-            valid = ordered(self.seen) & (t - stamp <= self.controller.perception_timeout)
+            order, ordered = self.order, self._ordered
+            valid = self._valid(t)
             index, state = select_threat(
                 self.config, self.controller, self.state, t=t, loom=ordered(self.latest['loom']),
                 los=ordered(self.latest['los']), los_rate=ordered(self.latest['los_rate']),
@@ -120,18 +114,21 @@ class BatchSelector:
         Obstacles in the order each encounter first saw them, as the one-robot selector has
         them; arrays (n, N).
         """
-        order = self.order
-
-        def ordered(a: np.ndarray) -> np.ndarray:
-            return np.take_along_axis(a, order, axis=1)
-
-        stamp = ordered(self.latest['stamp'])
-        valid = ordered(self.seen) & (t - stamp <= self.controller.perception_timeout)
-        acted = order == self.current[:, None]
+        ordered = self._ordered
         return other_threats(self.controller, loom=ordered(self.latest['loom']),
                              los=ordered(self.latest['los']),
-                             los_rate=ordered(self.latest['los_rate']), valid=valid,
-                             acted=acted, heading=heading, speed=speed)
+                             los_rate=ordered(self.latest['los_rate']), valid=self._valid(t),
+                             acted=self.order == self.current[:, None], heading=heading,
+                             speed=speed)
+
+    def _ordered(self, a: np.ndarray) -> np.ndarray:
+        """(n, N) values in the order each encounter first saw its obstacles."""
+        return np.take_along_axis(a, self.order, axis=1)
+
+    def _valid(self, t: float) -> np.ndarray:
+        """(n, N), that order: seen, and the newest measurement fresh at ``t`` [s]."""
+        stamp = self._ordered(self.latest['stamp'])
+        return self._ordered(self.seen) & (t - stamp <= self.controller.perception_timeout)
 
     def reset(self, state: ControllerState, switched: np.ndarray, heading: np.ndarray,
               measured: dict[str, np.ndarray]) -> ControllerState:

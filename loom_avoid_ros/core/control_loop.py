@@ -26,7 +26,7 @@ from .controller import ControlInputs, ControllerConfig, ControllerState, Mode, 
     controller_step, initial_state
 from .errors import ParameterError
 from .fast_step import ScalarState, covers, from_arrays, scalar_step, scalar_tracking, to_arrays
-from .multi_escape import other_threats
+from .multi_escape import combines, other_threats
 from .multi_threat import SelectionConfig, ThreatSelector, reset_for_switch, switch_side
 from .perception import Measurement
 from .tracking import tracking_command
@@ -251,8 +251,7 @@ class ControlLoop:
         :func:`~.multi_escape.combined_goal` keeps the escape heading bit for bit).
         """
         sel = self.selector
-        if (len(sel.ids) < 2 or self.controller.side_rule is not SideRule.ESCAPE
-                or not sel.config.combine_escape):
+        if len(sel.ids) < 2 or not combines(sel.config, self.controller):
             return None
         loom, los, rate, valid = sel.threats(t)
         acted = np.array([k == sel.current for k in sel.ids])

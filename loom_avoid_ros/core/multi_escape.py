@@ -26,7 +26,8 @@ from .angles import wrap_angle
 from .multi_threat import threat_scores
 from .threat import escape_side
 
-__all__ = ['URGENCY_FLOOR', 'urgency', 'arc_distance', 'combined_goal', 'other_threats']
+__all__ = ['URGENCY_FLOOR', 'urgency', 'arc_distance', 'combined_goal', 'other_threats',
+           'combines']
 
 URGENCY_FLOOR = 0.5
 """Smallest time to the closest approach a weight is computed from [s] (bounds the weight)."""
@@ -125,3 +126,11 @@ def other_threats(controller: Any, *, loom: ArrayLike, los: ArrayLike, los_rate:
     side = escape_side(rate, rel, rate_threshold=c.side_rate, angle_threshold=c.side_angle)
     threat = np.asarray(valid, dtype=bool) & (scores.level >= 3) & ~np.asarray(acted, dtype=bool)
     return los, side, np.where(threat, urgency(scores.time_to_cpa), 0.0)
+
+
+def combines(selection: Any, controller: Any) -> bool:
+    """Whether the combined heading applies (``combine_escape`` and the escape side rule).
+
+    Only the escape side rule steers to an escape heading, so only it can combine them.
+    """
+    return bool(selection.combine_escape) and controller.side_rule.value == 'escape'

@@ -424,7 +424,6 @@ class ThreatSelector:
             return Selection(self.latest[chosen], chosen, True)
         return Selection(new.get(chosen), chosen, False)
 
-
     def threats(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(loom, los, los_rate, valid) of every obstacle seen, in :attr:`ids` order, (N,).
 
