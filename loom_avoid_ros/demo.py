@@ -130,7 +130,7 @@ def run_loop(scenario_name: str, out_dir: Path, *, record: bool = False,
                 topics = [*(topics or LOOP_TOPICS), *multi_obstacle_topics(scenario)]
             group.start('recorder', 'recorder',
                         recorder_arguments(out_dir / 'bag', params_file=params_file,
-                                           topics=topics),
+                                           topics=topics, executor=executor),
                         out_dir / 'recorder.log', env)
         node = PERCEPTION_NODES[source]
         group.start(node, node, ros_args, out_dir / f'{node}.log', env)

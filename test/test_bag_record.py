@@ -195,6 +195,8 @@ def test_recorder_arguments_point_the_node_at_the_run():
     assert args[0] == '--ros-args'
     assert 'output:=/x/out/bag' in args and 'use_sim_time:=true' in args
     assert 'params_file:=/x/out/params.yaml' in args and 'overwrite:=true' in args
+    assert not any(a.startswith('executor:=') for a in args)   # the node's default
+    assert 'executor:=events' in recorder_arguments('/x/bag', executor='events')
 
 
 @pytest.mark.parametrize('name', ['paper_scenario_1', 'paper_scenario_2'])
@@ -223,7 +225,8 @@ def start_recorder(tmp_path, output, *extra):
 
 
 @pytest.mark.ros
-def test_recorder_node_records_raw_messages_with_offered_qos_and_stamps(ros, tmp_path):
+@pytest.mark.parametrize('kind', ['events', 'single_threaded'])
+def test_recorder_node_records_raw_messages_with_offered_qos_and_stamps(ros, tmp_path, kind):
     from nav_msgs.msg import Odometry
     from rclpy.node import Node
     from rclpy.serialization import deserialize_message
@@ -241,7 +244,7 @@ def test_recorder_node_records_raw_messages_with_offered_qos_and_stamps(ros, tmp
             'u': node.create_publisher(Float64, 'avoidance/u_ca', sensor_qos()),
             's': node.create_publisher(String, 'avoidance/state', reliable_qos(10))}
     recorder = start_recorder(tmp_path, out, '-p', f'params_file:={params}', '-p',
-                              'flush_period:=0.2')
+                              'flush_period:=0.2', '-p', f'executor:={kind}')
     sent = []
     try:
         spin_until(executor, lambda: all(p.get_subscription_count() for p in pubs.values()), 30)

@@ -9,7 +9,7 @@ from loom_avoid_ros.core import load_scenario, simulate
 from loom_avoid_ros.core.camera import CameraConfig, CameraRig, detect
 from loom_avoid_ros.core.camera_estimation import perception_source
 from loom_avoid_ros.core.camera_tracks import (BlobTracker, MultiCameraPerception, TrackerConfig,
-                                               detect_all, label_components)
+                                               _label_runs, detect_all, label_components)
 from loom_avoid_ros.core.errors import ParameterError
 from loom_avoid_ros.core.scenario import builtin_scenarios
 
@@ -50,6 +50,13 @@ def test_labelling_equals_a_flood_fill(seed):
     ref, m = flood_labels(mask)
     assert n == m
     np.testing.assert_array_equal(labels, ref)   # both number in raster order of first pixel
+    # the bounding boxes detect_all takes from the runs are each label's pixels' extent
+    _, _, boxes, sizes = _label_runs(mask)
+    assert boxes.shape == (n, 4)
+    np.testing.assert_array_equal(sizes[1:], np.bincount(ref.ravel(), minlength=n + 1)[1:])
+    for label in range(1, n + 1):
+        vs, us = np.nonzero(ref == label)
+        assert tuple(boxes[label - 1]) == (us.min(), vs.min(), us.max(), vs.max())
 
 
 def test_one_obstacle_renders_bit_identically():

@@ -36,7 +36,9 @@ def small(tmp_path_factory):
     out = tmp_path_factory.mktemp('campaign')
     args = parse(cli.configure_campaign, [
         '--family', 'head-on,pursuit', '--n', '5', '--seed', '7', '--duration', '12',
-        '--json', str(out / 'c.json'), '--png', str(out / 'png')])
+        # the ideal-actuator re-check (500 Hz) is covered by test_campaign_results.py and
+        # test_campaign_workers.py; here it would be most of the fixture's time
+        '--no-ideal-check', '--json', str(out / 'c.json'), '--png', str(out / 'png')])
     assert cli.run_campaign(args) == 0
     return json.loads((out / 'c.json').read_text()), out
 

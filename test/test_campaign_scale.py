@@ -24,16 +24,16 @@ CLUSTER_DEADLINE = 120.0  # [s] to start the LocalCluster and to connect to it
 @pytest.mark.timeout(600)
 def test_dask_local_cluster_and_two_workers_give_the_serial_results():
     distributed = pytest.importorskip('distributed')
-    # No ideal re-check of counterexamples (2.4 s each): test_campaign_workers runs it in chunks.
-    settings = CampaignSettings(seed=5, n=8, duration=12.0, families=('head-on', 'crossing'),
+    # No ideal re-check of counterexamples (2.4 s each), and no local process pool:
+    # test_campaign_workers.py runs both in chunks.
+    settings = CampaignSettings(seed=5, n=6, duration=12.0, families=('head-on', 'crossing'),
                                 controllers=('none', 'node'), ideal_check=False)
     serial = run_campaign(settings)
     for run in serial.runs:  # seeds depend on (campaign seed, family, index) only
-        assert run.seeds == tuple(encounter_seed(5, run.family, i) for i in range(8))
-        assert run.swept[7] == sample_encounter(run.family, run.seeds[7], settings,
+        assert run.seeds == tuple(encounter_seed(5, run.family, i) for i in range(6))
+        assert run.swept[5] == sample_encounter(run.family, run.seeds[5], settings,
                                                 serial.law.params)
     expected = comparable(serial)
-    assert comparable(run_campaign(settings, workers=2, chunk=3)) == expected
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None, host='127.0.0.1',
                                   timeout=CLUSTER_DEADLINE) as cluster:

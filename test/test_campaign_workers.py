@@ -20,12 +20,14 @@ def comparable(result):
 
 @pytest.mark.slow
 def test_workers_and_chunks_do_not_change_any_result():
-    # Small on purpose (CI time): 6 encounters in chunks of 2 over 2 workers, 3 of them
-    # counterexamples whose ideal re-check runs in a worker, the variants over 2 workers.
-    settings = CampaignSettings(seed=9, n=3, duration=12.0, families=('near-miss', 'pursuit'),
+    # Small on purpose (CI time; the ideal re-check at 500 Hz is most of it): 4 encounters of
+    # 6 s in chunks of 1 over 2 workers, 2 of them counterexamples whose ideal re-check runs
+    # in a worker, the variants over 2 workers.
+    settings = CampaignSettings(seed=9, n=2, duration=6.0, t_conflict=(3.0, 3.0),
+                                families=('near-miss', 'pursuit'),
                                 controllers=('none', 'node', 'reference'))
     serial = run_campaign(settings)
-    parallel = run_campaign(settings, workers=2, chunk=2)
+    parallel = run_campaign(settings, workers=2, chunk=1)
     assert comparable(parallel) == comparable(serial)
     assert serial.counterexamples, 'seed 9 has counterexamples (ideal re-check in chunks)'
     assert (run_variants(parallel, 2, workers=2, chunk=1) == run_variants(serial, 2))

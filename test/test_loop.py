@@ -69,22 +69,23 @@ COUNTEREXAMPLE = Path(__file__).resolve().parents[1] / 'config' / 'known_limits'
     'cx_hysteresis_headon_s89314090.yaml'
 
 
-@pytest.mark.parametrize('name', ['harm_crossing_sideswipe', str(COUNTEREXAMPLE)],
-                         ids=['harm_crossing_sideswipe', 'counterexample'])
-def test_loop_matches_the_core_when_engaged_from_step_zero(name, tmp_path):
-    # both start engaged: step 0's measurement (stamped 0 s) must reach the controller
-    summary, trace, core = loop_and_core(name, tmp_path)
+def test_loop_matches_the_core_when_engaged_from_step_zero(tmp_path):
+    # it starts engaged: step 0's measurement (stamped 0 s) must reach the controller (the
+    # threat controller's case, harm_crossing_sideswipe, is in test_loop_threat.py)
+    summary, trace, core = loop_and_core(str(COUNTEREXAMPLE), tmp_path)
     assert core.columns['engaged'][0]
     assert_same_run(summary, trace, core)
     assert summary['collided'] == core.summary['collided']
 
 
-def test_two_runs_give_identical_commands(tmp_path):
-    # the noisy scenario: seeded noise, 60 ms delay and dropouts all go through DDS
-    runs = [loop_and_core('paper_scenario_1_noisy', tmp_path / str(k))[1] for k in range(2)]
-    for key in ('v_cmd', 'w_cmd', 'debug_u_ca', 'debug_engaged', 'robot_x', 'robot_y'):
-        np.testing.assert_array_equal(runs[0][key], runs[1][key])
-    assert np.count_nonzero(runs[0]['debug_engaged']) > 0
+def test_a_noisy_run_gives_the_cores_commands(tmp_path):
+    # the noisy scenario: seeded noise, 60 ms delay and dropouts all go through DDS, and the
+    # run is the pure core's (deterministic) run step for step, so two runs are identical
+    summary, trace, core = loop_and_core('paper_scenario_1_noisy', tmp_path)
+    assert core.scenario.perception.delay > 0.0 and core.scenario.perception.dropout > 0.0
+    assert_same_run(summary, trace, core)
+    np.testing.assert_allclose(trace['robot_x'], core.columns['robot_x'], rtol=0, atol=1e-9)
+    assert np.count_nonzero(trace['debug_engaged']) > 0
 
 
 @pytest.mark.parametrize('name, perception', [

@@ -20,3 +20,6 @@ def test_threat_controller_loop_matches_the_pure_core(name, tmp_path):
     assert core.summary['engaged_time'] > 0.0
     assert_same_run(summary, trace, core)
     assert not summary['entered_anti_target']
+    if name == 'harm_crossing_sideswipe':
+        # it starts engaged: step 0's measurement (stamped 0 s) must reach the controller
+        assert core.columns['engaged'][0]

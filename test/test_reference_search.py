@@ -91,11 +91,12 @@ def test_lean_runs_equal_run_spec():
 
 
 @pytest.mark.slow
-def test_fast_reference_equals_the_exhaustive_one_on_210_encounters():
-    # 30 encounters of each of five single-obstacle families and crowd/pair (several
-    # obstacles), every encounter searched: same manoeuvre, same metrics.
+def test_fast_reference_equals_the_exhaustive_one_on_105_encounters():
+    # 15 encounters of each of five single-obstacle families and crowd/pair (several
+    # obstacles), every encounter searched: same manoeuvre, same metrics (more encounters of
+    # some families: test_reference_shared.py).
     for family in ('head-on', 'crossing', 'overtaking', 'zig-zag', 'random', 'crowd', 'pair'):
-        spec = family_spec(family, 30, duration=15.0, seed=2)
+        spec = family_spec(family, 15, duration=15.0, seed=2)
         search = np.ones(spec.n, dtype=bool)
         slow = run_reference(spec, search=search, exhaustive=True)
         fast = run_reference(spec, search=search)

@@ -374,7 +374,7 @@ class BagWriter:
 
 def recorder_arguments(bag_dir: str | Path, *, params_file: str | Path | None = None,
                        topics: Sequence[str] | None = None, use_sim_time: bool = True,
-                       overwrite: bool = True) -> list[str]:
+                       overwrite: bool = True, executor: str | None = None) -> list[str]:
     """Command-line arguments of the recorder node for a run recorded into ``bag_dir``.
 
     Args:
@@ -384,6 +384,8 @@ def recorder_arguments(bag_dir: str | Path, *, params_file: str | Path | None = 
         topics: Topics to record; default: :data:`LOOP_TOPICS`.
         use_sim_time: Log headerless messages at sim time.
         overwrite: Replace a previous bag in ``bag_dir`` (the demo regenerates its folder).
+        executor: The node's ``executor`` parameter (``events`` or ``single_threaded``);
+            default: the node's default.
 
     Returns:
         ``['--ros-args', '-p', 'output:=...', ...]``.
@@ -399,4 +401,6 @@ def recorder_arguments(bag_dir: str | Path, *, params_file: str | Path | None = 
         args += ['-p', f'params_file:={params_file}']
     if topics is not None:
         args += ['-p', 'topics:=[' + ', '.join(f'"{t}"' for t in topics) + ']']
+    if executor is not None:
+        args += ['-p', f'executor:={executor}']
     return args

@@ -50,13 +50,24 @@ def label_components(mask: np.ndarray) -> tuple[np.ndarray, int]:
     Run-length labelling: the foreground runs of every row, runs of neighbouring rows that
     touch (diagonals included) joined by union-find; labels in raster order of first pixel.
     """
+    labels, count, _, _ = _label_runs(mask)
+    return labels, count
+
+
+def _label_runs(mask: np.ndarray) -> tuple[np.ndarray, int, np.ndarray, np.ndarray]:
+    """:func:`label_components` with each label's bounding box and pixel count.
+
+    Returns (labels, count, boxes, sizes): boxes (u0, v0, u1, v1) inclusive, shape (count, 4);
+    sizes shape (count + 1,), index 0 (background) counted as 0. Boxes and sizes come from the
+    runs, so a blob is located without a scan of the whole image.
+    """
     m = np.asarray(mask, dtype=bool)
     h, w = m.shape
     padded = np.zeros((h, w + 2), dtype=np.int8)
     padded[:, 1:-1] = m
-    step = np.diff(padded, axis=1)
-    rows, starts = np.nonzero(step == 1)
-    _, ends = np.nonzero(step == -1)              # exclusive; same raster order as the starts
+    # every row's edges alternate start, end (the padding is empty): one scan finds both
+    edge_rows, edge_cols = np.nonzero(np.diff(padded, axis=1))
+    rows, starts, ends = edge_rows[::2], edge_cols[::2], edge_cols[1::2]   # ends exclusive
     n = len(rows)
     parent = list(range(n))
 
@@ -79,10 +90,20 @@ def label_components(mask: np.ndarray) -> tuple[np.ndarray, int]:
                         parent[max(a, b)] = min(a, b)
     labels = np.zeros((h, w), dtype=np.int32)
     ids: dict[int, int] = {}
+    run_label = np.empty(n, dtype=np.intp)
     for i in range(n):
         label = ids.setdefault(root(i), len(ids) + 1)
         labels[rows[i], starts[i]:ends[i]] = label
-    return labels, len(ids)
+        run_label[i] = label - 1
+    count = len(ids)
+    boxes = np.empty((count, 4), dtype=np.intp)
+    boxes[:, :2], boxes[:, 2:] = np.iinfo(np.intp).max, -1
+    np.minimum.at(boxes[:, 0], run_label, starts)
+    np.minimum.at(boxes[:, 1], run_label, rows)
+    np.maximum.at(boxes[:, 2], run_label, ends - 1)    # ends are exclusive
+    np.maximum.at(boxes[:, 3], run_label, rows)
+    sizes = np.bincount(run_label + 1, weights=ends - starts, minlength=count + 1)
+    return labels, count, boxes, sizes.astype(np.intp)
 
 
 def detect_all(image: np.ndarray, pixels: PixelGeometry, config: CameraConfig,
@@ -97,14 +118,12 @@ def detect_all(image: np.ndarray, pixels: PixelGeometry, config: CameraConfig,
     bg, mask = foreground(img, config)
     if not mask.any():
         return []
-    labels, count = label_components(mask)
-    sizes = np.bincount(labels.ravel(), minlength=count + 1)
+    labels, count, boxes, sizes = _label_runs(mask)
     out = []
     for label in range(1, count + 1):
         if sizes[label] < config.min_pixels:
             continue
-        vs, us = np.nonzero(labels == label)
-        u0, u1, v0, v1 = int(us.min()), int(us.max()), int(vs.min()), int(vs.max())
+        u0, v0, u1, v1 = (int(k) for k in boxes[label - 1])
         own = labels[v0:v1 + 1, u0:u1 + 1] == label
         others = (labels != label) & (labels > 0) if count > 1 else None
         found = measure_blob(img, pixels, config, bg, own, (u0, v0, u1, v1), camera, others)

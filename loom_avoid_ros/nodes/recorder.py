@@ -33,7 +33,7 @@ and the read tools report it as not closed cleanly and recover it.
 
 Parameters: output (bag folder, required), topics, all_topics, log_time, params_file (the run's
 ROS params file, embedded in the bag), compression, chunk_size, flush_period,
-discovery_period, queue_depth, overwrite.
+discovery_period, queue_depth, overwrite, executor (as every executable).
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -53,7 +53,7 @@ from ..bag.record import (DEFAULT_CHUNK_SIZE, DEFAULT_FLUSH_PERIOD, LOOP_TOPICS,
                           qos_dict, run_custom_data)
 from ..bag.schema import jazzy_typestore, message_class, message_definition
 from ..core.errors import BagError, LoomAvoidError
-from .common import check_stop, describe, run_node, to_nanoseconds
+from .common import check_stop, describe, make_executor, run_node, to_nanoseconds
 
 __all__ = ['RecorderNode', 'main']
 
@@ -260,7 +260,7 @@ class RecorderNode(Node):
 
     # shutdown --------------------------------------------------------------------------------
 
-    def drain(self, executor: SingleThreadedExecutor, idle: float = 0.2,
+    def drain(self, executor: Executor, idle: float = 0.2,
               limit: float = 3.0) -> None:
         """Take what already arrived: spin until idle for ``idle`` s (``limit`` s at most)."""
         self._discovery_timer.cancel()
@@ -288,9 +288,14 @@ class RecorderNode(Node):
 
 
 def _spin(node: RecorderNode) -> None:
-    """Spin with a timeout (so signals are seen at once); on a stop, drain and close."""
-    executor = SingleThreadedExecutor(context=node.context)
-    executor.add_node(node)
+    """Spin with a timeout (so signals are seen at once); on a stop, drain and close.
+
+    The executor is the process-wide ``executor`` parameter's (:func:`.common.make_executor`):
+    with a few dozen topics, ``events`` takes about half the recorder's CPU, which the
+    single-threaded executor spends rebuilding its wait set of every subscription and its QoS
+    events for each message.
+    """
+    executor = make_executor(node)
     try:
         while node.context.ok():
             executor.spin_once(timeout_sec=0.1)
