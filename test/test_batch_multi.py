@@ -42,9 +42,10 @@ def test_batch_equals_scalar_on_multi_obstacle_scenarios():
     together (grouped by obstacle count): every summary number equals ``simulate``'s."""
     noisy = {'los_noise_std': 0.01, 'los_rate_noise_std': 0.02, 'loom_noise_std': 0.05,
              'delay': 0.06, 'dropout': 0.05}
-    scenarios = [_shorter('crowd_crossing', 14.0), _shorter('two_converging', 14.0),
-                 _shorter('two_converging', 14.0, perception=noisy, seed=5),
-                 _shorter('crowd_crossing', 14.0, perception=noisy, seed=9)]
+    # 10 s (CI time): every scenario switches obstacle and engages 3-4 times by then
+    scenarios = [_shorter('crowd_crossing', 10.0), _shorter('two_converging', 10.0),
+                 _shorter('two_converging', 10.0, perception=noisy, seed=5),
+                 _shorter('crowd_crossing', 10.0, perception=noisy, seed=9)]
     batch = simulate_batch(scenarios)
     switches = 0
     for i, s in enumerate(scenarios):

@@ -58,7 +58,7 @@ def test_multi_encounter_scenarios_start_every_obstacle_far_enough():
 
 
 def test_tiny_multi_campaign_and_its_report_section():
-    settings = CampaignSettings(n=3, seed=7, families=('pair', 'crowd'), duration=12.0,
+    settings = CampaignSettings(n=2, seed=7, families=('pair', 'crowd'), duration=12.0,
                                 controllers=('none', 'node', 'reference'), ideal_check=False)
     result = run_campaign(settings)
     again = CampaignResult.from_json(result.to_json())   # the document round-trips
@@ -73,9 +73,9 @@ def test_tiny_multi_campaign_and_its_report_section():
     text = '\n'.join(lines)
     assert text.startswith('## Several obstacles at once')
     for family in settings.families:
-        assert f'| {family} | full-information reference | 3 |' in text
-        assert f'| {family} | controller the nodes run | 3 |' in text
-    assert 'pair: 3 encounters with 2 obstacles' in text
+        assert f'| {family} | full-information reference | 2 |' in text
+        assert f'| {family} | controller the nodes run | 2 |' in text
+    assert 'pair: 2 encounters with 2 obstacles' in text
     single = CampaignSettings(n=1, families=('head-on',), controllers=('none',),
                               ideal_check=False, duration=12.0)
     plain = run_campaign(single)

@@ -109,8 +109,11 @@ def emulator(ros):
     made = []
 
     def make():
+        # no parameter services or rosout per example: a node's entities are most of the
+        # cost of an example (150 nodes are made), and the callbacks under test use neither
         node = PerceptionEmulator(context=context, parameter_overrides=[
-            Parameter('pairing', value='exact')])
+            Parameter('pairing', value='exact')], start_parameter_services=False,
+            enable_rosout=False)
         published = []
         node._pub.publish = published.append          # capture what would go out
         made.append(node)

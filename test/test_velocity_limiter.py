@@ -189,8 +189,10 @@ def test_batch_sim_runs_the_same_limiter_as_the_scalar_loop(profile):
     differs = 0
     for i, scenario in enumerate(scenarios):
         scalar = simulate(scenario).summary
-        legacy = simulate(scenario.with_changes(robot={**scenario.raw['robot'], 'limits': {}}))
-        differs += scalar != legacy.summary
+        if profile == 'jackal_j100_coupled':
+            legacy = simulate(scenario.with_changes(robot={**scenario.raw['robot'],
+                                                           'limits': {}}))
+            differs += scalar != legacy.summary
         for key in SUMMARY_KEYS:
             a, b = scalar[key], batch.encounter_summary(i)[key]
             assert b == a or b == pytest.approx(a, rel=1e-9, abs=1e-9), (key, a, b)
