@@ -162,14 +162,17 @@ def test_full_information_reference_is_never_worse_per_encounter(small):
 
 
 def test_campaign_is_deterministic_for_a_seed(small, tmp_path):
+    # one family of the two again: an encounter depends on (seed, family, index) only, so
+    # it is the same encounter with the same results whatever else the campaign runs
     doc, _ = small
     args = parse(cli.configure_campaign, [
-        '--family', 'head-on,pursuit', '--n', '5', '--seed', '7', '--duration', '12',
+        '--family', 'pursuit', '--n', '5', '--seed', '7', '--duration', '12',
         '--no-ideal-check', '--json', str(tmp_path / 'again.json')])
     assert cli.run_campaign(args) == 0
     again = json.loads((tmp_path / 'again.json').read_text())
-    assert again['encounters'] == doc['encounters']
-    assert again['controllers'] == doc['controllers']
+    pursuit = [e for e in doc['encounters'] if e['family'] == 'pursuit']
+    assert len(pursuit) == 5 and again['encounters'] == pursuit
+    assert again['by_family']['pursuit'] == doc['by_family']['pursuit']
 
 
 def test_counterexamples_replay_through_the_pure_core_sim_with_the_same_outcome(small):

@@ -285,22 +285,24 @@ def _junit_counts(path):
     return {k: int(suite.get(k)) for k in ('tests', 'failures', 'errors', 'skipped')}
 
 
-@pytest.mark.parametrize('selection, returncode, failures', [
-    pytest.param('colcon_probe_passes', 0, 0, id='passing'),
-    pytest.param('colcon_probe_fails', 1, 1, id='failing'),
-])
-def test_colcon_test_runs_the_package_pytest(workspace, selection, returncode, failures):
-    """``colcon test`` runs pytest on the package's test/ (filtered to one probe test)."""
+def test_colcon_test_runs_the_package_pytest(workspace):
+    """``colcon test`` runs pytest on the package's test/ (filtered to the two probe tests,
+    one passing and one failing: one run, as a run collects the whole test/ first)."""
     junit = workspace['plain']['build'] / PACKAGE / 'pytest.xml'
     junit.unlink(missing_ok=True)
     result, seconds = _colcon(workspace['root'], 'test', '--base-paths', 'src',
                               '--build-base', 'build_plain', '--install-base', 'install_plain',
-                              '--return-code-on-test-failure', '--pytest-args', '-k', selection)
+                              '--return-code-on-test-failure', '--pytest-args', '-k',
+                              'colcon_probe_passes or colcon_probe_fails')
     output = f'after {seconds:.1f} s:\n{_tail(result.stdout)}\n{_tail(result.stderr)}'
     if not junit.is_file():
         pytest.fail('colcon test did not run pytest (it falls back to unittest unless setup.py '
                     "declares pytest as a test dependency: extras_require={'test': ['pytest']}; "
                     f'the pinned setuptools ignores tests_require) {output}')
-    assert result.returncode == returncode, output
+    assert result.returncode == 1, output   # the failing probe fails the run
     counts = _junit_counts(junit)
-    assert counts == {'tests': 1, 'failures': failures, 'errors': 0, 'skipped': 0}, output
+    assert counts == {'tests': 2, 'failures': 1, 'errors': 0, 'skipped': 0}, output
+    root = ET.parse(junit).getroot()
+    failed = {case.get('name') for case in root.iter('testcase')
+              if case.find('failure') is not None}
+    assert failed == {'test_colcon_probe_fails'}, output

@@ -91,11 +91,11 @@ def test_lean_runs_equal_run_spec():
 
 
 @pytest.mark.slow
-def test_fast_reference_equals_the_exhaustive_one_on_105_encounters():
-    # 15 encounters of each of five single-obstacle families and crowd/pair (several
-    # obstacles), every encounter searched: same manoeuvre, same metrics (more encounters of
-    # some families: test_reference_shared.py).
-    for family in ('head-on', 'crossing', 'overtaking', 'zig-zag', 'random', 'crowd', 'pair'):
+def test_fast_reference_equals_the_exhaustive_one_on_75_encounters():
+    # 15 encounters of each of five single-obstacle families, every encounter searched: same
+    # manoeuvre, same metrics (more encounters of some families: test_reference_shared.py;
+    # crowd and pair, several obstacles: test_batch_multi.py).
+    for family in ('head-on', 'crossing', 'overtaking', 'zig-zag', 'random'):
         spec = family_spec(family, 15, duration=15.0, seed=2)
         search = np.ones(spec.n, dtype=bool)
         slow = run_reference(spec, search=search, exhaustive=True)
