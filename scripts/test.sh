@@ -5,7 +5,9 @@
 # runs started at once on one machine never see each other's traffic. The suite runs in
 # LOOM_TEST_WORKERS pytest-xdist workers (default 2, one per core of the reference machine; each
 # worker is a session of its own, so each claims its own domain); `-n 0` runs it in one process.
+# Work stealing: the test durations range from milliseconds to a minute, and a worker that is
+# done takes queued tests from the other instead of idling at the end.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/setup.sh
-exec .venv/bin/python -m pytest -n "${LOOM_TEST_WORKERS:-2}" "$@"
+exec .venv/bin/python -m pytest -n "${LOOM_TEST_WORKERS:-2}" --dist worksteal "$@"

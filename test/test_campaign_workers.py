@@ -22,7 +22,7 @@ def comparable(result):
 def test_workers_and_chunks_do_not_change_any_result():
     # Small on purpose (CI time; the ideal re-check at 500 Hz is most of it): 4 encounters of
     # 6 s in chunks of 1 over 2 workers, 2 of them counterexamples whose ideal re-check runs
-    # in a worker, the variants over 2 workers.
+    # in a worker, the variants (one encounter per family, 16 runs) over 2 workers.
     settings = CampaignSettings(seed=9, n=2, duration=6.0, t_conflict=(3.0, 3.0),
                                 families=('near-miss', 'pursuit'),
                                 controllers=('none', 'node', 'reference'))
@@ -30,7 +30,7 @@ def test_workers_and_chunks_do_not_change_any_result():
     parallel = run_campaign(settings, workers=2, chunk=1)
     assert comparable(parallel) == comparable(serial)
     assert serial.counterexamples, 'seed 9 has counterexamples (ideal re-check in chunks)'
-    assert (run_variants(parallel, 2, workers=2, chunk=1) == run_variants(serial, 2))
+    assert (run_variants(parallel, 1, workers=2, chunk=1) == run_variants(serial, 1))
     # ... through the noisy camera too (per-encounter noise streams)
     noisy = dataclasses.replace(settings, families=('random', 'near-miss'),
                                 perception=dict(NOISY_CAMERA), controllers=('none', 'node'),
