@@ -163,5 +163,12 @@ def ros():
     try:
         yield context, executor
     finally:
+        # Destroy the nodes a test left in the executor: a context shut down with its nodes
+        # alive keeps their DDS writers, and a latched (transient-local) sample of one, e.g. an
+        # old avoidance node's ~/state, then reaches the next test's subscriber after that
+        # test's own messages (measured: a later context's reader receives it).
+        for node in executor.get_nodes():
+            executor.remove_node(node)
+            node.destroy_node()
         executor.shutdown()
         context.try_shutdown()
