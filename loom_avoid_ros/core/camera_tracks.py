@@ -119,13 +119,14 @@ def detect_all(image: np.ndarray, pixels: PixelGeometry, config: CameraConfig,
     if not mask.any():
         return []
     labels, count, boxes, sizes = _label_runs(mask)
+    blobs = labels > 0 if count > 1 else None    # every blob's pixels, once per image
     out = []
     for label in range(1, count + 1):
         if sizes[label] < config.min_pixels:
             continue
         u0, v0, u1, v1 = (int(k) for k in boxes[label - 1])
         own = labels[v0:v1 + 1, u0:u1 + 1] == label
-        others = (labels != label) & (labels > 0) if count > 1 else None
+        others = (labels != label) & blobs if blobs is not None else None
         found = measure_blob(img, pixels, config, bg, own, (u0, v0, u1, v1), camera, others)
         if found is not None:
             out.append(found)
