@@ -58,9 +58,12 @@ def main() -> None:
                     help='edges of the speed bins, in units of V_r,max')
     args = ap.parse_args()
     law = load_law_parts(None)
-    edges = np.array([float(x) for x in args.bins.split(',')])
-    if edges.size < 2 or np.any(np.diff(edges) <= 0.0):
-        ap.error('--bins must be at least two increasing numbers')
+    try:
+        edges = np.array([float(x) for x in args.bins.split(',')])
+    except ValueError:
+        ap.error(f'--bins must be comma-separated numbers, got {args.bins!r}')
+    if edges.size < 2 or np.any(np.diff(edges) <= 0.0) or edges[0] < 0.0:
+        ap.error('--bins must be at least two increasing numbers from 0 or more')
     names = args.controllers.split(',')
     unknown = [name for name in names if name not in PRESETS]
     if unknown:
@@ -77,7 +80,7 @@ def main() -> None:
             seeds = [encounter_seed(seed, family, i) for i in range(args.n)]
             spec = build_spec(family, seeds, settings, law)
             none_entered, top = _top_speed(spec, settings.rejoin_tolerance)
-            # Bin index per encounter; speeds beyond the last edge go to the last bin.
+            # Bin index per encounter; speeds outside the edges go to the nearest end bin.
             where = np.clip(np.searchsorted(edges, top / law.params.v_r_max, 'right') - 1,
                             0, shape[0] - 1)
             total += np.bincount(where, minlength=shape[0])
