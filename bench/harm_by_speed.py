@@ -24,23 +24,12 @@ import numpy as np
 from loom_avoid_ros.campaign import NOISY_CAMERA
 from loom_avoid_ros.campaign.sampling import build_spec, encounter_seed
 from loom_avoid_ros.campaign.settings import CampaignSettings, load_law_parts
+from loom_avoid_ros.campaign.speed_split import no_avoidance_top_speed, speed_bin
+from loom_avoid_ros.core import LoomAvoidError
 from loom_avoid_ros.core.batch import run_spec
 from loom_avoid_ros.core.controller import PRESETS
 
 FAMILIES = 'head-on,crossing,overtaking,zig-zag,random,near-miss,passing'
-CHUNK = 200
-"""Encounters recorded at a time (the per-step columns of the no-avoidance run)."""
-
-
-def _top_speed(spec, rejoin: float) -> tuple[np.ndarray, np.ndarray]:
-    """(entered T without avoidance, obstacle's top speed [m/s]) per encounter."""
-    entered, top = [], []
-    for start in range(0, spec.n, CHUNK):
-        part = spec.take(np.arange(start, min(start + CHUNK, spec.n)))
-        run = run_spec(part, avoidance=False, record=True, rejoin_tolerance=rejoin)
-        entered.append(run.entered_anti_target)
-        top.append(np.nanmax(run.columns['obstacle_speed'], axis=1))
-    return np.concatenate(entered), np.concatenate(top)
 
 
 def _pct(part: int, whole: int) -> str:
@@ -60,10 +49,9 @@ def main() -> None:
     law = load_law_parts(None)
     try:
         edges = np.array([float(x) for x in args.bins.split(',')])
-    except ValueError:
-        ap.error(f'--bins must be comma-separated numbers, got {args.bins!r}')
-    if edges.size < 2 or np.any(np.diff(edges) <= 0.0) or edges[0] < 0.0:
-        ap.error('--bins must be at least two increasing numbers from 0 or more')
+        speed_bin([], law.params.v_r_max, edges)
+    except (ValueError, LoomAvoidError):
+        ap.error(f'--bins must be at least two increasing numbers from 0 up, got {args.bins!r}')
     names = args.controllers.split(',')
     unknown = [name for name in names if name not in PRESETS]
     if unknown:
@@ -79,10 +67,8 @@ def main() -> None:
         for family in args.families.split(','):
             seeds = [encounter_seed(seed, family, i) for i in range(args.n)]
             spec = build_spec(family, seeds, settings, law)
-            none_entered, top = _top_speed(spec, settings.rejoin_tolerance)
-            # Bin index per encounter; speeds outside the edges go to the nearest end bin.
-            where = np.clip(np.searchsorted(edges, top / law.params.v_r_max, 'right') - 1,
-                            0, shape[0] - 1)
+            none_entered, top = no_avoidance_top_speed(spec, settings.rejoin_tolerance)
+            where = speed_bin(top, law.params.v_r_max, edges)
             total += np.bincount(where, minlength=shape[0])
             safe += np.bincount(where[~none_entered], minlength=shape[0])
             for name in names:
